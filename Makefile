@@ -1,0 +1,29 @@
+# Quick start: `make grid` (main job) and `make test` (test suite). Each installs what it needs into .venv/.
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install grid test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV) || python3 -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	# CPU torch first (lies on this machine's disk); otherwise pytorch-kinematics pulls a CUDA build.
+	$(BIN)/python -m pip install --quiet torch==2.13.0
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+grid: $(STAMP)
+	$(BIN)/python scripts/compute_grid.py --robot ur10 --rrd grids/ur10_default.rrd
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python scripts/benchmark.py kinematics --json benchmarks/kinematics.json
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,270 @@
+"""Closed-form inverse kinematics of the Universal Robots family (UR3/5/10, CB3 and e-Series).
+
+The UR arms have three parallel axes (shoulder lift, elbow, wrist 1) and a non-spherical wrist, which
+gives up to eight solutions in closed form. The derivation follows
+
+    K. P. Hawkins, "Analytic Inverse Kinematics for the Universal Robots UR-5/UR-10 Arms",
+    Georgia Institute of Technology, technical report, 2013. https://hdl.handle.net/1853/50782
+
+with two numerical changes for float32: ``q5`` is taken from ``atan2(|s5|, c5)`` with
+``|s5| = |(x6 · z1, y6 · z1)|`` instead of ``acos(c5)``, and ``cos/sin`` of ``q1`` and ``q6`` are
+formed algebraically from the pose instead of evaluating trigonometric functions of angles.
+
+Conventions
+-----------
+The pose is that of the standard UR DH frame 6 in DH frame 0 (``A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``,
+``alpha = (pi/2, 0, 0, pi/2, -pi/2, 0)``). In the modern ros-industrial URDF (robots.md §1.3, "variant A")
+the link frames *are* the DH frames: DH frame 0 = ``base_link_inertia`` (``base_link`` rotated by pi about
+z) and DH frame 6 = ``wrist_3_link``, and ``q_urdf == q_dh`` with no offsets or sign changes
+(checked in ``tests/test_ik_solvers.py`` against a numpy implementation of the URDF chain).
+
+Branch order (slot ``s`` of the ``8`` axis): ``s = 4 * shoulder + 2 * wrist + elbow`` with
+shoulder 0/1 the two roots of ``q1``, wrist 0 ``q5 >= 0`` / wrist 1 ``q5 <= 0``, elbow 0 ``q3 >= 0`` /
+elbow 1 ``q3 <= 0``.
+
+At the wrist singularity (``q5 = 0`` or ``pi``) ``q6`` is set to ``0`` on the ``q5 >= 0`` branch (``pi`` on
+the other) and ``q4`` absorbs the rest; the branch stays valid. Near the singularity the
+returned solution is still consistent (``q2, q3, q4`` are computed from the chosen ``q6``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from jaxplan._pytree import pytree_dataclass
+
+__all__ = ["URParams", "ur_ik", "ur_fk_dh", "atan2"]
+
+_TWO_PI = 2.0 * math.pi
+
+
+@pytree_dataclass
+class URParams:
+    """Standard UR DH lengths in metres (``a1 = a4 = a5 = a6 = d2 = d3 = 0``). All fields are pytree leaves."""
+
+    d1: float | jax.Array
+    """Base to shoulder-lift axis height."""
+    a2: float | jax.Array
+    """Upper-arm length (negative in UR's convention, e.g. -0.612 for the UR10)."""
+    a3: float | jax.Array
+    """Forearm length (negative, e.g. -0.5723 for the UR10)."""
+    d4: float | jax.Array
+    """Shoulder offset along the parallel axes (wrist 1 frame)."""
+    d5: float | jax.Array
+    """Wrist 1 to wrist 2 distance."""
+    d6: float | jax.Array
+    """Wrist 2 to flange distance."""
+
+    @classmethod
+    def ur10(cls) -> "URParams":
+        """UR10 (CB3), ros-industrial ``ur_description/config/ur10/physical_parameters.yaml`` (robots.md §1.2)."""
+        return cls(d1=0.1273, a2=-0.612, a3=-0.5723, d4=0.163941, d5=0.1157, d6=0.0922)
+
+    @classmethod
+    def ur5(cls) -> "URParams":
+        """UR5 (CB3), ros-industrial ``ur_description/config/ur5/physical_parameters.yaml``."""
+        return cls(d1=0.089159, a2=-0.425, a3=-0.39225, d4=0.10915, d5=0.09465, d6=0.0823)
+
+
+# atan(t) = t * P(t^2) on [0, 1]: minimax (Lawson-reweighted least squares) fit, max error 3.7e-8 rad in
+# float64 arithmetic and 1.4e-7 rad when evaluated in float32 (the ulp of pi is 2.4e-7).
+_ATAN_COEFFS = (
+    0.99999934, -0.33329861, 0.19946566, -0.13908629, 0.09642197, -0.05591232, 0.02186295, -0.00405457,
+)  # fmt: skip
+
+
+def atan2(y: jax.Array, x: jax.Array) -> jax.Array:
+    """``arctan2`` that is fast on the CPU in float32; exact ``jnp.arctan2`` for other dtypes.
+
+    XLA:CPU lowers ``atan2`` to a scalar libm call (~40 ns per element on this machine, 30x a ``sin``),
+    which dominated the IK. This is a range reduction to ``[0, 1]`` plus an odd polynomial, all
+    vectorisable elementwise ops; ``atan2(0, 0) = 0``, result in ``[-pi, pi]``.
+    """
+    dt = jnp.result_type(y, x)
+    if dt != jnp.float32:
+        return jnp.arctan2(y, x)
+    ax, ay = jnp.abs(x), jnp.abs(y)
+    mx = jnp.maximum(ax, ay)
+    mn = jnp.minimum(ax, ay)
+    t = mn / jnp.where(mx > 0, mx, 1.0)
+    z = t * t
+    acc = jnp.float32(_ATAN_COEFFS[-1])
+    for c in _ATAN_COEFFS[-2::-1]:
+        acc = acc * z + jnp.float32(c)
+    r = acc * t
+    r = jnp.where(ay > ax, (0.5 * math.pi) - r, r)
+    r = jnp.where(x < 0, math.pi - r, r)
+    return jnp.where(y < 0, -r, r)
+
+
+def _wrap(q: jax.Array) -> jax.Array:
+    """Wrap to [-pi, pi] (one multiply and a round; no trigonometric calls)."""
+    return q - _TWO_PI * jnp.round(q * (1.0 / _TWO_PI))
+
+
+def _as_float(*xs: jax.Array) -> list[jax.Array]:
+    xs = [jnp.asarray(x) for x in xs]
+    dtype = jnp.result_type(*[x.dtype for x in xs], jnp.float32)
+    if not jnp.issubdtype(dtype, jnp.floating):
+        dtype = jnp.float32
+    return [x.astype(dtype) for x in xs]
+
+
+def _check_pose(R: jax.Array, p: jax.Array) -> None:
+    if R.shape[-2:] != (3, 3):
+        raise ValueError(f"R must have shape (*batch, 3, 3), got {R.shape}")
+    if p.shape[-1:] != (3,):
+        raise ValueError(f"p must have shape (*batch, 3), got {p.shape}")
+
+
+def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """All eight closed-form IK branches of a UR arm.
+
+    Args:
+        params: DH lengths.
+        R: ``(*batch, 3, 3)`` orientation of DH frame 6 (``wrist_3_link``) in DH frame 0 (``base_link_inertia``).
+        p: ``(*batch, 3)`` position of the same frame. The batch shapes of ``R`` and ``p`` broadcast.
+
+    Returns:
+        ``q``: ``(*batch, 8, 6)`` joint angles wrapped to [-pi, pi] (URDF == DH convention), branch order in the
+        module docstring; invalid branches are filled with 0.
+        ``valid``: ``(*batch, 8)`` bool; False where the pose is out of reach for that branch.
+    """
+    R, p = _as_float(R, p)
+    _check_pose(R, p)
+    dt = R.dtype
+    tol = 64.0 * float(jnp.finfo(dt).eps)
+    d1, a2, a3, d4, d5, d6 = (jnp.asarray(v, dt) for v in (params.d1, params.a2, params.a3, params.d4, params.d5, params.d6))
+
+    r00, r01, r02 = R[..., 0, 0], R[..., 0, 1], R[..., 0, 2]
+    r10, r11, r12 = R[..., 1, 0], R[..., 1, 1], R[..., 1, 2]
+    r20, r21, r22 = R[..., 2, 0], R[..., 2, 1], R[..., 2, 2]
+    px, py, pz = p[..., 0], p[..., 1], p[..., 2]
+
+    # Frame 5 origin: p05 = p - d6 z6.
+    p5x, p5y, p5z = px - d6 * r02, py - d6 * r12, pz - d6 * r22
+
+    # q1 from p05 . z1 = d4 with z1 = (s1, -c1, 0): two roots (Hawkins eq. for theta1).
+    rho2 = p5x * p5x + p5y * p5y
+    t2 = rho2 - d4 * d4
+    ok1 = t2 >= -tol * jnp.maximum(rho2, 1.0)
+    T = jnp.sqrt(jnp.maximum(t2, 0.0))
+    degenerate = rho2 <= jnp.finfo(dt).tiny * 1e6
+    inv_rho2 = 1.0 / jnp.where(degenerate, 1.0, rho2)
+
+    inv_2a2a3 = 0.5 / (a2 * a3)
+    up2 = (a2 + a3) * (a2 + a3)
+    dn2 = (a2 - a3) * (a2 - a3)
+
+    q_out: list[list[jax.Array]] = []
+    v_out: list[jax.Array] = []
+    for sh in (1.0, -1.0):
+        c1 = jnp.where(degenerate, 1.0, (sh * p5x * T - p5y * d4) * inv_rho2)
+        s1 = jnp.where(degenerate, 0.0, (sh * p5y * T + p5x * d4) * inv_rho2)
+        q1 = atan2(s1, c1)
+
+        # z1 in frame 6 is (c6 s5, -s6 s5, c5): A = x6 . z1, B = y6 . z1, c5 = z6 . z1.
+        A = r00 * s1 - r10 * c1
+        B = r01 * s1 - r11 * c1
+        c5 = r02 * s1 - r12 * c1
+        n5 = jnp.sqrt(A * A + B * B)  # |s5|
+        q5p = atan2(n5, c5)
+        sing = n5 <= tol
+        inv_n5 = 1.0 / jnp.where(sing, 1.0, n5)
+        c6p = jnp.where(sing, 1.0, A * inv_n5)
+        s6p = jnp.where(sing, 0.0, -B * inv_n5)
+        q6p = atan2(s6p, c6p)
+
+        # x4 and z4 (for the q5 >= 0 branch) in frame 0.
+        #   x4 = c5 c6 x6 - c5 s6 y6 - s5 z6,   z4 = -s6 x6 - c6 y6
+        x4x = c5 * (c6p * r00 - s6p * r01) - n5 * r02
+        x4y = c5 * (c6p * r10 - s6p * r11) - n5 * r12
+        x4z = c5 * (c6p * r20 - s6p * r21) - n5 * r22
+        z4x = -s6p * r00 - c6p * r01
+        z4y = -s6p * r10 - c6p * r11
+        z4z = -s6p * r20 - c6p * r21
+        # x4 . (x1, y1) with x1 = (c1, s1, 0), y1 = (0, 0, 1).
+        q234p = atan2(x4z, c1 * x4x + s1 * x4y)
+
+        for wr in (1.0, -1.0):
+            # The q5 <= 0 branch negates s5, c6, s6, hence x4 and z4.
+            q5 = wr * q5p
+            q6 = q6p if wr > 0 else q6p - math.pi
+            q234 = q234p if wr > 0 else q234p + math.pi
+            # Frame 4 origin p04 = p05 - d5 z4, in frame 1 (planar 2R problem for q2, q3).
+            qx = p5x - wr * d5 * z4x
+            qy = p5y - wr * d5 * z4y
+            qz = p5z - wr * d5 * z4z
+            X = c1 * qx + s1 * qy
+            Y = qz - d1
+            # c3 = (X^2 + Y^2 - a2^2 - a3^2) / (2 a2 a3); 1 -+ c3 from the distances to the reach limits
+            # (a2 +- a3)^2 keep s3 accurate near the stretched / folded arm.
+            r2 = X * X + Y * Y
+            omc = (up2 - r2) * inv_2a2a3  # 1 - c3
+            opc = (r2 - dn2) * inv_2a2a3  # 1 + c3
+            ok3 = (omc >= -tol) & (opc >= -tol)
+            omc = jnp.maximum(omc, 0.0)
+            opc = jnp.maximum(opc, 0.0)
+            s3p = jnp.sqrt(omc * opc)
+            c3 = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
+            q3p = atan2(s3p, c3)
+            ok = ok1 & ok3
+            for el in (1.0, -1.0):
+                s3 = el * s3p
+                q3 = el * q3p
+                # q2 = atan2(Y, X) - atan2(a3 s3, a2 + a3 c3), as one atan2.
+                u = a2 + a3 * c3
+                w = a3 * s3
+                q2 = atan2(Y * u - X * w, X * u + Y * w)
+                q4 = q234 - q2 - q3
+                q_out.append([q1, q2, q3, q4, q5, q6])
+                v_out.append(ok)
+
+    valid = jnp.stack(jnp.broadcast_arrays(*v_out), axis=-1)
+    q = jnp.stack([jnp.stack(jnp.broadcast_arrays(*qs), axis=-1) for qs in q_out], axis=-2)
+    q = _wrap(q)
+    q = jnp.where(valid[..., None], q, 0.0)
+    return q, valid
+
+
+def _dh(q: jax.Array, d: jax.Array, a: jax.Array, ca: float, sa: float):
+    """``Rz(q) Tz(d) Tx(a) Rx(alpha)`` as (R rows, p) with ``ca = cos(alpha)``, ``sa = sin(alpha)``."""
+    c, s = jnp.cos(q), jnp.sin(q)
+    R = ((c, -s * ca, s * sa), (s, c * ca, -c * sa), (0.0, sa, ca))
+    p = (a * c, a * s, d)
+    return R, p
+
+
+def _mul(Ta, Tb):
+    Ra, pa = Ta
+    Rb, pb = Tb
+    R = tuple(tuple(sum(Ra[i][k] * Rb[k][j] for k in range(3)) for j in range(3)) for i in range(3))
+    p = tuple(sum(Ra[i][k] * pb[k] for k in range(3)) + pa[i] for i in range(3))
+    return R, p
+
+
+def ur_fk_dh(params: URParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Reference FK: pose of DH frame 6 in DH frame 0 for ``q`` of shape ``(*batch, 6)``.
+
+    Returns ``R`` ``(*batch, 3, 3)`` and ``p`` ``(*batch, 3)``.
+    """
+    (q,) = _as_float(q)
+    if q.shape[-1:] != (6,):
+        raise ValueError(f"q must have shape (*batch, 6), got {q.shape}")
+    dt = q.dtype
+    z = jnp.zeros((), dt)
+    ds = (params.d1, z, z, params.d4, params.d5, params.d6)
+    as_ = (z, params.a2, params.a3, z, z, z)
+    alphas = ((0.0, 1.0), (1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 0.0))  # (cos, sin)
+    T = None
+    for i in range(6):
+        Ti = _dh(q[..., i], jnp.asarray(ds[i], dt), jnp.asarray(as_[i], dt), *alphas[i])
+        T = Ti if T is None else _mul(T, Ti)
+    R, p = T
+    shape = q.shape[:-1]
+    R = jnp.stack([jnp.stack([jnp.broadcast_to(jnp.asarray(R[i][j], dt), shape) for j in range(3)], -1) for i in range(3)], -2)
+    p = jnp.stack([jnp.broadcast_to(jnp.asarray(p[i], dt), shape) for i in range(3)], -1)
+    return R, p
