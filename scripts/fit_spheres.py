@@ -41,6 +41,7 @@ COVER_TOL = 0.01      # acceptance: every vertex within 1 cm of the sphere union
 FIT_TOL = 0.009       # what the optimiser enforces (margin for rounding)
 SAMPLE_SPACING = 0.012  # m, surface sample spacing
 MAX_SPHERES = 48
+CAPSULE_SPACING = 0.005  # m, sample spacing on the 20M forearm capsule
 
 # sphere budget per link (link names as in the URDF)
 LINK_COUNTS = {
@@ -152,7 +153,7 @@ def link_points(robot: str):
         pts = [v, s]
         if robot == "fanuc_m20ia20m" and name == "link_4":
             p0, p1, r = FANUC_20M_FOREARM_CAPSULE
-            cap = sample_capsule(p0, p1, r, SAMPLE_SPACING)
+            cap = sample_capsule(p0, p1, r, CAPSULE_SPACING)
             pts.append(cap)
             v = np.concatenate([v, cap])  # treat capsule points as "must cover" like vertices
         res[name] = (v, np.concatenate(pts))
@@ -226,7 +227,7 @@ def optimise(points, c0, r0, tol, constraint=None):
                 rad = torch.linalg.norm(c[:, :2], dim=1)
                 near = (c[:, 0] > constraint["x_min"]).to(rad.dtype)
                 viol = torch.relu(rad + r - constraint["max_radial"] + 1e-4) * near / scale
-                loss = loss + 10 * mu * (viol**2).sum()
+                loss = loss + 1e3 * mu * (viol**2).sum()
             loss.backward()
             return loss
 

@@ -158,7 +158,7 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
     R, p = _as_float(R, p)
     _check_pose(R, p)
     dt = R.dtype
-    tol = 64.0 * float(jnp.finfo(dt).eps)
+    eps = float(jnp.finfo(dt).eps)
     a1, a2, b, C1, C2, C3, C4 = (
         jnp.asarray(v, dt) for v in (params.a1, params.a2, params.b, params.c1, params.c2, params.c3, params.c4)
     )
@@ -173,7 +173,10 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
 
     rho2 = cx * cx + cy * cy
     t2 = rho2 - b * b
-    ok1 = t2 >= -tol * jnp.maximum(rho2, 1.0)
+    # Reach tests are in length units: ``len_tol`` (16 ulp of the arm length) beyond a limit is accepted and
+    # clipped, so an accepted branch is off by at most ``len_tol`` in position.
+    len_tol = 16.0 * eps * (jnp.abs(a1) + jnp.abs(C2) + jnp.abs(C3) + jnp.abs(a2) + jnp.abs(b))
+    ok1 = t2 >= -2.0 * len_tol * jnp.abs(b)
     T = jnp.sqrt(jnp.maximum(t2, 0.0))  # = n_x1 + a1 of the paper
     degenerate = rho2 <= jnp.finfo(dt).tiny * 1e6
     inv_rho2 = 1.0 / jnp.where(degenerate, 1.0, rho2)
@@ -182,6 +185,7 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
     k = jnp.sqrt(k2)
     inv_k = 1.0 / k
     inv_2c2k = 0.5 / (C2 * k)
+    up_, dn_ = 2.0 * (C2 + k), 2.0 * jnp.abs(C2 - k)
     up2 = (C2 + k) * (C2 + k)
     dn2 = (C2 - k) * (C2 - k)
     psi3 = atan2(a2, C3)
@@ -204,7 +208,7 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
         # differences to the reach limits (c2 +- k)^2, which keeps sin(beta) accurate near the boundaries.
         omc = (up2 - d2) * inv_2c2k  # 1 - cb
         opc = (d2 - dn2) * inv_2c2k  # 1 + cb
-        ok = ok1 & (omc >= -tol) & (opc >= -tol)
+        ok = ok1 & (omc >= -len_tol * up_ * inv_2c2k) & (opc >= -len_tol * dn_ * inv_2c2k)
         omc = jnp.maximum(omc, 0.0)
         opc = jnp.maximum(opc, 0.0)
         sb = jnp.sqrt(omc * opc)

@@ -22,9 +22,12 @@ Branch order (slot ``s`` of the ``8`` axis): ``s = 4 * shoulder + 2 * wrist + el
 shoulder 0/1 the two roots of ``q1``, wrist 0 ``q5 >= 0`` / wrist 1 ``q5 <= 0``, elbow 0 ``q3 >= 0`` /
 elbow 1 ``q3 <= 0``.
 
-At the wrist singularity (``q5 = 0`` or ``pi``) ``q6`` is set to ``0`` on the ``q5 >= 0`` branch (``pi`` on
-the other) and ``q4`` absorbs the rest; the branch stays valid. Near the singularity the
-returned solution is still consistent (``q2, q3, q4`` are computed from the chosen ``q6``).
+At the wrist singularity (``|sin q5| < 1e-5`` in float32, ``1e-10`` in float64) the UR arm has a self-motion:
+``q6`` is free, but it moves the wrist-1 origin on a circle of radius ``d5``, so ``q6 = 0`` may be out of
+reach. There ``q6`` is chosen such that ``z4`` is radial in the arm plane, pointing the wrist-1 origin towards
+the middle of the reachable annulus; ``q2, q3, q4`` follow from it and the branch stays valid (orientation
+error ``O(|sin q5|)``). Both wrist branches then coincide up to the sign of ``q5``. Elsewhere ``q2, q3, q4``
+are always computed from the returned ``q6``, so the solution is consistent even close to the singularity.
 """
 
 from __future__ import annotations
@@ -136,7 +139,7 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
     R, p = _as_float(R, p)
     _check_pose(R, p)
     dt = R.dtype
-    tol = 64.0 * float(jnp.finfo(dt).eps)
+    eps = float(jnp.finfo(dt).eps)
     d1, a2, a3, d4, d5, d6 = (jnp.asarray(v, dt) for v in (params.d1, params.a2, params.a3, params.d4, params.d5, params.d6))
 
     r00, r01, r02 = R[..., 0, 0], R[..., 0, 1], R[..., 0, 2]
@@ -150,12 +153,18 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
     # q1 from p05 . z1 = d4 with z1 = (s1, -c1, 0): two roots (Hawkins eq. for theta1).
     rho2 = p5x * p5x + p5y * p5y
     t2 = rho2 - d4 * d4
-    ok1 = t2 >= -tol * jnp.maximum(rho2, 1.0)
+    # Reach tests are in length units: ``len_tol`` (16 ulp of the arm length) beyond a limit is accepted and
+    # clipped, so an accepted branch is off by at most ``len_tol`` in position.
+    len_tol = 16.0 * eps * (jnp.abs(a2) + jnp.abs(a3) + jnp.abs(d4))
+    ok1 = t2 >= -2.0 * len_tol * d4
     T = jnp.sqrt(jnp.maximum(t2, 0.0))
     degenerate = rho2 <= jnp.finfo(dt).tiny * 1e6
     inv_rho2 = 1.0 / jnp.where(degenerate, 1.0, rho2)
 
+    sing_tol = 1e-5 if dt == jnp.float32 else 1e-10
+    r_mid = jnp.maximum(jnp.abs(a2), jnp.abs(a3))  # middle of the 2R annulus [|a2 - a3|, |a2 + a3|]
     inv_2a2a3 = 0.5 / (a2 * a3)
+    up_, dn_ = 2.0 * jnp.abs(a2 + a3), 2.0 * jnp.abs(a2 - a3)
     up2 = (a2 + a3) * (a2 + a3)
     dn2 = (a2 - a3) * (a2 - a3)
 
@@ -172,32 +181,47 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
         c5 = r02 * s1 - r12 * c1
         n5 = jnp.sqrt(A * A + B * B)  # |s5|
         q5p = atan2(n5, c5)
-        sing = n5 <= tol
+        # Wrist singularity (s5 ~ 0): the orientation no longer fixes q6, but q6 moves the wrist-1 origin
+        # on a circle of radius d5, so an arbitrary q6 (e.g. 0, or the rounding noise in A, B) can leave the
+        # 2R sub-problem out of reach. Choose q6 so that z4 is radial in the arm plane (towards the middle
+        # of the reachable annulus); the orientation error of that choice is O(s5) < sing_tol.
+        sing = n5 <= sing_tol
+        X5 = c1 * p5x + s1 * p5y
+        Y5 = p5z - d1
+        rr2 = X5 * X5 + Y5 * Y5
+        inv_rr = jax.lax.rsqrt(jnp.where(rr2 > 0, rr2, 1.0))
+        ux = jnp.where(rr2 > 0, X5 * inv_rr, 1.0)
+        uy = jnp.where(rr2 > 0, Y5 * inv_rr, 0.0)
+        inward = jnp.where(rr2 > r_mid * r_mid, 1.0, -1.0)
+        zsx, zsy, zsz = inward * ux * c1, inward * ux * s1, inward * uy  # chosen z4
+        s6s = -(zsx * r00 + zsy * r10 + zsz * r20)  # z4 = -s6 x6 - c6 y6
+        c6s = -(zsx * r01 + zsy * r11 + zsz * r21)
+        inv_s = jax.lax.rsqrt(jnp.maximum(s6s * s6s + c6s * c6s, jnp.finfo(dt).tiny))
+        s6s, c6s = s6s * inv_s, c6s * inv_s
         inv_n5 = 1.0 / jnp.where(sing, 1.0, n5)
-        c6p = jnp.where(sing, 1.0, A * inv_n5)
-        s6p = jnp.where(sing, 0.0, -B * inv_n5)
-        q6p = atan2(s6p, c6p)
-
-        # x4 and z4 (for the q5 >= 0 branch) in frame 0.
-        #   x4 = c5 c6 x6 - c5 s6 y6 - s5 z6,   z4 = -s6 x6 - c6 y6
-        x4x = c5 * (c6p * r00 - s6p * r01) - n5 * r02
-        x4y = c5 * (c6p * r10 - s6p * r11) - n5 * r12
-        x4z = c5 * (c6p * r20 - s6p * r21) - n5 * r22
-        z4x = -s6p * r00 - c6p * r01
-        z4y = -s6p * r10 - c6p * r11
-        z4z = -s6p * r20 - c6p * r21
-        # x4 . (x1, y1) with x1 = (c1, s1, 0), y1 = (0, 0, 1).
-        q234p = atan2(x4z, c1 * x4x + s1 * x4y)
+        c6r = A * inv_n5
+        s6r = -B * inv_n5
 
         for wr in (1.0, -1.0):
-            # The q5 <= 0 branch negates s5, c6, s6, hence x4 and z4.
+            # The q5 <= 0 branch negates s5, c6, s6 (away from the singularity).
             q5 = wr * q5p
-            q6 = q6p if wr > 0 else q6p - math.pi
-            q234 = q234p if wr > 0 else q234p + math.pi
+            c6 = jnp.where(sing, c6s, wr * c6r)
+            s6 = jnp.where(sing, s6s, wr * s6r)
+            q6 = atan2(s6, c6)
+            # x4 = c5 c6 x6 - c5 s6 y6 - s5 z6,   z4 = -s6 x6 - c6 y6  (frame 0)
+            s5 = wr * n5
+            x4x = c5 * (c6 * r00 - s6 * r01) - s5 * r02
+            x4y = c5 * (c6 * r10 - s6 * r11) - s5 * r12
+            x4z = c5 * (c6 * r20 - s6 * r21) - s5 * r22
+            z4x = -s6 * r00 - c6 * r01
+            z4y = -s6 * r10 - c6 * r11
+            z4z = -s6 * r20 - c6 * r21
+            # q2 + q3 + q4 from x4 . (x1, y1), x1 = (c1, s1, 0), y1 = (0, 0, 1).
+            q234 = atan2(x4z, c1 * x4x + s1 * x4y)
             # Frame 4 origin p04 = p05 - d5 z4, in frame 1 (planar 2R problem for q2, q3).
-            qx = p5x - wr * d5 * z4x
-            qy = p5y - wr * d5 * z4y
-            qz = p5z - wr * d5 * z4z
+            qx = p5x - d5 * z4x
+            qy = p5y - d5 * z4y
+            qz = p5z - d5 * z4z
             X = c1 * qx + s1 * qy
             Y = qz - d1
             # c3 = (X^2 + Y^2 - a2^2 - a3^2) / (2 a2 a3); 1 -+ c3 from the distances to the reach limits
@@ -205,7 +229,7 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
             r2 = X * X + Y * Y
             omc = (up2 - r2) * inv_2a2a3  # 1 - c3
             opc = (r2 - dn2) * inv_2a2a3  # 1 + c3
-            ok3 = (omc >= -tol) & (opc >= -tol)
+            ok3 = (omc >= -len_tol * up_ * inv_2a2a3) & (opc >= -len_tol * dn_ * inv_2a2a3)
             omc = jnp.maximum(omc, 0.0)
             opc = jnp.maximum(opc, 0.0)
             s3p = jnp.sqrt(omc * opc)

@@ -1,0 +1,464 @@
+"""Robot-agnostic sampling-based planning in a box of R^n with OMPL 2.x (Python bindings).
+
+The caller supplies one *batched* validity function ``is_valid((K, n) float64) -> (K,) bool``.
+OMPL is driven so that every motion (edge) costs exactly one call of it:
+
+* the state validity checker (single states, sampled by the planner) calls ``is_valid`` on ``(1, n)``;
+* a Python subclass of ``ompl.base.MotionValidator`` densifies each edge so that no coordinate
+  moves more than ``resolution`` between checked states and calls ``is_valid`` once on all of them
+  (the end state included, the start state excluded: OMPL's convention is that ``s1`` is valid).
+
+Thesis procedure (§4.2.3.2): up to ``attempts`` attempts of ``time_limit`` seconds until one
+succeeds, then the planner is run ``repeats`` times in total (the successful attempt counts as the
+first) and the shortest path is kept, then the path is simplified and re-validated densely with one
+``path_valid`` call; if the simplified path fails, the unsimplified one is used (which must itself
+pass ``path_valid``).
+
+Discrete checking at ``resolution`` cannot see obstacles thinner than the step, and a segment
+between two checked states may clip a corner by up to about ``resolution * sqrt(n) / 2``; the
+validity function should therefore carry a small safety margin.
+
+OMPL 2.0.1 binding notes (measured here):
+
+* ``MotionValidator`` exposes only ``checkMotion(s1, s2) -> bool`` to Python; the C++ overload
+  with ``lastValid`` forwards to it and leaves ``lastValid`` untouched (KPIECE-type planners then
+  simply drop the partial motion, which is safe).
+* ``geometric`` has no BiTRRT, LazyPRM, EST, SBL or STRIDE; they are left out of ``PLANNERS``.
+* ``ompl.util.RNG.setSeed(seed)`` reseeds the generator of per-object seeds; objects created later
+  (planner samplers, the path simplifier) are deterministic. Seed 0 is ignored by OMPL.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Literal, Protocol
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+__all__ = [
+    "PLANNERS",
+    "BatchValidity",
+    "PlanResult",
+    "PlannerConfig",
+    "PlannerName",
+    "densify",
+    "path_length",
+    "path_valid",
+    "plan",
+]
+
+PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "KPIECE1", "PRM", "BKPIECE1", "LBKPIECE1", "BITstar"]
+
+# Constant name -> class table (never eval). Order is the brief's order.
+_PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
+    "RRTConnect": og.RRTConnect,
+    "RRT": og.RRT,
+    "RRTstar": og.RRTstar,
+    "KPIECE1": og.KPIECE1,
+    "PRM": og.PRM,
+    "BKPIECE1": og.BKPIECE1,
+    "LBKPIECE1": og.LBKPIECE1,
+    "BITstar": og.BITstar,
+}
+PLANNERS: tuple[str, ...] = tuple(_PLANNER_CLASSES)
+
+_SEED_MAX = 2**32 - 1
+
+
+class BatchValidity(Protocol):
+    def __call__(self, states: np.ndarray) -> np.ndarray:
+        """(K, n) float64 -> (K,) bool, True where the state is valid."""
+        ...
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerConfig:
+    planner: PlannerName = "RRTConnect"
+    time_limit: float = 2.0
+    """Seconds per attempt (thesis default)."""
+    attempts: int = 5
+    """Up to this many attempts until one succeeds (thesis)."""
+    repeats: int = 2
+    """Runs in total after the first success (the successful one included); shortest kept (thesis)."""
+    simplify: bool = True
+    """Simplify with ``og.PathSimplifier``; the result is re-validated, else the raw path is kept."""
+    resolution: float = 0.0174533
+    """Maximum coordinate step (rad) between densely checked states (1 degree)."""
+    range: float = 0.0
+    """Planner range (``setRange``); 0 = OMPL default; ignored by planners without a range."""
+    seed: int | None = None
+    """``ompl.util.RNG.setSeed`` at the start of ``plan`` when given (1 .. 2**32-1)."""
+    try_direct: bool = True
+    """Return the straight segment start -> goal without OMPL when it is valid."""
+    simplify_time: float = 0.2
+    """Seconds for ``PathSimplifier.simplify``."""
+    verbose: bool = False
+    """Keep OMPL's log level; otherwise it is raised to WARN for the duration of ``plan``."""
+
+    def __post_init__(self) -> None:
+        if self.planner not in _PLANNER_CLASSES:
+            raise ValueError(f"unknown planner {self.planner!r}; available: {', '.join(PLANNERS)}")
+        _check_positive("time_limit", self.time_limit)
+        _check_positive("resolution", self.resolution)
+        _check_positive("simplify_time", self.simplify_time)
+        for name in ("attempts", "repeats"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not (isinstance(self.range, (int, float, np.integer, np.floating)) and math.isfinite(self.range)
+                and self.range >= 0):
+            raise ValueError(f"range must be a finite number >= 0, got {self.range!r}")
+        if self.seed is not None and (
+            isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer))
+            or not 1 <= self.seed <= _SEED_MAX
+        ):
+            raise ValueError(f"seed must be None or an integer in [1, 2**32-1], got {self.seed!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanResult:
+    path: np.ndarray | None
+    """(T, n) waypoints including start and goal exactly, or None."""
+    success: bool
+    planning_time: float
+    """Seconds, wall time of the whole ``plan`` call (all attempts, repeats, simplification)."""
+    attempts: int
+    """Attempts run until the first success (0 for the direct segment or a fast failure)."""
+    length: float
+    """Sum of Euclidean segment lengths in coordinates; inf if failed."""
+    message: str
+    """``"ok"``/``"direct"`` on success, otherwise the reason."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Dense checking helpers
+# --------------------------------------------------------------------------------------------------
+
+
+def _segment_points(a: np.ndarray, b: np.ndarray, resolution: float) -> np.ndarray:
+    """States strictly after ``a`` up to and including ``b`` with max |step| <= resolution."""
+    k = max(1, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / resolution))
+    t = np.arange(1, k + 1, dtype=np.float64) / k
+    pts = a + t[:, None] * (b - a)
+    pts[-1] = b
+    return pts
+
+
+def densify(path: np.ndarray, resolution: float) -> np.ndarray:
+    """(T, n) -> (T', n): linear interpolation with max |coordinate step| <= resolution.
+
+    Every waypoint is kept exactly; per segment the same states as the motion validator are made.
+    """
+    _check_positive("resolution", resolution)
+    p = np.asarray(path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[0] < 1:
+        raise ValueError(f"path must have shape (T, n) with T >= 1, got {p.shape}")
+    parts = [p[:1]]
+    for i in range(p.shape[0] - 1):
+        parts.append(_segment_points(p[i], p[i + 1], resolution))
+    return np.concatenate(parts, axis=0)
+
+
+def _call_valid(is_valid: BatchValidity, states: np.ndarray) -> np.ndarray:
+    out = np.asarray(is_valid(states))
+    if out.shape != (states.shape[0],):
+        raise ValueError(f"is_valid returned shape {out.shape} for {states.shape[0]} states; expected ({states.shape[0]},)")
+    return out.astype(bool, copy=False)
+
+
+def path_valid(path: np.ndarray, is_valid: BatchValidity, resolution: float) -> bool:
+    """Densify ``path`` at ``resolution`` and check all states with one batched call."""
+    dense = densify(path, resolution)
+    return bool(np.all(_call_valid(is_valid, dense)))
+
+
+def path_length(path: np.ndarray) -> float:
+    p = np.asarray(path, dtype=np.float64)
+    if p.shape[0] < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+
+
+# --------------------------------------------------------------------------------------------------
+# OMPL glue
+# --------------------------------------------------------------------------------------------------
+
+
+class _Guard:
+    """Calls ``is_valid`` from OMPL callbacks; records the first exception and stops the planner.
+
+    An exception can not usefully cross OMPL's C++ frames, so it is stored, every later check
+    answers "invalid" without calling ``is_valid``, the running termination condition is
+    triggered, and ``plan`` re-raises the stored exception right after ``solve`` returns.
+    """
+
+    def __init__(self, is_valid: BatchValidity, n: int) -> None:
+        self.is_valid = is_valid
+        self.n = n
+        self.error: BaseException | None = None
+        self.ptc: ob.PlannerTerminationCondition | None = None
+
+    def all_valid(self, states: np.ndarray) -> bool:
+        if self.error is not None:
+            return False
+        try:
+            return bool(np.all(_call_valid(self.is_valid, states)))
+        except BaseException as e:  # noqa: BLE001 - stored and re-raised by raise_pending()
+            self.error = e
+            if self.ptc is not None:
+                self.ptc.terminate()
+            return False
+
+    def state_valid(self, state: ob.State) -> bool:
+        return self.all_valid(np.array([state[0 : self.n]], dtype=np.float64))
+
+    def raise_pending(self) -> None:
+        if self.error is not None:
+            err, self.error = self.error, None
+            raise err
+
+
+class _BatchMotionValidator(ob.MotionValidator):
+    """One ``is_valid`` call per edge: all densified states after ``s1`` up to ``s2``."""
+
+    def __init__(self, si: ob.SpaceInformation, guard: _Guard, resolution: float) -> None:
+        super().__init__(si)
+        self._guard = guard
+        self._resolution = resolution
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 - OMPL API name
+        n = self._guard.n
+        a = np.array(s1[0:n], dtype=np.float64)
+        b = np.array(s2[0:n], dtype=np.float64)
+        return self._guard.all_valid(_segment_points(a, b, self._resolution))
+
+
+def _set_state(state: ob.State, values: np.ndarray) -> None:
+    state[0 : len(values)] = [float(v) for v in values]
+
+
+def _path_to_numpy(path: og.PathGeometric, n: int) -> np.ndarray:
+    return np.array([s[0:n] for s in path.getStates()], dtype=np.float64).reshape(-1, n)
+
+
+@dataclasses.dataclass
+class _Problem:
+    """Per-call OMPL objects; references kept here so Python does not collect them mid-solve."""
+
+    space: ob.RealVectorStateSpace
+    ss: og.SimpleSetup
+    si: ob.SpaceInformation
+    guard: _Guard
+    motion_validator: _BatchMotionValidator
+    planner: ob.Planner
+    start_state: ob.State
+    goal_state: ob.State
+    n: int
+
+
+def _build_problem(start, goal, lower, upper, is_valid, config: PlannerConfig) -> _Problem:
+    n = start.shape[0]
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    si = ss.getSpaceInformation()
+    guard = _Guard(is_valid, n)
+    ss.setStateValidityChecker(guard.state_valid)
+    mv = _BatchMotionValidator(si, guard, config.resolution)
+    si.setMotionValidator(mv)
+    s = si.allocState()
+    g = si.allocState()
+    _set_state(s, start)
+    _set_state(g, goal)
+    ss.setStartAndGoalStates(s, g)
+    planner = _PLANNER_CLASSES[config.planner](si)
+    if config.range > 0 and hasattr(planner, "setRange"):
+        planner.setRange(float(config.range))
+    ss.setPlanner(planner)
+    ss.setup()
+    return _Problem(space, ss, si, guard, mv, planner, s, g, n)
+
+
+def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+    """One planner run from scratch; exact solutions only, endpoints snapped to start/goal."""
+    prob.ss.clear()
+    ptc = ob.timedPlannerTerminationCondition(float(time_limit))
+    prob.guard.ptc = ptc
+    try:
+        status = prob.ss.solve(ptc)
+    finally:
+        prob.guard.ptc = None
+    prob.guard.raise_pending()
+    if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION or not prob.ss.haveExactSolutionPath():
+        return None
+    path = _path_to_numpy(prob.ss.getSolutionPath(), prob.n)
+    if path.shape[0] < 2 or not (np.allclose(path[0], start, atol=1e-9) and np.allclose(path[-1], goal, atol=1e-9)):
+        return None
+    path[0] = start
+    path[-1] = goal
+    return path
+
+
+def _simplify(prob: _Problem, path: np.ndarray, max_time: float) -> np.ndarray | None:
+    pg = og.PathGeometric(prob.si)
+    for row in path:
+        st = prob.si.allocState()
+        _set_state(st, row)
+        pg.append(st)
+    simplifier = og.PathSimplifier(prob.si)
+    simplifier.simplify(pg, float(max_time))
+    prob.guard.raise_pending()
+    out = _path_to_numpy(pg, prob.n)
+    if out.shape[0] < 2 or not (np.allclose(out[0], path[0], atol=1e-9) and np.allclose(out[-1], path[-1], atol=1e-9)):
+        return None
+    out[0] = path[0]
+    out[-1] = path[-1]
+    return out
+
+
+class _QuietOmpl:
+    """Raise OMPL's log level to WARN for the duration (restored afterwards)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.previous = None
+
+    def __enter__(self) -> _QuietOmpl:
+        if self.enabled:
+            self.previous = ou.getLogLevel()
+            if self.previous.value < ou.LOG_WARN.value:
+                ou.setLogLevel(ou.LOG_WARN)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            ou.setLogLevel(self.previous)
+
+
+def _set_seed(seed: int) -> None:
+    # OMPL logs an error when seeds were already handed out; the reseed still applies to every
+    # generator created afterwards (all of ours are), so silence that message only.
+    previous = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed))
+    finally:
+        ou.setLogLevel(previous)
+
+
+def _as_vector(name: str, value, n: int | None) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name} must be a 1-D array of floats, got {value!r}") from e
+    if arr.ndim != 1 or arr.shape[0] < 1:
+        raise ValueError(f"{name} must be a non-empty 1-D array, got shape {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{name} has shape {arr.shape}, expected ({n},) like start")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} has non-finite values: {arr}")
+    return arr
+
+
+def _failure(t0: float, attempts: int, message: str) -> PlanResult:
+    return PlanResult(None, False, time.perf_counter() - t0, attempts, math.inf, message)
+
+
+def _success(t0: float, attempts: int, path: np.ndarray, message: str) -> PlanResult:
+    return PlanResult(path, True, time.perf_counter() - t0, attempts, path_length(path), message)
+
+
+def _out_of_bounds(name: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> str | None:
+    bad = np.nonzero((x < lower) | (x > upper))[0]
+    if bad.size == 0:
+        return None
+    i = int(bad[0])
+    return f"{name} out of bounds: coordinate {i} = {x[i]!r} not in [{lower[i]!r}, {upper[i]!r}]"
+
+
+def plan(
+    start: Sequence[float] | np.ndarray,
+    goal: Sequence[float] | np.ndarray,
+    lower: Sequence[float] | np.ndarray,
+    upper: Sequence[float] | np.ndarray,
+    is_valid: BatchValidity,
+    config: PlannerConfig = PlannerConfig(),
+) -> PlanResult:
+    """Plan a collision-free path from ``start`` to ``goal`` inside the box ``[lower, upper]``.
+
+    Raises ``ValueError`` for malformed inputs; returns ``success=False`` with a message for
+    infeasible queries (start/goal out of bounds or invalid, no solution). Exceptions raised by
+    ``is_valid`` propagate (also from inside OMPL callbacks, re-raised after ``solve``).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(config, PlannerConfig):
+        raise ValueError(f"config must be a PlannerConfig, got {type(config).__name__}")
+    start_a = _as_vector("start", start, None)
+    n = start_a.shape[0]
+    goal_a = _as_vector("goal", goal, n)
+    lower_a = _as_vector("lower", lower, n)
+    upper_a = _as_vector("upper", upper, n)
+    bad = np.nonzero(lower_a >= upper_a)[0]
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"lower must be < upper: coordinate {i} has lower={lower_a[i]!r} >= upper={upper_a[i]!r}")
+    if not callable(is_valid):
+        raise ValueError(f"is_valid must be callable, got {is_valid!r}")
+
+    for name, x in (("start", start_a), ("goal", goal_a)):
+        msg = _out_of_bounds(name, x, lower_a, upper_a)
+        if msg is not None:
+            return _failure(t0, 0, msg)
+    ends = _call_valid(is_valid, np.stack([start_a, goal_a]))
+    if not ends[0]:
+        return _failure(t0, 0, "start invalid")
+    if not ends[1]:
+        return _failure(t0, 0, "goal invalid")
+
+    direct = np.stack([start_a, goal_a])
+    if config.try_direct and path_valid(direct, is_valid, config.resolution):
+        return _success(t0, 0, direct, "direct")
+
+    with _QuietOmpl(not config.verbose):
+        if config.seed is not None:
+            _set_seed(config.seed)
+        prob = _build_problem(start_a, goal_a, lower_a, upper_a, is_valid, config)
+
+        first = None
+        attempts_run = 0
+        for _ in range(config.attempts):
+            attempts_run += 1
+            first = _solve_once(prob, config.time_limit, start_a, goal_a)
+            if first is not None:
+                break
+        if first is None:
+            return _failure(t0, attempts_run, f"no solution in {attempts_run} attempts of {config.time_limit:g} s")
+
+        best = first
+        for _ in range(config.repeats - 1):
+            cand = _solve_once(prob, config.time_limit, start_a, goal_a)
+            if cand is not None and path_length(cand) < path_length(best):
+                best = cand
+
+        if config.simplify:
+            simplified = _simplify(prob, best, config.simplify_time)
+            if simplified is not None and path_valid(simplified, is_valid, config.resolution):
+                return _success(t0, attempts_run, simplified, "ok")
+        if path_valid(best, is_valid, config.resolution):
+            return _success(t0, attempts_run, best, "ok (unsimplified)" if config.simplify else "ok")
+        return _failure(t0, attempts_run, "planned path failed dense re-validation")
