@@ -226,8 +226,8 @@ def optimise(points, c0, r0, tol, constraint=None):
             if constraint is not None:
                 rad = torch.linalg.norm(c[:, :2], dim=1)
                 near = (c[:, 0] > constraint["x_min"]).to(rad.dtype)
-                viol = torch.relu(rad + r - constraint["max_radial"] + 1e-4) * near / scale
-                loss = loss + 1e3 * mu * (viol**2).sum()
+                viol = torch.relu(rad + r - constraint["max_radial"] + 1e-3) * near / scale
+                loss = loss + 10 * mu * (viol**2).sum()
             loss.backward()
             return loss
 

@@ -88,7 +88,7 @@ SOLVERS = {
 
 def test_ur_dh_fk_equals_urdf_variant_a():
     """DH frame 0/6 == base_link_inertia / wrist_3_link, and q_urdf == q_dh (no offsets, no signs)."""
-    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (200, 6))
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (N, 6))
     R_ref, p_ref = _chain_fk(UR10_URDF_A, q)
     with jax.enable_x64(True):
         R, p = ur_fk_dh(UR, jnp.asarray(q))
@@ -98,7 +98,7 @@ def test_ur_dh_fk_equals_urdf_variant_a():
 
 def test_opw_fk_equals_urdf_flange():
     """opw_fk is the pose of link_6/flange in base_link in URDF joint terms; tool0 is the OPW tool frame."""
-    q = np.random.default_rng(1).uniform(-np.pi, np.pi, (200, 6))
+    q = np.random.default_rng(1).uniform(-np.pi, np.pi, (N, 6))
     R_ref, p_ref = _chain_fk(FANUC_URDF, q)
     with jax.enable_x64(True):
         R, p = opw_fk(FANUC, jnp.asarray(q))
@@ -131,7 +131,7 @@ def roundtrip(request):
     params, fk, ik = SOLVERS[request.param]
     q = np.random.default_rng(3).uniform(-np.pi, np.pi, (N, 6)).astype(np.float32)
     R, p = fk(params, q)
-    qs, valid = jax.jit(ik)(params, R, p)
+    qs, valid = ik(params, R, p)
     return request.param, params, fk, q, R, p, qs, valid
 
 
@@ -160,7 +160,7 @@ def test_wrist_singularity_is_valid():
     """q5 = 0 exactly: still a valid, exact solution (the q4/q6 split is arbitrary)."""
     rng = np.random.default_rng(4)
     for params, fk, ik in SOLVERS.values():
-        q = rng.uniform(-np.pi, np.pi, (100, 6)).astype(np.float32)
+        q = rng.uniform(-np.pi, np.pi, (N, 6)).astype(np.float32)
         q[:, 4] = 0.0  # UR: q5 = 0; FANUC: raw OPW theta5 = -q5 = 0
         R, p = fk(params, q)
         qs, valid = ik(params, R, p)
@@ -178,14 +178,16 @@ def test_wrist_singularity_is_valid():
 def test_unreachable_is_invalid_and_finite(name):
     params, fk, ik = SOLVERS[name]
     rng = np.random.default_rng(5)
-    R, _ = fk(params, rng.uniform(-np.pi, np.pi, (64, 6)).astype(np.float32))
-    far = rng.normal(size=(64, 3)).astype(np.float32)
+    R, _ = fk(params, rng.uniform(-np.pi, np.pi, (N, 6)).astype(np.float32))
+    far = rng.normal(size=(N, 3)).astype(np.float32)
     far = 5.0 * far / np.linalg.norm(far, axis=-1, keepdims=True)
-    qs, valid = jax.jit(ik)(params, R, far)
+    qs, valid = ik(params, R, far)
     assert not np.asarray(valid).any()
     assert np.isfinite(np.asarray(qs)).all() and not np.asarray(qs).any()
-    # Degenerate inputs: wrist centre on the J1 axis and at the origin.
-    qs, valid = ik(params, np.eye(3, dtype=np.float32), np.zeros(3, np.float32))
+    # Degenerate inputs: wrist centre on the J1 axis, at the origin, and at J2.
+    R_d = np.broadcast_to(np.eye(3, dtype=np.float32), (5, 3, 3))
+    p_d = np.array([[0, 0, 0], [0, 0, 1.0], [0, 0, 0.5], [0, 0, 0.1273], [0.15, 0, 0.525]], np.float32)
+    qs, valid = ik(params, R_d, p_d)
     assert np.isfinite(np.asarray(qs)).all()
 
 
@@ -195,7 +197,7 @@ def test_batch_shapes_and_broadcast(name):
     rng = np.random.default_rng(6)
     q = rng.uniform(-np.pi, np.pi, (3, 4, 6)).astype(np.float32)
     R, p = fk(params, q)
-    ik_j = jax.jit(ik)
+    ik_j = ik
     full_q, full_v = ik_j(params, R, p)
     assert full_q.shape == (3, 4, 8, 6) and full_v.shape == (3, 4, 8)
     q0, v0 = ik_j(params, R[1, 2], p[1, 2])
@@ -223,7 +225,7 @@ def test_params_are_traced_not_static(name):
         return ik(pr, R, p)
 
     f = jax.jit(counted)
-    R, p = fk(params, np.zeros((2, 6), np.float32))
+    R, p = fk(params, np.zeros((5, 6), np.float32))
     f(params, R, p)
     other = jax.tree_util.tree_map(lambda x: x * 1.01, params)
     f(other, R, p)
@@ -235,9 +237,9 @@ def test_params_are_traced_not_static(name):
 def test_float64(name):
     params, fk, ik = SOLVERS[name]
     with jax.enable_x64(True):
-        q = np.random.default_rng(7).uniform(-np.pi, np.pi, (500, 6))
+        q = np.random.default_rng(7).uniform(-np.pi, np.pi, (N, 6))
         R, p = fk(params, jnp.asarray(q))
-        qs, valid = jax.jit(ik)(params, R, p)
+        qs, valid = ik(params, R, p)
         assert qs.dtype == jnp.float64
         R2, p2 = fk(params, qs)
         v = np.asarray(valid)
@@ -261,7 +263,7 @@ def test_opw_wrist_reproduces_orientation():
     rng = np.random.default_rng(8)
     q = rng.uniform(-np.pi, np.pi, (N, 6)).astype(np.float32)
     R, _ = opw_fk(FANUC, q)
-    w, valid = jax.jit(opw_wrist)(FANUC, q[:, :3], R)
+    w, valid = opw_wrist(FANUC, q[:, :3], R)
     assert w.shape == (N, 2, 3) and valid.shape == (N, 2) and np.asarray(valid).all()
     q_full = np.concatenate([np.broadcast_to(q[:, None, :3], (N, 2, 3)), np.asarray(w)], -1)
     R2, _ = opw_fk(FANUC, q_full)
@@ -269,15 +271,15 @@ def test_opw_wrist_reproduces_orientation():
     assert ((_angle_diff(w, q[:, None, 3:]).max(-1) < 1e-3).any(-1)).mean() >= 0.999
     # Tool pointing straight down (the pick use case), q123 broadcast against one orientation.
     R_down = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]], np.float32)  # flange x = -z_world
-    w, _ = opw_wrist(FANUC, q[:7, :3], R_down)
-    q_full = np.concatenate([np.broadcast_to(q[:7, None, :3], (7, 2, 3)), np.asarray(w)], -1)
+    w, _ = opw_wrist(FANUC, q[:5, :3], R_down)
+    q_full = np.concatenate([np.broadcast_to(q[:5, None, :3], (5, 2, 3)), np.asarray(w)], -1)
     R2, _ = opw_fk(FANUC, q_full)
     assert _rot_err(R2, R_down).max() < 1e-3
 
 
 def test_opw_wrist_matches_full_ik():
     rng = np.random.default_rng(9)
-    q = rng.uniform(-np.pi, np.pi, (1000, 6)).astype(np.float32)
+    q = rng.uniform(-np.pi, np.pi, (N, 6)).astype(np.float32)
     R, p = opw_fk(FANUC, q)
     qs, valid = opw_ik(FANUC, R, p)
     w, _ = opw_wrist(FANUC, np.asarray(qs)[:, 0, :3], R)

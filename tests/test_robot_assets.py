@@ -282,3 +282,38 @@ def test_robot_toml_keys(robot):
         if p is not None:
             assert frozenset((p, child)) in dis, (p, child)
     assert ch is not None and T0 is not None
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("which", ["initial", "final"])
+def test_configuration_mesh_clearance_coal(robot, which):
+    """Meshes of non-adjacent links do not touch (coal distance > 0)."""
+    coal = pytest.importorskip("coal")
+    q = np.array(robot_toml(robot)["configurations"][which], float)
+    T = fk(robot, q)
+    meshes = {}
+    for link, v in link_meshes(robot).items():
+        m = trimesh.load(ROOT / robot / ET.parse(ROOT / robot / f"{robot}.urdf").getroot()
+                         .find(f"link[@name='{link}']/collision/geometry/mesh").get("filename"), force="mesh")
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(m.faces), len(v))
+        bvh.addVertices(np.asarray(v, dtype=np.float64))
+        bvh.addTriangles(np.asarray(m.faces, dtype=np.int64))
+        bvh.endModel()
+        meshes[link] = bvh
+    parent = {j.find("child").get("link"): j.find("parent").get("link")
+              for j in ET.parse(ROOT / robot / f"{robot}.urdf").getroot().findall("joint")}
+
+    def mesh_parent(l):
+        p = parent.get(l)
+        while p is not None and p not in meshes:
+            p = parent.get(p)
+        return p
+
+    for a, b in itertools.combinations(sorted(meshes), 2):
+        if mesh_parent(a) == b or mesh_parent(b) == a:
+            continue
+        ta = coal.Transform3s(T[a][:3, :3].copy(), T[a][:3, 3].copy())
+        tb = coal.Transform3s(T[b][:3, :3].copy(), T[b][:3, 3].copy())
+        d = coal.distance(meshes[a], ta, meshes[b], tb, coal.DistanceRequest(), coal.DistanceResult())
+        assert d > 0.0, (a, b, d)

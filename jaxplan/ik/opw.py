@@ -41,11 +41,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._pytree import pytree_dataclass
-from jaxplan.ik.ur import atan2
+# Shared elementwise helpers live in ur.py (the first of the two closed forms); both modules use them.
+from jaxplan.ik.ur import _as_float, _assemble, _branch_signs, _check_pose, _flatten_pose, _wrap, atan2
 
 __all__ = ["OPWParams", "R_FLANGE_TOOL0", "opw_ik", "opw_fk", "opw_wrist"]
-
-_TWO_PI = 2.0 * math.pi
 
 R_FLANGE_TOOL0 = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 """Rotation of the OPW tool frame (URDF ``tool0``) in the URDF ``flange`` frame."""
@@ -96,26 +95,6 @@ class OPWParams:
         )  # fmt: skip
 
 
-def _wrap(q: jax.Array) -> jax.Array:
-    """Wrap to [-pi, pi]."""
-    return q - _TWO_PI * jnp.round(q * (1.0 / _TWO_PI))
-
-
-def _as_float(*xs: jax.Array) -> list[jax.Array]:
-    xs = [jnp.asarray(x) for x in xs]
-    dtype = jnp.result_type(*[x.dtype for x in xs], jnp.float32)
-    if not jnp.issubdtype(dtype, jnp.floating):
-        dtype = jnp.float32
-    return [x.astype(dtype) for x in xs]
-
-
-def _check_pose(R: jax.Array, p: jax.Array) -> None:
-    if R.shape[-2:] != (3, 3):
-        raise ValueError(f"R must have shape (*batch, 3, 3), got {R.shape}")
-    if p.shape[-1:] != (3,):
-        raise ValueError(f"p must have shape (*batch, 3), got {p.shape}")
-
-
 def _tool_rows(R: jax.Array):
     """Entries of ``R_tool = R_flange @ R_FLANGE_TOOL0`` as a 3x3 nested tuple (columns: z_fl, -y_fl, x_fl)."""
     return tuple((R[..., i, 2], -R[..., i, 1], R[..., i, 0]) for i in range(3))
@@ -157,6 +136,15 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
     """
     R, p = _as_float(R, p)
     _check_pose(R, p)
+    R, p, batch = _flatten_pose(R, p)
+    q, valid = _opw_ik_flat(params, R, p)
+    return q.reshape(batch + (8, 6)), valid.reshape(batch + (8,))
+
+
+@jax.jit
+def _opw_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Core of :func:`opw_ik` on a flat batch: ``R (n, 3, 3)``, ``p (n, 3)`` -> ``(n, 8, 6)``, ``(n, 8)``."""
+    batch = R.shape[:1]
     dt = R.dtype
     eps = float(jnp.finfo(dt).eps)
     a1, a2, b, C1, C2, C3, C4 = (
@@ -167,9 +155,9 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
 
     e = _tool_rows(R)
     # Wrist centre c = p - c4 * z_tool (z_tool = x_flange).
-    cx = p[..., 0] - C4 * e[0][2]
-    cy = p[..., 1] - C4 * e[1][2]
-    cz = p[..., 2] - C4 * e[2][2]
+    cx = p[:, 0] - C4 * e[0][2]
+    cy = p[:, 1] - C4 * e[1][2]
+    cz = p[:, 2] - C4 * e[2][2]
 
     rho2 = cx * cx + cy * cy
     t2 = rho2 - b * b
@@ -190,63 +178,52 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
     dn2 = (C2 - k) * (C2 - k)
     psi3 = atan2(a2, C3)
 
-    sols: dict[int, tuple[jax.Array, ...]] = {}
-    oks: dict[int, jax.Array] = {}
-    for sh in (0, 1):
-        if sh == 0:  # theta1 = atan2(cy, cx) - atan2(b, T)
-            c1 = jnp.where(degenerate, 1.0, (cx * T + cy * b) * inv_rho2)
-            s1 = jnp.where(degenerate, 0.0, (cy * T - cx * b) * inv_rho2)
-            h = T - a1
-        else:  # theta1 = atan2(cy, cx) + atan2(b, T) - pi
-            c1 = jnp.where(degenerate, -1.0, -(cx * T - cy * b) * inv_rho2)
-            s1 = jnp.where(degenerate, 0.0, -(cy * T + cx * b) * inv_rho2)
-            h = -T - a1
-        th1 = atan2(s1, c1)
-        # Planar 2R in the arm plane: wrist centre at (h, v) from J2 (horizontal, vertical).
-        d2 = h * h + v * v
-        # cb = cos of the elbow angle (paper: theta3 = +-acos(cb) - psi3). 1 -+ cb are formed from the
-        # differences to the reach limits (c2 +- k)^2, which keeps sin(beta) accurate near the boundaries.
-        omc = (up2 - d2) * inv_2c2k  # 1 - cb
-        opc = (d2 - dn2) * inv_2c2k  # 1 + cb
-        ok = ok1 & (omc >= -len_tol * up_ * inv_2c2k) & (opc >= -len_tol * dn_ * inv_2c2k)
-        omc = jnp.maximum(omc, 0.0)
-        opc = jnp.maximum(opc, 0.0)
-        sb = jnp.sqrt(omc * opc)
-        cb = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
-        acb = atan2(sb, cb)
-        for el in (0, 1):
-            sg = 1.0 if el == 0 else -1.0
-            th3 = sg * acb - psi3
-            # (x, y) = J2 -> wrist centre at theta2 = 0 given theta3; theta2 rotates it onto (h, v). Taking
-            # theta2 from theta3 (instead of the paper's separate acos) keeps the pair consistent at the
-            # reach boundary, where independent roundings would cost ~1e-3 rad in float32.
-            x = sg * k * sb
-            y = C2 + k * cb
-            ns = h * y - v * x
-            nc = v * y + h * x
-            th2 = atan2(ns, nc)
-            r2 = jax.lax.rsqrt(jnp.maximum(ns * ns + nc * nc, jnp.finfo(dt).tiny))
-            s2 = jnp.where(ns * ns + nc * nc > 0, ns * r2, 0.0)
-            c2 = jnp.where(ns * ns + nc * nc > 0, nc * r2, 1.0)
-            # cos/sin(theta3) = cos/sin(sg * beta - psi3), then theta2 + theta3 by angle addition.
-            c3_ = (cb * C3 + sg * sb * a2) * inv_k
-            s3_ = (sg * sb * C3 - cb * a2) * inv_k
-            c23 = c2 * c3_ - s2 * s3_
-            s23 = s2 * c3_ + c2 * s3_
-            q4, q5, q6 = _wrist(e, c1, s1, c23, s23)
-            slot = 2 * sh + el
-            sols[slot] = (th1, th2, th3, q4, q5, q6)
-            sols[slot + 4] = (th1, th2, th3, q4 + math.pi, -q5, q6 - math.pi)
-            oks[slot] = ok
-            oks[slot + 4] = ok
-
-    valid = jnp.stack(jnp.broadcast_arrays(*[oks[s] for s in range(8)]), axis=-1)
-    q = jnp.stack([jnp.stack(jnp.broadcast_arrays(*sols[s]), axis=-1) for s in range(8)], axis=-2)
-    q = _wrap((q + offsets) * signs)
-    q = jnp.where(valid[..., None], q, 0.0)
-    return q, valid
+    # Branch axes (wrist flip, shoulder, elbow) lead, the pose batch is last (see jaxplan.ik.ur._assemble).
+    sh = _branch_signs(dt, 1)  # (1, 2, 1, 1): front / back
+    sg = _branch_signs(dt, 2)  # (1, 1, 2, 1): elbow +acos / -acos
+    # theta1 = atan2(cy, cx) - atan2(b, T) (front) or atan2(cy, cx) + atan2(b, T) - pi (back).
+    c1 = jnp.where(degenerate, sh, (sh * cx * T + cy * b) * inv_rho2)
+    s1 = jnp.where(degenerate, 0.0, (sh * cy * T - cx * b) * inv_rho2)
+    h = sh * T - a1
+    th1 = atan2(s1, c1)
+    # Planar 2R in the arm plane: wrist centre at (h, v) from J2 (horizontal, vertical).
+    d2 = h * h + v * v
+    # cb = cos of the elbow angle (paper: theta3 = +-acos(cb) - psi3). 1 -+ cb are formed from the
+    # differences to the reach limits (c2 +- k)^2, which keeps sin(beta) accurate near the boundaries.
+    omc = (up2 - d2) * inv_2c2k  # 1 - cb
+    opc = (d2 - dn2) * inv_2c2k  # 1 + cb
+    ok = ok1 & (omc >= -len_tol * up_ * inv_2c2k) & (opc >= -len_tol * dn_ * inv_2c2k)
+    omc = jnp.maximum(omc, 0.0)
+    opc = jnp.maximum(opc, 0.0)
+    sb = jnp.sqrt(omc * opc)
+    cb = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
+    acb = atan2(sb, cb)
+    th3 = sg * acb - psi3
+    # (x, y) = J2 -> wrist centre at theta2 = 0 given theta3; theta2 rotates it onto (h, v). Taking theta2
+    # from theta3 (instead of the paper's separate acos) keeps the pair consistent at the reach boundary,
+    # where independent roundings would cost ~1e-3 rad in float32.
+    x = sg * k * sb
+    y = C2 + k * cb
+    ns = h * y - v * x
+    nc = v * y + h * x
+    th2 = atan2(ns, nc)
+    nn = ns * ns + nc * nc
+    r2 = jax.lax.rsqrt(jnp.maximum(nn, jnp.finfo(dt).tiny))
+    s2 = jnp.where(nn > 0, ns * r2, 0.0)
+    c2 = jnp.where(nn > 0, nc * r2, 1.0)
+    # cos/sin(theta3) = cos/sin(sg * beta - psi3), then theta2 + theta3 by angle addition.
+    c3_ = (cb * C3 + sg * sb * a2) * inv_k
+    s3_ = (sg * sb * C3 - cb * a2) * inv_k
+    c23 = c2 * c3_ - s2 * s3_
+    s23 = s2 * c3_ + c2 * s3_
+    q4, q5, q6 = _wrist(e, c1, s1, c23, s23)
+    # Wrist flip (axis 0): (q4 + pi, -q5, q6 - pi).
+    flip = _branch_signs(dt, 0)  # (2, 1, 1, 1): [1, -1]
+    half = 0.5 * math.pi * (1.0 - flip)  # [0, pi]
+    return _assemble((th1, th2, th3, q4 + half, flip * q5, q6 - half), ok, batch, offsets, signs)
 
 
+@jax.jit
 def opw_fk(params: OPWParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Pose of the URDF ``flange`` frame in ``base_link`` for URDF joint angles ``q`` ``(*batch, 6)``.
 
@@ -289,6 +266,7 @@ def opw_fk(params: OPWParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     return Rf, jnp.stack([px, py, pz], -1)
 
 
+@jax.jit
 def opw_wrist(params: OPWParams, q123: jax.Array, R: jax.Array) -> tuple[jax.Array, jax.Array]:
     """The two spherical-wrist solutions for given arm joints and a desired flange orientation.
 
@@ -317,7 +295,10 @@ def opw_wrist(params: OPWParams, q123: jax.Array, R: jax.Array) -> tuple[jax.Arr
     c23, s23 = jnp.cos(t23), jnp.sin(t23)
     q4, q5, q6 = _wrist(_tool_rows(R), c1, s1, c23, s23)
     w = jnp.stack(
-        [jnp.stack(jnp.broadcast_arrays(q4, q5, q6), -1), jnp.stack(jnp.broadcast_arrays(q4 + math.pi, -q5, q6 - math.pi), -1)],
+        [
+            jnp.stack(jnp.broadcast_arrays(q4, q5, q6), -1),
+            jnp.stack(jnp.broadcast_arrays(q4 + math.pi, -q5, q6 - math.pi), -1),
+        ],
         -2,
     )
     w = _wrap((w + offsets[3:]) * signs[3:])

@@ -36,6 +36,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxplan._pytree import pytree_dataclass
 
@@ -103,6 +104,40 @@ def atan2(y: jax.Array, x: jax.Array) -> jax.Array:
     return jnp.where(y < 0, -r, r)
 
 
+def _branch_signs(dtype, axis: int) -> jax.Array:
+    """``[1, -1]`` along branch axis ``axis`` of three leading axes: shape (2, 1, 1, 1), (1, 2, 1, 1) or (1, 1, 2, 1).
+
+    The last axis is the flattened pose batch: keeping it innermost lets XLA vectorise over poses.
+    """
+    shape = [1, 1, 1, 1]
+    shape[axis] = 2
+    return jnp.asarray(np.array([1.0, -1.0]).reshape(shape), dtype)
+
+
+def _flatten_pose(R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array, tuple[int, ...]]:
+    """Broadcast ``R (*b, 3, 3)`` and ``p (*b, 3)`` to a common batch and flatten it: ``(n, 3, 3)``, ``(n, 3)``."""
+    batch = jnp.broadcast_shapes(R.shape[:-2], p.shape[:-1])
+    R = jnp.broadcast_to(R, batch + (3, 3)).reshape(-1, 3, 3)
+    p = jnp.broadcast_to(p, batch + (3,)).reshape(-1, 3)
+    return R, p, batch
+
+
+def _assemble(qs, ok, batch, offsets=None, signs=None) -> tuple[jax.Array, jax.Array]:
+    """Six ``(2, 2, 2, n)``-broadcastable joint arrays and validity -> ``q (*batch, 8, 6)``, ``valid (*batch, 8)``.
+
+    Applies ``q = (q + offsets) * signs`` when given, wraps to [-pi, pi] and zeroes invalid branches.
+    """
+    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in qs), jnp.shape(ok))
+    n = shape[-1]
+    valid = jnp.broadcast_to(ok, shape).reshape(8, n).T.reshape(batch + (8,))
+    q = jnp.stack([jnp.broadcast_to(x, shape).reshape(8, n) for x in qs], axis=-1)  # (8, n, 6)
+    if offsets is not None:
+        q = (q + offsets) * signs
+    q = _wrap(q)
+    q = jnp.transpose(q, (1, 0, 2)).reshape(batch + (8, 6))
+    return jnp.where(valid[..., None], q, 0.0), valid
+
+
 def _wrap(q: jax.Array) -> jax.Array:
     """Wrap to [-pi, pi] (one multiply and a round; no trigonometric calls)."""
     return q - _TWO_PI * jnp.round(q * (1.0 / _TWO_PI))
@@ -138,14 +173,25 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
     """
     R, p = _as_float(R, p)
     _check_pose(R, p)
+    R, p, batch = _flatten_pose(R, p)
+    q, valid = _ur_ik_flat(params, R, p)
+    return q.reshape(batch + (8, 6)), valid.reshape(batch + (8,))
+
+
+@jax.jit
+def _ur_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Core of :func:`ur_ik` on a flat batch: ``R (n, 3, 3)``, ``p (n, 3)`` -> ``(n, 8, 6)``, ``(n, 8)``."""
+    batch = R.shape[:1]
     dt = R.dtype
     eps = float(jnp.finfo(dt).eps)
-    d1, a2, a3, d4, d5, d6 = (jnp.asarray(v, dt) for v in (params.d1, params.a2, params.a3, params.d4, params.d5, params.d6))
+    d1, a2, a3, d4, d5, d6 = (
+        jnp.asarray(v, dt) for v in (params.d1, params.a2, params.a3, params.d4, params.d5, params.d6)
+    )
 
-    r00, r01, r02 = R[..., 0, 0], R[..., 0, 1], R[..., 0, 2]
-    r10, r11, r12 = R[..., 1, 0], R[..., 1, 1], R[..., 1, 2]
-    r20, r21, r22 = R[..., 2, 0], R[..., 2, 1], R[..., 2, 2]
-    px, py, pz = p[..., 0], p[..., 1], p[..., 2]
+    # Per-pose scalars are (n,) arrays; the branch sign arrays of shape (2, 1, 1, 1), (1, 2, 1, 1), (1, 1, 2, 1)
+    # (shoulder, wrist, elbow) broadcast every formula over the 8 branches at once.
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (R[:, i, j] for i in range(3) for j in range(3))
+    px, py, pz = (p[:, i] for i in range(3))
 
     # Frame 5 origin: p05 = p - d6 z6.
     p5x, p5y, p5z = px - d6 * r02, py - d6 * r12, pz - d6 * r22
@@ -168,90 +214,82 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
     up2 = (a2 + a3) * (a2 + a3)
     dn2 = (a2 - a3) * (a2 - a3)
 
-    q_out: list[list[jax.Array]] = []
-    v_out: list[jax.Array] = []
-    for sh in (1.0, -1.0):
-        c1 = jnp.where(degenerate, 1.0, (sh * p5x * T - p5y * d4) * inv_rho2)
-        s1 = jnp.where(degenerate, 0.0, (sh * p5y * T + p5x * d4) * inv_rho2)
-        q1 = atan2(s1, c1)
+    sh = _branch_signs(dt, 0)  # (2, 1, 1, 1): the two roots of q1
+    c1 = jnp.where(degenerate, 1.0, (sh * p5x * T - p5y * d4) * inv_rho2)
+    s1 = jnp.where(degenerate, 0.0, (sh * p5y * T + p5x * d4) * inv_rho2)
+    q1 = atan2(s1, c1)
 
-        # z1 in frame 6 is (c6 s5, -s6 s5, c5): A = x6 . z1, B = y6 . z1, c5 = z6 . z1.
-        A = r00 * s1 - r10 * c1
-        B = r01 * s1 - r11 * c1
-        c5 = r02 * s1 - r12 * c1
-        n5 = jnp.sqrt(A * A + B * B)  # |s5|
-        q5p = atan2(n5, c5)
-        # Wrist singularity (s5 ~ 0): the orientation no longer fixes q6, but q6 moves the wrist-1 origin
-        # on a circle of radius d5, so an arbitrary q6 (e.g. 0, or the rounding noise in A, B) can leave the
-        # 2R sub-problem out of reach. Choose q6 so that z4 is radial in the arm plane (towards the middle
-        # of the reachable annulus); the orientation error of that choice is O(s5) < sing_tol.
-        sing = n5 <= sing_tol
-        X5 = c1 * p5x + s1 * p5y
-        Y5 = p5z - d1
-        rr2 = X5 * X5 + Y5 * Y5
-        inv_rr = jax.lax.rsqrt(jnp.where(rr2 > 0, rr2, 1.0))
-        ux = jnp.where(rr2 > 0, X5 * inv_rr, 1.0)
-        uy = jnp.where(rr2 > 0, Y5 * inv_rr, 0.0)
-        inward = jnp.where(rr2 > r_mid * r_mid, 1.0, -1.0)
-        zsx, zsy, zsz = inward * ux * c1, inward * ux * s1, inward * uy  # chosen z4
-        s6s = -(zsx * r00 + zsy * r10 + zsz * r20)  # z4 = -s6 x6 - c6 y6
-        c6s = -(zsx * r01 + zsy * r11 + zsz * r21)
-        inv_s = jax.lax.rsqrt(jnp.maximum(s6s * s6s + c6s * c6s, jnp.finfo(dt).tiny))
-        s6s, c6s = s6s * inv_s, c6s * inv_s
-        inv_n5 = 1.0 / jnp.where(sing, 1.0, n5)
-        c6r = A * inv_n5
-        s6r = -B * inv_n5
+    # z1 in frame 6 is (c6 s5, -s6 s5, c5): A = x6 . z1, B = y6 . z1, c5 = z6 . z1.
+    A = r00 * s1 - r10 * c1
+    B = r01 * s1 - r11 * c1
+    c5 = r02 * s1 - r12 * c1
+    n5 = jnp.sqrt(A * A + B * B)  # |s5|
+    q5p = atan2(n5, c5)
+    # Wrist singularity (s5 ~ 0): the orientation no longer fixes q6, but q6 moves the wrist-1 origin
+    # on a circle of radius d5, so an arbitrary q6 (e.g. 0, or the rounding noise in A, B) can leave the
+    # 2R sub-problem out of reach. Choose q6 so that z4 is radial in the arm plane (towards the middle
+    # of the reachable annulus); the orientation error of that choice is O(s5) < sing_tol.
+    sing = n5 <= sing_tol
+    X5 = c1 * p5x + s1 * p5y
+    Y5 = p5z - d1
+    rr2 = X5 * X5 + Y5 * Y5
+    inv_rr = jax.lax.rsqrt(jnp.where(rr2 > 0, rr2, 1.0))
+    ux = jnp.where(rr2 > 0, X5 * inv_rr, 1.0)
+    uy = jnp.where(rr2 > 0, Y5 * inv_rr, 0.0)
+    inward = jnp.where(rr2 > r_mid * r_mid, 1.0, -1.0)
+    zsx, zsy, zsz = inward * ux * c1, inward * ux * s1, inward * uy  # chosen z4
+    s6s = -(zsx * r00 + zsy * r10 + zsz * r20)  # z4 = -s6 x6 - c6 y6
+    c6s = -(zsx * r01 + zsy * r11 + zsz * r21)
+    inv_s = jax.lax.rsqrt(jnp.maximum(s6s * s6s + c6s * c6s, jnp.finfo(dt).tiny))
+    s6s, c6s = s6s * inv_s, c6s * inv_s
+    inv_n5 = 1.0 / jnp.where(sing, 1.0, n5)
+    c6r = A * inv_n5
+    s6r = -B * inv_n5
 
-        for wr in (1.0, -1.0):
-            # The q5 <= 0 branch negates s5, c6, s6 (away from the singularity).
-            q5 = wr * q5p
-            c6 = jnp.where(sing, c6s, wr * c6r)
-            s6 = jnp.where(sing, s6s, wr * s6r)
-            q6 = atan2(s6, c6)
-            # x4 = c5 c6 x6 - c5 s6 y6 - s5 z6,   z4 = -s6 x6 - c6 y6  (frame 0)
-            s5 = wr * n5
-            x4x = c5 * (c6 * r00 - s6 * r01) - s5 * r02
-            x4y = c5 * (c6 * r10 - s6 * r11) - s5 * r12
-            x4z = c5 * (c6 * r20 - s6 * r21) - s5 * r22
-            z4x = -s6 * r00 - c6 * r01
-            z4y = -s6 * r10 - c6 * r11
-            z4z = -s6 * r20 - c6 * r21
-            # q2 + q3 + q4 from x4 . (x1, y1), x1 = (c1, s1, 0), y1 = (0, 0, 1).
-            q234 = atan2(x4z, c1 * x4x + s1 * x4y)
-            # Frame 4 origin p04 = p05 - d5 z4, in frame 1 (planar 2R problem for q2, q3).
-            qx = p5x - d5 * z4x
-            qy = p5y - d5 * z4y
-            qz = p5z - d5 * z4z
-            X = c1 * qx + s1 * qy
-            Y = qz - d1
-            # c3 = (X^2 + Y^2 - a2^2 - a3^2) / (2 a2 a3); 1 -+ c3 from the distances to the reach limits
-            # (a2 +- a3)^2 keep s3 accurate near the stretched / folded arm.
-            r2 = X * X + Y * Y
-            omc = (up2 - r2) * inv_2a2a3  # 1 - c3
-            opc = (r2 - dn2) * inv_2a2a3  # 1 + c3
-            ok3 = (omc >= -len_tol * up_ * inv_2a2a3) & (opc >= -len_tol * dn_ * inv_2a2a3)
-            omc = jnp.maximum(omc, 0.0)
-            opc = jnp.maximum(opc, 0.0)
-            s3p = jnp.sqrt(omc * opc)
-            c3 = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
-            q3p = atan2(s3p, c3)
-            ok = ok1 & ok3
-            for el in (1.0, -1.0):
-                s3 = el * s3p
-                q3 = el * q3p
-                # q2 = atan2(Y, X) - atan2(a3 s3, a2 + a3 c3), as one atan2.
-                u = a2 + a3 * c3
-                w = a3 * s3
-                q2 = atan2(Y * u - X * w, X * u + Y * w)
-                q4 = q234 - q2 - q3
-                q_out.append([q1, q2, q3, q4, q5, q6])
-                v_out.append(ok)
+    wr = _branch_signs(dt, 1)  # (1, 2, 1, 1): q5 >= 0 / q5 <= 0
+    # The q5 <= 0 branch negates s5, c6, s6 (away from the singularity).
+    q5 = wr * q5p
+    c6 = jnp.where(sing, c6s, wr * c6r)
+    s6 = jnp.where(sing, s6s, wr * s6r)
+    q6 = atan2(s6, c6)
+    # x4 = c5 c6 x6 - c5 s6 y6 - s5 z6,   z4 = -s6 x6 - c6 y6  (frame 0)
+    s5 = wr * n5
+    x4x = c5 * (c6 * r00 - s6 * r01) - s5 * r02
+    x4y = c5 * (c6 * r10 - s6 * r11) - s5 * r12
+    x4z = c5 * (c6 * r20 - s6 * r21) - s5 * r22
+    z4x = -s6 * r00 - c6 * r01
+    z4y = -s6 * r10 - c6 * r11
+    z4z = -s6 * r20 - c6 * r21
+    # q2 + q3 + q4 from x4 . (x1, y1), x1 = (c1, s1, 0), y1 = (0, 0, 1).
+    q234 = atan2(x4z, c1 * x4x + s1 * x4y)
+    # Frame 4 origin p04 = p05 - d5 z4, in frame 1 (planar 2R problem for q2, q3).
+    qx = p5x - d5 * z4x
+    qy = p5y - d5 * z4y
+    qz = p5z - d5 * z4z
+    X = c1 * qx + s1 * qy
+    Y = qz - d1
+    # c3 = (X^2 + Y^2 - a2^2 - a3^2) / (2 a2 a3); 1 -+ c3 from the distances to the reach limits
+    # (a2 +- a3)^2 keep s3 accurate near the stretched / folded arm.
+    r2 = X * X + Y * Y
+    omc = (up2 - r2) * inv_2a2a3  # 1 - c3
+    opc = (r2 - dn2) * inv_2a2a3  # 1 + c3
+    ok3 = (omc >= -len_tol * up_ * inv_2a2a3) & (opc >= -len_tol * dn_ * inv_2a2a3)
+    omc = jnp.maximum(omc, 0.0)
+    opc = jnp.maximum(opc, 0.0)
+    s3p = jnp.sqrt(omc * opc)
+    c3 = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
+    q3p = atan2(s3p, c3)
+    ok = ok1 & ok3
+    el = _branch_signs(dt, 2)  # (1, 1, 2, 1): q3 >= 0 / q3 <= 0
+    s3 = el * s3p
+    q3 = el * q3p
+    # q2 = atan2(Y, X) - atan2(a3 s3, a2 + a3 c3), as one atan2.
+    u = a2 + a3 * c3
+    w = a3 * s3
+    q2 = atan2(Y * u - X * w, X * u + Y * w)
+    q4 = q234 - q2 - q3
 
-    valid = jnp.stack(jnp.broadcast_arrays(*v_out), axis=-1)
-    q = jnp.stack([jnp.stack(jnp.broadcast_arrays(*qs), axis=-1) for qs in q_out], axis=-2)
-    q = _wrap(q)
-    q = jnp.where(valid[..., None], q, 0.0)
-    return q, valid
+    return _assemble((q1, q2, q3, q4, q5, q6), ok, batch)
 
 
 def _dh(q: jax.Array, d: jax.Array, a: jax.Array, ca: float, sa: float):
@@ -270,6 +308,7 @@ def _mul(Ta, Tb):
     return R, p
 
 
+@jax.jit
 def ur_fk_dh(params: URParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Reference FK: pose of DH frame 6 in DH frame 0 for ``q`` of shape ``(*batch, 6)``.
 
@@ -289,6 +328,8 @@ def ur_fk_dh(params: URParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
         T = Ti if T is None else _mul(T, Ti)
     R, p = T
     shape = q.shape[:-1]
-    R = jnp.stack([jnp.stack([jnp.broadcast_to(jnp.asarray(R[i][j], dt), shape) for j in range(3)], -1) for i in range(3)], -2)
+    R = jnp.stack(
+        [jnp.stack([jnp.broadcast_to(jnp.asarray(R[i][j], dt), shape) for j in range(3)], -1) for i in range(3)], -2
+    )
     p = jnp.stack([jnp.broadcast_to(jnp.asarray(p[i], dt), shape) for i in range(3)], -1)
     return R, p

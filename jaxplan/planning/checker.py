@@ -1,19 +1,16 @@
 """The one batched state checker every stored or returned motion goes through.
 
-A state is valid when it is inside the joint limits and the task's joint restrictions, the robot's
-spheres clear the scene (with a margin) and themselves, the tool tilt is within tolerance, the robot
-stays above a per-state *storage top* inside the storage footprint (thesis §4.2.3.2: virtual collision
-objects for the surface and the object below the target), and the optional tool-attached object clears
-the scene and its own per-state top. Paths are checked by densifying them in joint space (≤ 1° per
-joint by default) and checking every sample in one call, chunked to bound memory.
+A state is valid when it is inside the joint limits and the task's joint restrictions, the tool tilt is
+within tolerance, the robot's spheres clear the scene (with a margin), themselves, and per-state
+virtual boxes (thesis §4.2.3.2: the storage surface and the object below the target), and the optional
+tool-attached object clears the scene and its own virtual boxes. Paths are densified in joint space
+(≤ 1° per joint by default) and all samples of all paths are checked in one chunked call.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,7 +20,6 @@ from jaxplan.kinematics import frames_soa, link_soa
 from jaxplan.robot import Robot
 
 CHUNK = 16384
-NO_TOP = -1.0e4  # a storage top this low never constrains anything
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,38 +32,41 @@ class CheckParams:
     """Maximum angle between tool z and world −z [deg]."""
     resolution_deg: float = 1.0
     """Maximum joint step between densely checked path samples [deg]."""
-    footprint: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    """Storage footprint (x_min, x_max, y_min, y_max) [m] under which the per-state top applies."""
     restricted: bool = True
     """Apply the task's joint restrictions (thesis §4.2.3.2) on top of the joint limits."""
 
 
-def _footprint_hits(x, y, z, r, fp, top):
-    """Spheres ``(S, *B)`` intersecting the box ``fp × (−∞, top]`` (``top (*B,)``)."""
-    ex = jnp.maximum(jnp.maximum(fp[0] - x, x - fp[1]), 0.0)
-    ey = jnp.maximum(jnp.maximum(fp[2] - y, y - fp[3]), 0.0)
-    ez = jnp.maximum(z - top[None], 0.0)
-    return jnp.any(ex * ex + ey * ey + ez * ez < r * r, axis=0)
+def _vbox_hits(x, y, z, r, boxes):
+    """Spheres ``(S, N)`` against per-state axis-aligned boxes ``boxes (V, 6, N)`` (lo xyz, hi xyz)."""
+    hit = jnp.zeros(x.shape[1:], bool)
+    for v in range(boxes.shape[0]):
+        b = boxes[v][:, None]  # (6, 1, N)
+        ex = jnp.maximum(jnp.maximum(b[0] - x, x - b[3]), 0.0)
+        ey = jnp.maximum(jnp.maximum(b[1] - y, y - b[4]), 0.0)
+        ez = jnp.maximum(jnp.maximum(b[2] - z, z - b[5]), 0.0)
+        hit |= jnp.any(ex * ex + ey * ey + ez * ez < r * r, axis=0)
+    return hit
 
 
 @jax.jit
-def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, fp, top, attached, top_att):
+def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att):
     """``q (dof, N)`` → ``(N,)`` valid."""
     ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)
     frames = frames_soa(robot, q)
     x, y, z = spheres_soa(robot, frames)
     r = jnp.broadcast_to(robot.sphere_radius[:, None], x.shape)
     hit = scene_hits_soa(scene, x, y, z, r + margin) | self_hits_soa(robot, x, y, z, 0.0)
-    # The base and shoulder never move over the storage footprint: skip frames 0 and 1.
+    # Virtual boxes are task geometry away from the base: the base and shoulder (frames 0, 1) skip them.
     moving = np.asarray([f >= 2 for f in robot.sphere_frame])
-    if moving.any():
-        hit |= _footprint_hits(x[moving], y[moving], z[moving], r[moving], fp, top)
+    if moving.any() and vboxes.shape[0]:
+        hit |= _vbox_hits(x[moving], y[moving], z[moving], r[moving], vboxes)
     tool = link_soa(robot, frames, len(robot.link_names) - 1)
     ok &= -tool[0][8] >= cos_tol
     if attached.shape[0] > 0:
         ax, ay, az, ar = attached_soa(tool, attached)
         hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)
-        hit |= _footprint_hits(ax, ay, az, ar, fp, top_att)
+        if vboxes_att.shape[0]:
+            hit |= _vbox_hits(ax, ay, az, ar, vboxes_att)
     return ok & ~hit
 
 
@@ -76,34 +75,34 @@ def states_valid(
     scene: Scene,
     q: np.ndarray,
     params: CheckParams = CheckParams(),
-    top: np.ndarray | None = None,
+    vboxes: np.ndarray | None = None,
     attached: np.ndarray | None = None,
-    top_attached: np.ndarray | None = None,
+    vboxes_attached: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Validity of states ``q (N, dof)``; ``top``/``top_attached`` ``(N,)`` storage tops [m]."""
+    """Validity of states ``q (N, dof)``.
+
+    ``vboxes (N, V, 6)`` / ``vboxes_attached (N, V', 6)``: per-state axis-aligned virtual boxes
+    ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
+    pick object). ``attached (A, 4)``: object spheres ``[x, y, z, r]`` in the tool frame.
+    """
     q = np.asarray(q, np.float32).reshape(-1, robot.dof)
     n = len(q)
-    top = np.full(n, NO_TOP, np.float32) if top is None else np.broadcast_to(np.asarray(top, np.float32), (n,))
-    ta = NO_TOP if top_attached is None else top_attached
-    ta = np.broadcast_to(np.asarray(ta, np.float32), (n,))
+    vb = np.zeros((n, 0, 6), np.float32) if vboxes is None else np.broadcast_to(np.asarray(vboxes, np.float32), (n,) + np.shape(vboxes)[-2:])
+    va = np.zeros((n, 0, 6), np.float32) if vboxes_attached is None else np.broadcast_to(
+        np.asarray(vboxes_attached, np.float32), (n,) + np.shape(vboxes_attached)[-2:])
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
     lo = robot.restrict_lower if params.restricted else robot.lower
     hi = robot.restrict_upper if params.restricted else robot.upper
     cos_tol = jnp.float32(math.cos(math.radians(params.tilt_tol_deg)))
-    fp = jnp.asarray(params.footprint, jnp.float32)
     out = np.empty(n, bool)
     size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))  # few shapes → few compiles
     for s in range(0, n, size):
         e = min(s + size, n)
-        qc = np.zeros((size, robot.dof), np.float32)
-        qc[: e - s] = q[s:e]
-        qc[e - s :] = q[e - 1]
-        tc = np.full(size, top[e - 1], np.float32)
-        tc[: e - s] = top[s:e]
-        tac = np.full(size, ta[e - 1], np.float32)
-        tac[: e - s] = ta[s:e]
-        v = _valid_core(robot, scene, jnp.asarray(qc.T), lo, hi, cos_tol, jnp.float32(params.margin), fp,
-                        jnp.asarray(tc), jnp.asarray(att), jnp.asarray(tac))
+        idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state
+        v = _valid_core(
+            robot, scene, jnp.asarray(q[idx].T), lo, hi, cos_tol, jnp.float32(params.margin),
+            jnp.asarray(np.transpose(vb[idx], (1, 2, 0))), jnp.asarray(att), jnp.asarray(np.transpose(va[idx], (1, 2, 0))),
+        )
         out[s:e] = np.asarray(v)[: e - s]
     return out
 
@@ -146,21 +145,21 @@ def paths_valid(
     paths: np.ndarray,
     lengths: np.ndarray,
     params: CheckParams = CheckParams(),
-    top: np.ndarray | None = None,
+    vboxes: np.ndarray | None = None,
     attached: np.ndarray | None = None,
-    top_attached: np.ndarray | None = None,
+    vboxes_attached: np.ndarray | None = None,
 ) -> np.ndarray:
     """Validity of whole padded paths ``(C, T, dof)``, densified at ``params.resolution_deg``: ``(C,)``.
 
-    ``top``/``top_attached`` are per path ``(C,)``.
+    ``vboxes``/``vboxes_attached`` are per path, ``(C, V, 6)``.
     """
     C = len(paths)
     if C == 0:
         return np.zeros(0, bool)
     samples, owner = densify_batch(paths, lengths, math.radians(params.resolution_deg))
-    t = None if top is None else np.asarray(top, np.float32)[owner]
-    ta = None if top_attached is None else np.asarray(top_attached, np.float32)[owner]
-    ok = states_valid(robot, scene, samples, params, t, attached, ta)
+    vb = None if vboxes is None else np.asarray(vboxes, np.float32)[owner]
+    va = None if vboxes_attached is None else np.asarray(vboxes_attached, np.float32)[owner]
+    ok = states_valid(robot, scene, samples, params, vb, attached, va)
     bad = np.zeros(C, bool)
     np.logical_or.at(bad, owner, ~ok)
     return ~bad
@@ -177,10 +176,3 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
     return out
 
 
-# A partial for OMPL-style callers: a fixed problem, states in, flags out.
-def bound_checker(robot: Robot, scene: Scene, params: CheckParams, top: float, attached=None, top_attached=NO_TOP):
-    """``f(q (N, dof)) -> (N,) bool`` for one planning problem."""
-    return partial(
-        states_valid, robot, scene, params=params, top=np.float32(top), attached=attached,
-        top_attached=np.float32(top_attached),
-    )

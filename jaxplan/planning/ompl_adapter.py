@@ -388,7 +388,7 @@ def _out_of_bounds(name: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarra
     if bad.size == 0:
         return None
     i = int(bad[0])
-    return f"{name} out of bounds: coordinate {i} = {x[i]!r} not in [{lower[i]!r}, {upper[i]!r}]"
+    return f"{name} out of bounds: coordinate {i} = {float(x[i])!r} not in [{float(lower[i])!r}, {float(upper[i])!r}]"
 
 
 def plan(
@@ -416,7 +416,7 @@ def plan(
     bad = np.nonzero(lower_a >= upper_a)[0]
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"lower must be < upper: coordinate {i} has lower={lower_a[i]!r} >= upper={upper_a[i]!r}")
+        raise ValueError(f"lower must be < upper: coordinate {i} has lower={float(lower_a[i])!r} >= upper={float(upper_a[i])!r}")
     if not callable(is_valid):
         raise ValueError(f"is_valid must be callable, got {is_valid!r}")
 
