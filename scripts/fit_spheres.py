@@ -19,6 +19,7 @@ Method (deterministic, CPU only):
   5. Several initialisations (principal-axis slicing and k-means++ with fixed seeds) are tried; the smallest
      total volume wins. Radii are rounded *up* and centres rounded to 1e-4 m.
 The sphere budget per link is fixed in LINK_COUNTS below (<= 48 per robot).
+Runtime on 2 CPU cores: ur10 ~1 min, fanuc_m20ia20m ~8 min (dense 5 mm sampling of the 20M forearm capsule).
 
 Coverage criterion checked afterwards: for every mesh vertex v of a link, min_k(|v - c_k| - r_k) <= COVER_TOL (1 cm).
 """

@@ -28,6 +28,18 @@ reach. There ``q6`` is chosen such that ``z4`` is radial in the arm plane, point
 the middle of the reachable annulus; ``q2, q3, q4`` follow from it and the branch stays valid (orientation
 error ``O(|sin q5|)``). Both wrist branches then coincide up to the sign of ``q5``. Elsewhere ``q2, q3, q4``
 are always computed from the returned ``q6``, so the solution is consistent even close to the singularity.
+
+Numerics and speed (shared with :mod:`jaxplan.ik.opw`)
+-------------------------------------------------------
+* A branch is valid if its 2R sub-problem is reachable to within ``len_tol = 16 ulp * arm length``
+  (~2e-6 m in float32); the cosine is then clipped, so every valid branch reproduces the pose to
+  about that distance. ``1 -+ cos`` are formed from the squared distances to the reach limits, which keeps
+  the elbow angle accurate near the stretched and folded arm.
+* The eight branches are three leading broadcast axes of size 2 (``(2, 2, 2, n)``) over the flattened pose
+  batch, so the graph holds each formula once (2.5x faster compiles than an unrolled Python loop) and
+  XLA vectorises along the poses.
+* ``atan2`` is a polynomial (:func:`atan2`) in float32 because XLA:CPU calls scalar libm for it.
+* ~2 M poses/s (all 8 branches) on the 2-core dev CPU; see ``scripts/_ik_scratch/bench_ik.py``.
 """
 
 from __future__ import annotations
@@ -105,7 +117,7 @@ def atan2(y: jax.Array, x: jax.Array) -> jax.Array:
 
 
 def _branch_signs(dtype, axis: int) -> jax.Array:
-    """``[1, -1]`` along branch axis ``axis`` of three leading axes: shape (2, 1, 1, 1), (1, 2, 1, 1) or (1, 1, 2, 1).
+    """``[1, -1]`` along leading branch axis ``axis``: shape (2, 1, 1, 1), (1, 2, 1, 1) or (1, 1, 2, 1).
 
     The last axis is the flattened pose batch: keeping it innermost lets XLA vectorise over poses.
     """

@@ -1,0 +1,154 @@
+"""Rerun recordings (.rrd): the robot from its URDF meshes, the pose grid coloured by status (thesis
+Figs 4.7/4.8) and selectable trajectories. Quaternions are converted to Rerun's xyzw here only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from jaxplan.grid import STATUS, CellGrid
+from jaxplan.kinematics import link_poses, tool_pose
+from jaxplan.robot import ROBOTS_DIR, Robot
+
+STATUS_COLORS = {
+    "ok": (230, 80, 200),  # pink, as thesis Fig 4.7
+    "unreachable": (150, 150, 150),
+    "approach_failed": (60, 90, 230),  # blue
+    "retract_failed": (60, 200, 230),
+    "verify_failed": (230, 40, 40),
+}
+
+
+def _quat_xyzw(R: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(*B, 3, 3)`` → quaternions ``(*B, 4)`` in Rerun's xyzw order."""
+    R = np.asarray(R, np.float64)
+    w = np.sqrt(np.maximum(0.0, 1.0 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2])) / 2
+    x = np.sqrt(np.maximum(0.0, 1.0 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1.0 - R[..., 0, 0] + R[..., 1, 1] - R[..., 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1.0 - R[..., 0, 0] - R[..., 1, 1] + R[..., 2, 2])) / 2
+    x = np.copysign(x, R[..., 2, 1] - R[..., 1, 2])
+    y = np.copysign(y, R[..., 0, 2] - R[..., 2, 0])
+    z = np.copysign(z, R[..., 1, 0] - R[..., 0, 1])
+    return np.stack([x, y, z, w], -1)
+
+
+def _link_meshes(robot: Robot) -> dict[str, tuple[Path, np.ndarray]]:
+    """Visual mesh file and its origin (4x4, in the link frame) per link, read with pytorch-kinematics."""
+    import pytorch_kinematics as pk
+
+    urdf = next((ROBOTS_DIR / robot.name).glob("*.urdf"))
+    chain = pk.build_chain_from_urdf(urdf.read_bytes())
+    out = {}
+    for name in robot.link_names:
+        frame = chain.find_frame(name + "_frame") or chain.find_frame(name)
+        if frame is None:
+            continue
+        for v in frame.link.visuals:
+            if v.geom_type == "mesh" and v.geom_param:
+                fn = v.geom_param[0] if isinstance(v.geom_param, (tuple, list)) else v.geom_param
+                T = np.eye(4) if v.offset is None else v.offset.get_matrix()[0].double().numpy()
+                out[name] = (urdf.parent / fn, T)
+    return out
+
+
+def log_robot_model(robot: Robot, entity: str = "world/robot") -> list[str]:
+    """Log each link's mesh once (static); returns the link names that have a mesh."""
+    import rerun as rr
+
+    meshes = _link_meshes(robot)
+    for name, (path, T) in meshes.items():
+        rr.log(f"{entity}/{name}/mesh", rr.Transform3D(translation=T[:3, 3], quaternion=_quat_xyzw(T[:3, :3])), static=True)
+        rr.log(f"{entity}/{name}/mesh", rr.Asset3D(path=path), static=True)
+    return list(meshes)
+
+
+def log_robot_state(robot: Robot, q: np.ndarray, entity: str = "world/robot", links: list[str] | None = None,
+                    Ts: np.ndarray | None = None) -> None:
+    """Log the link transforms of configuration ``q (dof,)`` (or precomputed ``Ts``) at the current time."""
+    import rerun as rr
+
+    Ts = np.asarray(link_poses(robot, np.asarray(q)[None]))[0] if Ts is None else Ts
+    for i, name in enumerate(robot.link_names):
+        if links is not None and name not in links:
+            continue
+        rr.log(f"{entity}/{name}", rr.Transform3D(translation=Ts[i, :3, 3], quaternion=_quat_xyzw(Ts[i, :3, :3])))
+
+
+def log_grid(grid: CellGrid, entity: str = "world/grid") -> dict[str, int]:
+    """The grid poses as points coloured by status; returns the point count per status."""
+    import rerun as rr
+
+    counts = {}
+    pos = grid.poses[:, :3, 3]
+    for i, s in enumerate(STATUS):
+        m = grid.status == i
+        counts[s] = int(m.sum())
+        if m.any():
+            rr.log(f"{entity}/{s}", rr.Points3D(pos[m], colors=STATUS_COLORS[s], radii=0.008), static=True)
+    return counts
+
+
+def log_trajectories(robot: Robot, grid: CellGrid, cells: list[int], entity: str = "world/trajectories") -> None:
+    """Tool paths of the approach (blue) and retract (orange) of the chosen cells, one entity each."""
+    import rerun as rr
+
+    from jaxplan.planning.checker import densify_batch
+
+    for kind, paths, lengths, color in (
+        ("approach", grid.approach, grid.approach_len, (40, 110, 255)),
+        ("retract", grid.retract, grid.retract_len, (255, 150, 30)),
+    ):
+        cs = np.asarray([c for c in cells if lengths[c] > 0], int)
+        if len(cs) == 0:
+            continue
+        dense, owner = densify_batch(paths[cs], lengths[cs], np.radians(2.0))
+        order = np.argsort(owner, kind="stable")  # densify_batch lists first samples first
+        p = np.asarray(tool_pose(robot, dense[order].astype(np.float32)))[:, :3, 3]
+        for i, c in enumerate(cs):
+            strip = p[owner[order] == i]
+            rr.log(f"{entity}/cell_{c:05d}/{kind}", rr.LineStrips3D([strip], colors=color, radii=0.004), static=True)
+
+
+def record_grid(robot: Robot, grid: CellGrid, path: str | Path, n_trajectories: int = 12, animate: int = 2) -> Path:
+    """Write a recording of a grid to ``path`` (.rrd), atomically. Animates ``animate`` ok cells'
+    approach + retract on the ``step`` timeline."""
+    import os
+    import tempfile
+
+    import rerun as rr
+
+    from jaxplan.planning.checker import densify
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".rrd.tmp")
+    os.close(fd)
+    rec = rr.RecordingStream(f"jaxplan_{grid.name}")
+    with rec:
+        rr.save(tmp)
+        rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        links = log_robot_model(robot)
+        log_grid(grid)
+        ok = np.nonzero(grid.ok)[0]
+        pick = ok[np.linspace(0, len(ok) - 1, min(n_trajectories, len(ok))).astype(int)] if len(ok) else []
+        log_trajectories(robot, grid, [int(c) for c in pick])
+        qs = [
+            densify(paths[c, : lengths[c]], np.radians(3.0))
+            for c in list(pick)[:animate]
+            for paths, lengths in ((grid.approach, grid.approach_len), (grid.retract, grid.retract_len))
+        ]
+        step = 0
+        if qs:
+            qs = np.concatenate(qs).astype(np.float32)
+            Ts = np.asarray(link_poses(robot, qs))
+            for step, (q, T) in enumerate(zip(qs, Ts)):
+                rr.set_time("step", sequence=step)
+                log_robot_state(robot, q, links=links, Ts=T)
+        else:
+            rr.set_time("step", sequence=0)
+            log_robot_state(robot, np.asarray(robot.q_initial), links=links)
+    rec.flush()
+    del rec
+    os.replace(tmp, path)
+    return path
