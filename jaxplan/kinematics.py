@@ -49,6 +49,15 @@ def _compose(frame: Frame, R_c: jax.Array, p_c: jax.Array, code: tuple[int, ...]
     return Rn, pn
 
 
+def _cos_sin(q: jax.Array) -> jax.Array:
+    """``(dof, *B)`` → ``(dof, 2, *B)`` cosines and sines, materialised.
+
+    Computed in a `lax.map` on purpose: XLA's CPU fusion otherwise re-evaluates each sin/cos once per
+    consumer (66 instead of 6 sines for one UR10 FK, measured), and the trigonometry dominates the FK.
+    """
+    return jax.lax.map(lambda row: jnp.stack([jnp.cos(row), jnp.sin(row)]), q)
+
+
 def frames_soa(robot: Robot, q: jax.Array) -> list[Frame]:
     """Internal frames ``F_0 .. F_dof`` in the world for ``q`` of shape ``(dof, *B)``.
 
@@ -58,9 +67,10 @@ def frames_soa(robot: Robot, q: jax.Array) -> list[Frame]:
     R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     frame: Frame = (R, (0.0, 0.0, 0.0))
     out: list[Frame] = [frame]
+    cs = _cos_sin(q)
     for i in range(robot.dof):
         Rc, p = _compose(frame, robot.C_R[i], robot.C_p[i], robot.C_pattern[i])
-        c, s = jnp.cos(q[i]), jnp.sin(q[i])
+        c, s = cs[i, 0], cs[i, 1]
         # Rz(q) turns columns 0 and 1; column 2 (the joint axis) stays.
         R = tuple(
             v

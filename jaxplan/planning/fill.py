@@ -78,7 +78,9 @@ def _init_worker(robot, spec, params, scene, chart, q_cell, boxes, obj) -> None:
     _W.update(robot=robot, spec=spec, params=params, scene=scene, chart=chart, q_cell=q_cell, boxes=boxes, obj=obj)
 
 
-def plan_motion(robot, scene, params, chart, q_start, q_goal, vboxes, attached, vboxes_att, seed) -> tuple[np.ndarray | None, float]:
+def plan_motion(
+    robot, scene, params, chart, q_start, q_goal, vboxes, attached, vboxes_att, seed, try_direct: bool = True
+) -> tuple[np.ndarray | None, float]:
     """Plan one motion on the chart with OMPL; returns joint waypoints (or None) and the time spent."""
     from jaxplan.grid import realize
     from jaxplan.planning import PlannerConfig, plan
@@ -105,6 +107,7 @@ def plan_motion(robot, scene, params, chart, q_start, q_goal, vboxes, attached, 
     cfg = PlannerConfig(
         planner=params.planner, time_limit=params.time_limit, attempts=params.attempts, repeats=params.repeats,
         simplify=params.simplify, resolution=math.radians(params.resolution_deg) / 2, seed=seed,
+        try_direct=try_direct,
     )
     res = plan(u0, u1, lo, hi, is_valid, cfg)
     if not res.success:
