@@ -1,0 +1,136 @@
+"""The cell grid end to end on a small UR10 workspace: statuses, dense re-check of every stored
+trajectory (collisions and tilt), storage round trip, corrupt files, robot hash, resume."""
+
+import dataclasses
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.grid import OK, CellGrid, GridParams, compute_grid, verify
+from jaxplan.planning.checker import path_tilt_deg
+from jaxplan.workspace import WorkspaceSpec
+
+ROOT = Path(__file__).resolve().parent.parent
+SMALL = WorkspaceSpec(name="small", min=(0.35, -0.8, 0.0), max=(0.56, -0.66, 0.14), step_xy=0.07, step_z=0.14)
+PARAMS = GridParams(time_limit=0.5, attempts=2, seed=3)
+
+
+@pytest.fixture(scope="module")
+def small_grid(ur10):
+    return compute_grid(ur10, SMALL, PARAMS)
+
+
+def test_small_grid_is_verified(ur10, small_grid):
+    g = small_grid
+    assert len(g) == 4 * 3 * 2 * 2
+    assert g.counts()["ok"] >= len(g) - 4
+    ok = np.nonzero(g.ok)[0]
+    # Every stored state, densely: tool vertical within 1°, no collision, ends where they should.
+    tilt = np.concatenate([path_tilt_deg(ur10, g.approach[ok], g.approach_len[ok], 0.5),
+                           path_tilt_deg(ur10, g.retract[ok], g.retract_len[ok], 0.5)])
+    assert tilt.max() <= 1.0
+    assert verify(ur10, g, jaxplan.Scene.build())[ok].all()
+    T = np.asarray(jaxplan.tool_pose(ur10, g.q[ok]))
+    np.testing.assert_allclose(T[:, :3, 3], g.poses[ok, :3, 3], atol=2e-3)
+
+
+def test_obstacle_invalidates_stored_paths(ur10, small_grid):
+    # A box right over the start pose: every stored approach must now fail the re-check.
+    q0 = np.asarray(ur10.q_initial)[None]
+    p = np.asarray(jaxplan.tool_pose(ur10, q0))[0, :3, 3]
+    scene = jaxplan.Scene.build(boxes=[(p, None, [0.05, 0.05, 0.05])])
+    still = verify(ur10, small_grid, scene)
+    assert not still[small_grid.ok].any()
+
+
+def test_save_load_round_trip(tmp_path, ur10, small_grid):
+    out = small_grid.save(tmp_path / "g")
+    back = CellGrid.load(out, ur10)
+    for f in ("poses", "q", "status", "approach", "approach_len", "retract", "retract_len"):
+        np.testing.assert_array_equal(getattr(back, f), getattr(small_grid, f))
+    assert back.spec == small_grid.spec and back.name == "small"
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["counts"]["ok"] == small_grid.counts()["ok"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left behind
+
+
+def test_load_refuses_other_robot(tmp_path, fanuc, small_grid):
+    out = small_grid.save(tmp_path / "g")
+    with pytest.raises(ValueError, match=r"computed for robot 'ur10'.*not for 'fanuc_m20ia20m'"):
+        CellGrid.load(out, fanuc)
+
+
+def test_corrupt_and_truncated_grids(tmp_path, small_grid):
+    out = small_grid.save(tmp_path / "g")
+    with pytest.raises(ValueError, match=r"not a jaxplan grid"):
+        CellGrid.load(tmp_path)
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    (bad / "manifest.json").write_text("{ not json")
+    with pytest.raises(ValueError, match=r"corrupt grid manifest"):
+        CellGrid.load(bad)
+    trunc = tmp_path / "trunc"
+    shutil.copytree(out, trunc)
+    for f in (trunc / "arrays").rglob("*"):
+        if f.is_file() and f.stat().st_size > 64:
+            f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    with pytest.raises(ValueError, match=r"corrupt"):
+        CellGrid.load(trunc)
+
+
+def test_bad_grid_parameters():
+    with pytest.raises(ValueError, match=r"unknown planner 'RRTfast'"):
+        GridParams(planner="RRTfast")
+    with pytest.raises(ValueError, match=r"time_limit must be > 0"):
+        GridParams(time_limit=0.0)
+
+
+def test_unreachable_workspace_is_an_error(ur10):
+    far = WorkspaceSpec(name="far", min=(3.0, 3.0, 0.0), max=(3.2, 3.2, 0.1))
+    with pytest.raises(ValueError, match=r"no pose of workspace 'far' is reachable"):
+        compute_grid(ur10, far, PARAMS)
+
+
+def test_script_rejects_bad_input_before_work(tmp_path):
+    spec = tmp_path / "w.toml"
+    spec.write_text('name = "w"\nmin = [0.9, 0, 0]\nmax = [0.1, 1, 1]\n')
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--spec", str(spec),
+                        "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "min x = 0.9 > max x = 0.1" in r.stderr
+    assert not (tmp_path / "g").exists()
+
+
+def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
+    """Kill -9 the script mid-OMPL, rerun the same command: finished chunks are reused."""
+    spec = tmp_path / "w.toml"
+    # High, far cells: their retract needs OMPL (straight and lift candidates fail), so there is work to kill.
+    spec.write_text('name = "r"\nmin = [-0.49, -1.07, 0.56]\nmax = [-0.35, -1.0, 0.56]\nstep_xy = 0.07\nstep_z = 0.14\n')
+    out = tmp_path / "g"
+    cmd = [sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--spec", str(spec), "--out",
+           str(out), "--workers", "1", "--time-limit", "0.5", "--attempts", "2"]
+    work = out.with_name("g.work")
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    import time
+
+    t0 = time.time()
+    while time.time() - t0 < 240 and not list(work.rglob("chunk-*.npz")) and p.poll() is None:
+        time.sleep(0.2)
+    finished_before = {f.name for f in work.rglob("chunk-*.npz")}
+    assert finished_before, "the OMPL phase produced no checkpoint before the kill"
+    if p.poll() is None:
+        p.kill()
+    p.wait()
+    assert not out.exists() or (out / "manifest.json").exists()  # never a half-written grid
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    g = CellGrid.load(out, ur10)
+    assert len(g) == 3 * 2 * 1 * 2
+    assert "ompl 0/0" not in r.stdout
+    assert {f.name for f in work.rglob("chunk-*.npz")} >= finished_before
+    assert (g.status == OK).sum() >= 1
