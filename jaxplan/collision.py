@@ -25,7 +25,9 @@ FAR = 1.0e4  # padding primitives sit here (and are masked out anyway)
 
 
 def bucket(n: int, minimum: int = 8) -> int:
-    """Smallest capacity bucket holding ``n`` primitives."""
+    """Smallest capacity bucket holding ``n`` primitives; 0 for none (an absent kind costs nothing)."""
+    if n == 0:
+        return 0
     for b in BUCKETS:
         if b >= max(n, minimum):
             return b
@@ -131,7 +133,7 @@ class Scene:
         def mask(k, n):
             return jnp.asarray(np.arange(n) < k)
 
-        nP = cap.get("plane", bucket(len(pn), 4))
+        nP = cap.get("plane", bucket(len(pn), 4))  # noqa: E501
         nB = cap.get("box", bucket(len(bc)))
         nS = cap.get("sphere", bucket(len(sc)))
         nC = cap.get("capsule", bucket(len(c0)))
@@ -336,18 +338,18 @@ def point_distances(scene: Scene, c: jax.Array) -> jax.Array:
     inf = jnp.inf
     d = jnp.full(c.shape[:1], inf)
     sd = c @ scene.plane_n.T - scene.plane_d[None]
-    d = jnp.minimum(d, jnp.min(jnp.where(scene.plane_mask[None], sd, inf), -1))
+    d = jnp.minimum(d, jnp.min(jnp.where(scene.plane_mask[None], sd, inf), -1, initial=inf))
     loc = jnp.einsum("kji,nkj->nki", scene.box_R, c[:, None, :] - scene.box_center[None])
     qd = jnp.abs(loc) - scene.box_half[None]
     out = _safe_norm(jnp.sum(jnp.maximum(qd, 0.0) ** 2, -1)) + jnp.minimum(jnp.max(qd, -1), 0.0)
-    d = jnp.minimum(d, jnp.min(jnp.where(scene.box_mask[None], out, inf), -1))
+    d = jnp.minimum(d, jnp.min(jnp.where(scene.box_mask[None], out, inf), -1, initial=inf))
     ds = _safe_norm(jnp.sum((c[:, None] - scene.sphere_center[None]) ** 2, -1)) - scene.sphere_radius[None]
-    d = jnp.minimum(d, jnp.min(jnp.where(scene.sphere_mask[None], ds, inf), -1))
+    d = jnp.minimum(d, jnp.min(jnp.where(scene.sphere_mask[None], ds, inf), -1, initial=inf))
     u = scene.capsule_p1 - scene.capsule_p0
     a = c[:, None] - scene.capsule_p0[None]
     t = jnp.clip(jnp.sum(a * u[None], -1) / jnp.maximum(jnp.sum(u * u, -1), 1e-12)[None], 0.0, 1.0)
     dc = _safe_norm(jnp.sum((a - t[..., None] * u[None]) ** 2, -1)) - scene.capsule_radius[None]
-    d = jnp.minimum(d, jnp.min(jnp.where(scene.capsule_mask[None], dc, inf), -1))
+    d = jnp.minimum(d, jnp.min(jnp.where(scene.capsule_mask[None], dc, inf), -1, initial=inf))
     return d
 
 

@@ -32,7 +32,7 @@ from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down
 
 STATUS = ("ok", "unreachable", "approach_failed", "retract_failed", "verify_failed")
 OK, UNREACHABLE, APPROACH_FAILED, RETRACT_FAILED, VERIFY_FAILED = range(5)
-SOURCE = ("none", "direct", "lift", "ompl")
+SOURCE = ("none", "direct", "lift", "ompl", "via_initial")
 FORMAT_VERSION = 1
 
 
@@ -461,6 +461,7 @@ def compute_grid(
     )
     for c, s, p in zip(cells, src, paths):
         ret.source[c], ret.paths[c] = s, p
+    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
     timings["batch_s"] = time.perf_counter() - t1
     n_batch = int(sum(1 for c in cells if app.paths[c] is not None and ret.paths[c] is not None))
     _log(progress, "batch", len(cells), len(cells), both=n_batch)
@@ -480,7 +481,8 @@ def compute_grid(
         m.time[c] += dt
         if path is not None:
             m.paths[c], m.source[c] = path, 3
-    # A cell whose approach needed OMPL may still lack its retract: plan those in a second round.
+    # A cell whose approach needed OMPL may still lack its retract: try its reverse, then OMPL again.
+    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
     jobs2 = [(int(c), "retract") for c in cells if app.paths[c] is not None and ret.paths[c] is None
              and (int(c), "retract") not in results]
     if jobs2:
@@ -518,6 +520,32 @@ def compute_grid(
     g.params["reachable_on_chart"] = int(found.sum())
     _log(progress, "verify", M, M, **g.counts())
     return g
+
+
+def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok) -> None:
+    """More batch candidates for retracts, each one batched call for all cells still lacking one,
+    checked with the object attached: (a) the cell's own approach reversed, then initial → final;
+    (b) straight up to the lift waypoint, then to the initial and the final configuration."""
+    res = math.radians(params.resolution_deg)
+    ends = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)])[None]
+    tail = realize(robot, chart, ends, res)[0]
+    for variant in ("reverse", "lift"):
+        need = [c for c in cells if ret.paths[c] is None and app.paths[c] is not None]
+        if variant == "lift":
+            need = [c for c in need if lift_ok[c]]
+        need = np.asarray(need, int)
+        if len(need) == 0:
+            continue
+        if variant == "reverse":
+            heads = [app.paths[c][::-1] for c in need]
+        else:
+            corners = np.stack([q_cell[need], q_lift[need], np.broadcast_to(ends[0, 0], (len(need), robot.dof))], 1)
+            heads = list(realize(robot, chart, corners, res))
+        P, L = _pad([np.concatenate([h, tail[1:]]) for h in heads], robot.dof)
+        ok = paths_valid(robot, scene, P, L, params.check(), boxes["storage"][need], obj, boxes["storage_attached"][need])
+        for i in np.nonzero(ok)[0]:
+            c = need[i]
+            ret.paths[c], ret.source[c] = P[i, : L[i]], 4
 
 
 def _pad(paths: list[np.ndarray | None], dof: int) -> tuple[np.ndarray, np.ndarray]:

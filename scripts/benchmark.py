@@ -197,10 +197,13 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
     tilt = max(path_tilt_deg(robot, stored.approach[ok], stored.approach_len[ok]).max(),
                path_tilt_deg(robot, stored.retract[ok], stored.retract_len[ok]).max())
 
-    # Re-validate every stored trajectory against a new scene of 20 boxes (away from the storage).
+    # Re-validate every stored trajectory against a new scene of 20 boxes: 15 out in the cell (behind the
+    # robot and beyond the pick area) and 5 on the pick area's far side, so that some cells lose their motions.
     rng = np.random.default_rng(5)
-    boxes = [((rng.uniform(-1.5, 1.5), rng.uniform(0.3, 1.5), rng.uniform(0.0, 1.2)), None, rng.uniform(0.05, 0.2, 3))
-             for _ in range(20)]
+    boxes = [((rng.uniform(-1.6, -0.9), rng.uniform(-1.5, 1.5), rng.uniform(0.0, 1.2)), None, rng.uniform(0.05, 0.2, 3))
+             for _ in range(15)]
+    boxes += [((rng.uniform(-0.5, 0.8), rng.uniform(-1.3, -1.15), rng.uniform(0.3, 0.9)), None, rng.uniform(0.05, 0.1, 3))
+              for _ in range(5)]
     scene20 = jaxplan.Scene.build(boxes=boxes)
     verify(robot, stored, scene20)  # compile
     t2 = time.perf_counter()
@@ -253,15 +256,31 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
 
 @dataclasses.dataclass
 class Args:
-    which: tyro.conf.Positional[Literal["kinematics", "grid"]]
-    """Which benchmark."""
+    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "thesis", "scaling"]]
+    """Which benchmark (online, thesis and scaling live in scripts/bench_<name>.py)."""
     json: Path | None = None
     """Where to write the figures."""
     workers: int = 2
+    """Processes (grid)."""
+    trials: int = 50
+    """Trials per configuration (thesis)."""
+    seed: int = 0
+    """Seed (online, thesis)."""
+    targets: int = 0
+    """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
+    obstacles: int = 10
+    """Random boxes per scene (thesis with --targets)."""
 
 
 def main(args: Args) -> None:
-    fig = bench_kinematics() if args.which == "kinematics" else bench_grid(args.workers)
+    if args.which == "kinematics":
+        fig = bench_kinematics()
+    elif args.which == "grid":
+        fig = bench_grid(args.workers)
+    else:
+        import importlib
+
+        fig = importlib.import_module(f"bench_{args.which}").run(args)
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     except OSError:
@@ -272,4 +291,5 @@ def main(args: Args) -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "scripts"))
     main(tyro.cli(Args))
