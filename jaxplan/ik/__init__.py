@@ -62,21 +62,22 @@ def check_poses(T: object) -> jax.Array:
 
 
 def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
-    """Each joint of ``q`` moved by a multiple of 2π to the value nearest ``q_ref`` inside the limits
-    (if the nearest equivalent is outside, the nearest equivalent that is inside; else unchanged)."""
+    """Each joint of ``q`` moved by a multiple of 2π to the value nearest ``q_ref``, then by ±2π back
+    inside the limits if that one is outside (joints with less than 2π of range may stay outside)."""
     two_pi = 2.0 * jnp.pi
-    k = jnp.round((q_ref - q) / two_pi)
-    cands = q[..., None] + two_pi * (k[..., None] + jnp.arange(-2.0, 3.0))
-    inside = (cands >= lower[..., None] - 1e-6) & (cands <= upper[..., None] + 1e-6)
-    dist = jnp.where(inside, jnp.abs(cands - q_ref[..., None]), jnp.inf)
-    best = jnp.take_along_axis(cands, jnp.argmin(dist, -1)[..., None], -1)[..., 0]
-    return jnp.where(jnp.any(inside, -1), best, q)
+    q = q + two_pi * jnp.round((q_ref - q) / two_pi)
+    q = jnp.where(q > upper + 1e-6, q - two_pi, q)
+    return jnp.where(q < lower - 1e-6, q + two_pi, q)
 
 
 @jax.jit
 def _solve(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
-    T = jnp.linalg.inv(robot.T_world_ikbase) @ T_world_tool @ jnp.linalg.inv(robot.T_iktip_tool)
-    R, p = T[..., :3, :3], T[..., :3, 3]
+    # Solver frames: T_ikbase_iktip = T_world_ikbase⁻¹ · T_world_tool · T_iktip_tool⁻¹ (rigid inverses).
+    Rb, pb = robot.T_world_ikbase[:3, :3], robot.T_world_ikbase[:3, 3]
+    Rt, pt = robot.T_iktip_tool[:3, :3], robot.T_iktip_tool[:3, 3]
+    Rw, pw = T_world_tool[..., :3, :3], T_world_tool[..., :3, 3]
+    R = Rb.T @ Rw @ Rt.T
+    p = (pw - pb) @ Rb - jnp.einsum("...ij,j->...i", R, pt)
     if robot.ik_family == "ur":
         from jaxplan.ik.ur import ur_ik
 

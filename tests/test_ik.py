@@ -1,0 +1,66 @@
+"""`solve_ik` (world frames, limit filtering, unwrapping) and the numeric DLS fallback, both robots."""
+
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.ik import select_branch, solve_ik, solve_ik_numeric
+from jaxplan.kinematics import tool_pose
+
+
+def _rot_err(Ra, Rb):
+    c = (np.trace(np.swapaxes(Ra, -1, -2) @ Rb, axis1=-2, axis2=-1) - 1) / 2
+    return np.arccos(np.clip(c, -1, 1))
+
+
+def test_round_trip_10k_every_valid_branch(robot):
+    rng = np.random.default_rng(0)
+    q = rng.uniform(np.asarray(robot.lower), np.asarray(robot.upper), (10_000, robot.dof)).astype(np.float32)
+    T = np.asarray(tool_pose(robot, q))
+    qs, valid = (np.asarray(a) for a in solve_ik(robot, T))
+    assert valid.any(1).mean() > 0.999
+    Tb = np.asarray(tool_pose(robot, qs.reshape(-1, robot.dof))).reshape(qs.shape[:2] + (4, 4))
+    v = valid
+    assert np.abs(Tb[..., :3, 3] - T[:, None, :3, 3])[v].max() < 1e-4
+    assert _rot_err(Tb[..., :3, :3], np.broadcast_to(T[:, None, :3, :3], Tb[..., :3, :3].shape))[v].max() < 1e-3
+    # valid branches respect the joint limits
+    lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+    assert np.all((qs[v] >= lo - 1e-5) & (qs[v] <= hi + 1e-5))
+
+
+def test_branch_nearest_reference(ur10):
+    q0 = np.asarray(ur10.q_initial)
+    T = np.asarray(tool_pose(ur10, q0[None]))
+    qs, valid = solve_ik(ur10, T, q0[None])
+    best, found = select_branch(qs, valid, q0[None], ur10.lower, ur10.upper)
+    assert bool(found[0]) and np.abs(np.asarray(best)[0] - q0).max() < 1e-3
+
+
+def test_unreachable_and_bad_poses(ur10):
+    T = np.eye(4)[None].repeat(2, 0)
+    T[:, 0, 3] = 5.0
+    _, valid = solve_ik(ur10, T)
+    assert not np.asarray(valid).any()
+    bad = np.eye(4)
+    bad[1, 3] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite value at index \(1, 3\)"):
+        solve_ik(ur10, bad)
+    with pytest.raises(ValueError, match=r"shape \(\*batch, 4, 4\)"):
+        solve_ik(ur10, np.eye(3))
+    with pytest.raises(ValueError, match=r"not orthonormal"):
+        solve_ik(ur10, 2 * np.eye(4))
+
+
+def test_numeric_ik_on_any_urdf(robot):
+    from jaxplan.robot import ROBOTS_DIR
+
+    bare = jaxplan.load_robot(next((ROBOTS_DIR / robot.name).glob("*.urdf")), tool_link="tool0")
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-1.5, 1.5, (200, 6)).astype(np.float32)
+    T = np.asarray(tool_pose(bare, q))
+    seeds = q + rng.uniform(-0.3, 0.3, q.shape).astype(np.float32)
+    qn, ok = solve_ik_numeric(bare, T, seeds)
+    assert np.asarray(ok).mean() > 0.9
+    Tn = np.asarray(tool_pose(bare, np.asarray(qn)))
+    ok = np.asarray(ok)
+    assert np.abs(Tn[ok, :3, 3] - T[ok, :3, 3]).max() < 1e-4
