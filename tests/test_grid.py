@@ -17,13 +17,7 @@ from jaxplan.planning.checker import path_tilt_deg
 from jaxplan.workspace import WorkspaceSpec
 
 ROOT = Path(__file__).resolve().parent.parent
-SMALL = WorkspaceSpec(name="small", min=(0.35, -0.8, 0.0), max=(0.56, -0.66, 0.14), step_xy=0.07, step_z=0.14)
-PARAMS = GridParams(time_limit=0.5, attempts=2, seed=3)
-
-
-@pytest.fixture(scope="module")
-def small_grid(ur10):
-    return compute_grid(ur10, SMALL, PARAMS)
+from conftest import PARAMS, SMALL  # noqa: E402
 
 
 def test_small_grid_is_verified(ur10, small_grid):

@@ -1,0 +1,172 @@
+"""Online pick planning: provenance, fallbacks, never a colliding or tilted trajectory (checked densely
+and with coal's exact distances on the sphere model), compile-once query path, bad input."""
+
+import coal
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan import collision as C
+from jaxplan.grid import object_spheres
+from jaxplan.pick import PickParams, PickPlanner, dense_recheck, voxel_spheres
+from jaxplan.planning import checker
+from jaxplan.planning.checker import densify
+from jaxplan.workspace import gripper_down
+
+FAST = PickParams(full_time_limit=0.3, full_attempts=1, short_time_limit=0.1)
+
+
+def _target(p, yaw=0.0):
+    return gripper_down(np.asarray([p], float), np.asarray([yaw]))[0]
+
+
+def _random_scene(rng, robot, target, k=4):
+    """Boxes around the cell, clear of the start and of a column over the target."""
+    boxes = []
+    while len(boxes) < k:
+        c = rng.uniform([-1.0, -1.3, 0.0], [1.0, 0.6, 1.3])
+        h = rng.uniform(0.04, 0.12, 3)
+        if np.linalg.norm(c[:2] - target[:2, 3]) < 0.35:
+            continue
+        s = C.Scene.build(boxes=[(c, None, h)])
+        if bool(C.in_collision(robot, s, np.asarray(robot.q_initial)[None], margin=0.05)[0]):
+            continue
+        boxes.append((c, None, h))
+    return C.Scene.build(boxes=boxes, capacity={"box": 8})
+
+
+def _coal_clear(robot, scene, path, attached=None, stride=3):
+    """Exact sphere-vs-box distances with coal along the densified path."""
+    q = densify(path, np.radians(1.0))[::stride].astype(np.float32)
+    centers = np.asarray(C.sphere_centers(robot, q))
+    radii = np.asarray(robot.sphere_radius)
+    boxes = [(np.asarray(scene.box_center[i], float), np.asarray(scene.box_R[i], float), np.asarray(scene.box_half[i], float))
+             for i in range(scene.box_mask.shape[0]) if bool(scene.box_mask[i])]
+    geoms = [(coal.Box(*(2 * h)), coal.Transform3s(R, c)) for c, R, h in boxes]
+    worst = np.inf
+    for b in range(len(q)):
+        for s in range(robot.num_spheres):
+            o1 = coal.CollisionObject(coal.Sphere(float(radii[s])), coal.Transform3s(np.eye(3), centers[b, s].astype(float)))
+            for g, T in geoms:
+                d = coal.distance(o1, coal.CollisionObject(g, T), coal.DistanceRequest(), coal.DistanceResult())
+                worst = min(worst, d)
+    return worst
+
+
+def test_plan_approach_uses_a_stored_cell(ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][5])
+    T = small_grid.poses[c].astype(float).copy()
+    T[:3, 3] += [0.02, -0.015, 0.01]
+    res = pp.plan_approach(T)
+    assert res.success and res.mode == "grid" and res.cell >= 0
+    assert [lab for _, lab in res.segments] == ["stored", "online"]
+    q_end = res.path[-1]
+    np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, q_end[None]))[0, :3, 3], T[:3, 3], atol=2e-3)
+    assert dense_recheck(ur10, pp.scene, res.path)
+    tr = res.trajectory
+    assert np.all(np.abs(tr.velocities) <= np.asarray(ur10.velocity) * (1 + 1e-6))
+    assert tr.to_dict()["trajectory"]["joint_names"] == list(ur10.joint_names)
+
+
+def test_blocked_stored_paths_fall_back_to_a_full_plan(ur10, small_grid):
+    c = int(np.nonzero(small_grid.ok)[0][0])
+    T = small_grid.poses[c].astype(float)
+    # Block every stored approach by a box over the start's tool position: stored paths all start there.
+    p0 = np.asarray(jaxplan.tool_pose(ur10, np.asarray(ur10.q_initial)[None]))[0, :3, 3]
+    pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[(p0 + [0.0, 0.0, 0.3], None, [0.02] * 3)]), params=FAST)
+    assert pp.plan_approach(T).mode == "grid"
+    pp.set_scene(C.Scene.build(boxes=[(p0 + [0.0, 0.0, 0.12], None, [0.03] * 3)]))
+    res = pp.plan_approach(T)
+    assert res.mode in ("full_plan", "failed") and "collide" in res.reason
+    if res.success:
+        assert dense_recheck(ur10, pp.scene, res.path)
+
+
+def test_no_cell_near_is_a_documented_fallback(ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    res = pp.plan_approach(_target([0.2, -0.5, 0.3]))
+    assert res.mode in ("full_plan", "failed") and "no ok cell within 10 cm" in res.reason
+
+
+def test_reliability_200_random_scenes(ur10, small_grid):
+    """Never a colliding or tilted trajectory: dense re-check of every result, coal on a subset."""
+    rng = np.random.default_rng(7)
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    ok_cells = np.nonzero(small_grid.ok)[0]
+    modes = {}
+    coal_checked = 0
+    for i in range(200):
+        c = ok_cells[rng.integers(len(ok_cells))]
+        T = gripper_down(small_grid.poses[c, :3, 3][None] + rng.uniform(-0.05, 0.05, (1, 3)), rng.uniform(-np.pi, np.pi, 1))[0]
+        pp.set_scene(_random_scene(rng, ur10, T))
+        res = pp.plan_approach(T)
+        modes[res.mode] = modes.get(res.mode, 0) + 1
+        if not res.success:
+            continue
+        assert dense_recheck(ur10, pp.scene, res.path), f"query {i} returned a colliding/tilted path"
+        tilt = np.degrees(np.asarray(jaxplan.tool_tilt(ur10, densify(res.path, np.radians(0.5)).astype(np.float32))))
+        assert tilt.max() <= 1.0
+        if i % 10 == 0:
+            assert _coal_clear(ur10, pp.scene, res.path) > 0.0
+            coal_checked += 1
+    assert modes.get("grid", 0) >= 150, modes
+    assert coal_checked >= 10
+
+
+def test_plan_retract_with_object(ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][3])
+    grasp = small_grid.q[c].astype(float).copy()
+    grasp[0] += 0.02  # a grasp configuration near the cell, still on the chart
+    res = pp.plan_retract(grasp)
+    assert res.success and [lab for _, lab in res.segments] == ["online", "stored"]
+    assert dense_recheck(ur10, pp.scene, res.path, attached=object_spheres(pp.gparams))
+    np.testing.assert_allclose(res.path[-1], np.asarray(ur10.q_final), atol=1e-4)
+
+
+def test_second_query_with_other_scene_does_not_recompile(ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[([1.5, 1.5, 0.2], None, [0.1] * 3)]), params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][2])
+    T = small_grid.poses[c].astype(float)
+    pp.plan_approach(T)
+    before = checker._valid_core._cache_size()
+    pp.set_scene(C.Scene.build(boxes=[([1.4, 1.2, 0.3], None, [0.05] * 3), ([-1.2, 1.0, 0.5], None, [0.1] * 3)]))
+    res = pp.plan_approach(T)
+    assert res.mode == "grid"
+    assert checker._valid_core._cache_size() == before
+
+
+def test_point_cloud_becomes_spheres(ur10, small_grid):
+    pts = np.random.default_rng(0).uniform([0.9, 0.3, 0.0], [1.1, 0.5, 0.2], (5000, 3))
+    sph = voxel_spheres(pts, 0.05)
+    assert 20 <= len(sph) <= 100 and all(abs(r - 0.05 * np.sqrt(3) / 2) < 1e-12 for _, r in sph)
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    scene = pp.set_point_cloud(pts, 0.05)
+    assert scene.counts()["sphere"] == len(sph)
+
+
+def test_named_motions_round_trip_and_recheck(tmp_path, ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    path = np.stack([np.asarray(ur10.q_final), np.asarray(ur10.q_initial)])
+    pp.save_named("final_to_initial", path, tmp_path)
+    pp2 = PickPlanner(ur10, small_grid, params=FAST)
+    assert pp2.load_named(tmp_path) == ["final_to_initial"]
+    assert pp2.named("final_to_initial").success
+    p0 = np.asarray(jaxplan.tool_pose(ur10, np.asarray(ur10.q_initial)[None]))[0, :3, 3]
+    pp2.set_scene(C.Scene.build(boxes=[(p0, None, [0.05] * 3)]))
+    assert not pp2.named("final_to_initial").success
+
+
+def test_bad_queries_are_clear(ur10, fanuc, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    T = np.eye(4)
+    T[0, 3] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite"):
+        pp.plan_approach(T)
+    with pytest.raises(ValueError, match=r"not gripper-down"):
+        pp.plan_approach(np.eye(4))
+    with pytest.raises(ValueError, match=r"computed for robot 'ur10'"):
+        PickPlanner(fanuc, small_grid)
+    res = pp.plan_approach(_target([3.0, 3.0, 0.2]))
+    assert not res.success and res.mode == "failed" and "unreachable" in res.reason
