@@ -415,11 +415,13 @@ def compute_grid(
     workers: int = 1,
     checkpoint_dir: str | os.PathLike | None = None,
     progress: Progress | None = None,
+    executor=None,
 ) -> CellGrid:
     """Compute the cell grid of ``spec`` for ``robot`` (see the module docstring for the pipeline).
 
     ``checkpoint_dir`` keeps the OMPL results of finished cells so that an interrupted run, started
-    again with the same arguments, continues where it stopped.
+    again with the same arguments, continues where it stopped. ``executor`` runs the OMPL fill-in
+    shards (`jaxplan.planning.fill.Executor`; default: a local process pool of ``workers``).
     """
     from jaxplan.planning.fill import ResumeStore, fill_in
 
@@ -475,7 +477,8 @@ def compute_grid(
         elif ret.paths[c] is None:
             jobs.append((int(c), "retract"))
     store = ResumeStore(checkpoint_dir, _fingerprint(robot, spec, params, scene)) if checkpoint_dir else None
-    results = fill_in(robot, spec, params, scene, chart, q_cell, jobs, workers=workers, store=store, progress=progress)
+    results = fill_in(robot, spec, params, scene, chart, q_cell, jobs, workers=workers, store=store, progress=progress,
+                   executor=executor)
     for (c, kind), (path, dt) in results.items():
         m = app if kind == "approach" else ret
         m.time[c] += dt
@@ -486,7 +489,8 @@ def compute_grid(
     jobs2 = [(int(c), "retract") for c in cells if app.paths[c] is not None and ret.paths[c] is None
              and (int(c), "retract") not in results]
     if jobs2:
-        res2 = fill_in(robot, spec, params, scene, chart, q_cell, jobs2, workers=workers, store=store, progress=progress)
+        res2 = fill_in(robot, spec, params, scene, chart, q_cell, jobs2, workers=workers, store=store, progress=progress,
+                   executor=executor)
         for (c, kind), (path, dt) in res2.items():
             ret.time[c] += dt
             if path is not None:

@@ -19,17 +19,28 @@ import tempfile
 import time
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from jaxplan.collision import Scene
 from jaxplan.grid import OK, CellGrid, GridParams, object_spheres, realize
-from jaxplan.ik import check_poses, select_branch, solve_ik
+from jaxplan.ik import check_poses, select_branch
 from jaxplan.planning.checker import CheckParams, densify, paths_valid
 from jaxplan.planning.constrained import align_to_chart, chart_for
 from jaxplan.robot import Robot
 from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize
 
 CANDIDATES = 8  # stored paths re-checked per query (padded: one compiled shape)
+
+
+@jax.jit
+def _target_on_chart(robot: Robot, chart, T: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
+    from jaxplan.ik import _solve
+
+    qs, valid = _solve(robot, T, q_ref)
+    qa, on = align_to_chart(robot, chart, qs)
+    return select_branch(qa, valid & on, q_ref, robot.restrict_lower, robot.restrict_upper)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,10 +135,10 @@ class PickPlanner:
     # -- helpers -----------------------------------------------------------------------------------
 
     def _target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
-        qs, valid = solve_ik(self.robot, T[None], q_ref)
-        qa, on = align_to_chart(self.robot, self.chart, qs)
-        q, found = select_branch(qa, valid & on, q_ref, self.robot.restrict_lower, self.robot.restrict_upper)
-        return np.asarray(q)[0] if bool(np.asarray(found)[0]) else None
+        """The IK branch on the chart, within the restrictions, nearest ``q_ref`` (one compiled call)."""
+        q, found = _target_on_chart(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
+                                    jnp.asarray(q_ref[None], jnp.float32))
+        return np.asarray(q)[0].astype(np.float64) if bool(found[0]) else None
 
     def _valid(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
         P = np.zeros((len(paths), max(len(p) for p in paths), self.robot.dof), np.float32)
@@ -162,7 +173,7 @@ class PickPlanner:
         path, segments = concatenate_paths(pieces)
         t = time.perf_counter()
         traj = parameterize(path, np.asarray(self.robot.velocity), np.asarray(self.robot.acceleration),
-                            self.robot.joint_names, segments)
+                            self.robot.joint_names, segments, max_step=0.05, min_pieces=32)
         timings["time_parameterization_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0
         return PickResult(True, path, segments, traj, mode, reason, cell, timings)

@@ -10,7 +10,7 @@ Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on 
 * **Path parameter.** ``s`` is the joint-space arc length (Euclidean norm) along the polyline; edge ``k``
   has unit direction ``u_k``. Consecutive duplicate waypoints (< 1e-12 rad apart) are dropped.
 * **Corners.** At an interior waypoint whose direction change ``angle(u_{k-1}, u_k)`` exceeds
-  ``corner_angle`` (default 3°) the motion **stops** (zero velocity), so the executed motion turns the
+  ``corner_angle`` (default 10°) the motion **stops** (zero velocity), so the executed motion turns the
   corner exactly. Nearly collinear corners (the dense ≤ 1° paths jaxplan produces) are **passed at speed**:
   the reported velocity there points along the bisector of ``u_{k-1}`` and ``u_k``, and along each edge the
   reported tangent rotates linearly (then normalised) from the bisector at one end to the bisector at the
@@ -44,10 +44,13 @@ passes are sequential over points (a Python loop of a few numpy operations) but 
 batch — :func:`parameterize_batch` runs all paths through one pair of passes.
 
 Limitations: at a passed corner the executed direction (along the edge) and the reported tangent differ
-by at most half the corner angle (≤ ``corner_angle``/2), so ``sample``'s derivative and the reported
-velocity differ by ``σ · 2 sin(angle/2)`` there; a controller interpolating splines through the points
-deviates from the polyline between points by about ``ℓ · angle / 8``. Speeds are limited only by joint
-limits (no torque/jerk model).
+by at most half the corner angle, so ``sample``'s derivative and the reported velocity differ by up to
+``σ · 2 sin(angle / 4)`` near it; a controller interpolating splines through the points (positions and
+velocities) deviates from the polyline between points by roughly ``ℓ · angle / 8`` — with
+``max_step = 0.02`` rad and the 10° default at most ~3.5e-4 rad; lower ``corner_angle`` (or ``max_step``)
+to tighten it, at the price of more stops. Speeds are limited only by joint velocity and acceleration
+limits (no jerk, torque or Cartesian limits). The passes are sequential in Python over the points of the
+longest path in the batch (~10 µs per point).
 """
 
 from __future__ import annotations
@@ -116,7 +119,7 @@ class JointTrajectory:
         tau = tc - T[i]
         sig = np.linalg.norm(self.velocities, axis=-1)
         s0, s1 = sig[i], sig[i + 1]
-        # fraction of the chord covered: (σ0 τ + ½ α τ²) / ℓ with ℓ = (σ0 + σ1) Δt / 2, α = (σ1 − σ0) / Δt
+        # chord fraction covered: (σ0 τ + ½ α τ²) / ℓ, ℓ = (σ0 + σ1) Δt / 2, α = (σ1 − σ0) / Δt
         frac = (s0 * tau + 0.5 * (s1 - s0) * tau**2 / dt) / (0.5 * (s0 + s1) * dt)
         frac = np.clip(frac, 0.0, 1.0)[..., None]
         return P[i] + frac * (P[i + 1] - P[i])
@@ -124,9 +127,8 @@ class JointTrajectory:
     def to_dict(self) -> dict:
         """A dict shaped like a control_msgs/FollowJointTrajectory goal, plus ``segments``."""
         points = []
-        for q, v, a, t in zip(
-            self.positions.tolist(), self.velocities.tolist(), self.accelerations.tolist(), self.time_from_start.tolist()
-        ):
+        columns = (self.positions, self.velocities, self.accelerations, self.time_from_start)
+        for q, v, a, t in zip(*(c.tolist() for c in columns)):
             sec = math.floor(t)
             nanosec = int(round((t - sec) * 1e9))
             if nanosec >= 1_000_000_000:
@@ -362,9 +364,14 @@ class _Grid:
     s: np.ndarray  # (N,) arc length
     xmax: np.ndarray  # (N,) velocity bound on σ²
     seg: np.ndarray  # (N,) segment index
-    a: np.ndarray  # (N-1, R) constraint rows  a x' <= b + c x
-    b: np.ndarray
-    c: np.ndarray
+    # constraint rows  a x' <= b + c x  (b > 0) of each interval, split by the sign of a:
+    up_a: np.ndarray  # (N-1, 3 dof) a > 0 (or a dummy row a = c = 0)
+    up_b: np.ndarray
+    up_c: np.ndarray
+    lo_a: np.ndarray  # (N-1, 2 dof) a < 0 (or a dummy row)
+    lo_b: np.ndarray
+    lo_c: np.ndarray
+    F0: np.ndarray  # (N-1,) bounds on x from rows with a == 0 and from the velocity limit
 
 
 def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
@@ -390,41 +397,133 @@ def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
     ell = np.diff(s)
     e = np.minimum(k[:-1], K - 1)  # edge of each interval (its start point's edge)
     u = np.abs(p.U[e])
-    t0, t1 = t[:-1], t[1:]
+    # tangents at both ends of each interval as seen from its edge (differs from ``t`` only at the far end
+    # of an edge that stops there, where σ = 0 anyway)
+    f1 = (s[1:] - p.S[e]) / (p.S[e + 1] - p.S[e])
+    t0 = t[:-1]
+    t1 = (1.0 - f1)[:, None] * p.T0[e] + f1[:, None] * p.T1[e]
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     d = np.abs(t1 - t0)
     rhs = (2.0 * ell)[:, None] * amax
-    # rows: +discrete, −discrete, +executed, −executed   (each (N-1, dof))
-    a = np.concatenate([t1 + d / 2, -t1 + d / 2, u, -u], axis=1)
-    c = np.concatenate([t0 - d / 2, -t0 - d / 2, u, -u], axis=1)
-    b = np.concatenate([rhs, rhs, rhs, rhs], axis=1)
-    return _Grid(q, t, s, xmax, seg, a, b, c)
+    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2) and ±executed rows (a = c = ±|u|).
+    # a of the two discrete rows sums to d >= 0, so at most one is negative.
+    a1, c1 = t1 + d / 2, t0 - d / 2
+    a2, c2 = -t1 + d / 2, -t0 - d / 2
+    zero = np.zeros_like(a1)
+    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), u], axis=1)
+    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), u], axis=1)
+    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -u], axis=1)
+    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -u], axis=1)
+    up_a = np.where(up_a > 0, up_a, 0.0)  # executed rows of joints that do not move: dummies
+    lo_a = np.where(lo_a < 0, lo_a, 0.0)
+    up_c = np.where(up_a > 0, up_c, 0.0)
+    lo_c = np.where(lo_a < 0, lo_c, 0.0)
+    with np.errstate(divide="ignore"):
+        # rows with a == 0 exactly: 0 <= b + c x
+        z = np.where((a1 == 0) & (c1 < 0), rhs / -c1, np.inf).min(axis=1)
+        z = np.minimum(z, np.where((a2 == 0) & (c2 < 0), rhs / -c2, np.inf).min(axis=1))
+    F0 = np.minimum(z, xmax[:-1])
+    return _Grid(q, t, s, xmax, seg, up_a, np.tile(rhs, 3), up_c, lo_a, np.tile(rhs, 2), lo_c, F0)
 
 
 def _pass_coefficients(g: _Grid, lo: int, hi: int):
-    """Closed-form pass coefficients of one grid.
+    """Closed-form pass coefficients of intervals ``lo:hi`` of one grid.
 
-    For interval ``i`` with rows ``a x' <= b + c x`` (``b > 0``) and ``0 <= x' <= X'``:
+    For interval ``i`` with rows ``a x' <= b + c x`` (``b > 0``) and ``0 <= x' <= X'``, ``x'`` exists iff
+    every lower bound ``−(b_r + c_r x)/|a_r|`` (rows ``a_r < 0``) and ``0`` lies below every upper bound
+    ``(b_m + c_m x)/a_m`` (rows ``a_m > 0``) and ``X'``; each such pair is linear in ``x`` and holds at
+    ``x = 0``, so it is either always true or an upper bound on ``x``. Hence
     backward ``X_i = min(F_i, min_r (p_r + q_r X'))``; forward ``x' = min(X', min_m (P_m + Q_m x))``.
     """
-    a, b, c = g.a[lo:hi], g.b[lo:hi], g.c[lo:hi]
+    am, bm, cm = g.up_a[lo:hi], g.up_b[lo:hi], g.up_c[lo:hi]
+    ar, br, cr = -g.lo_a[lo:hi], g.lo_b[lo:hi], g.lo_c[lo:hi]  # ar = |a_r|
+    up, low = am > 0, ar > 0
     inf = np.inf
-    up = a > 0
-    low = a < 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        # x-only bounds: pairs (0, m), rows with a == 0, and pairs (r, m)
-        F = np.where((up | (a == 0)) & (c < 0), b / -c, inf).min(axis=1)
-        am, bm, cm = a[:, None, :], b[:, None, :], c[:, None, :]  # m axis last
-        ar, br, cr = -a[:, :, None], b[:, :, None], c[:, :, None]  # |a_r| for lower rows
-        K = am * cr + ar * cm
-        pair = (low[:, :, None] & up[:, None, :]) & (K < 0)
-        Fp = np.where(pair, (am * br + ar * bm) / -K, inf).min(axis=(1, 2))
-        F = np.minimum(np.minimum(F, Fp), g.xmax[lo:hi])
-        back = low & (c < 0)
-        p = np.where(back, b / -c, inf)
-        qq = np.where(back, -a / -c, 0.0)
-        P = np.where(up, b / a, inf)
-        Q = np.where(up, c / a, 0.0)
+        F = np.where(up & (cm < 0), bm / -cm, inf).min(axis=1)  # pairs (0, m)
+        K = am[:, None, :] * cr[:, :, None] + ar[:, :, None] * cm[:, None, :]  # pairs (r, m)
+        num = am[:, None, :] * br[:, :, None] + ar[:, :, None] * bm[:, None, :]
+        pair = low[:, :, None] & up[:, None, :] & (K < 0)
+        Fp = np.where(pair, num / -K, inf).min(axis=(1, 2))
+        F = np.minimum(np.minimum(F, Fp), g.F0[lo:hi])
+        back = low & (cr < 0)  # pairs (r, X')
+        p = np.where(back, br / -cr, inf)
+        qq = np.where(back, ar / -cr, 0.0)
+        P = np.where(up, bm / am, inf)
+        Q = np.where(up, cm / am, 0.0)
     return F, p, qq, P, Q
+
+
+def _passes(F, p, q, P, Q, n):
+    """The backward and forward passes as one compiled `lax.scan` each (float64), on arrays padded to a
+    power-of-two length so that few shapes are compiled. Semantics of the plain loops::
+
+        X[N-1] = 0;  X[i] = max(0, min(F[i], min_r p[i,r] + q[i,r] X[i+1]))   for i < n-1, else 0
+        x[0] = 0;    x[i+1] = max(0, min(X[i+1], min_m P[i,m] + Q[i,m] x[i]))
+    """
+    import jax
+    import jax.numpy as jnp
+
+    B, M = F.shape
+    N = M + 1
+    L = 1 << max(4, (M - 1).bit_length())  # padded interval count
+    pad = L - M
+
+    def padded(a, fill):
+        return np.pad(a, [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2), constant_values=fill)
+
+    with jax.enable_x64(True):
+        Xs, xs = _passes_jit(
+            jnp.asarray(padded(F, 0.0)), jnp.asarray(padded(p, np.inf)), jnp.asarray(padded(q, 0.0)),
+            jnp.asarray(padded(P, np.inf)), jnp.asarray(padded(Q, 0.0)), jnp.asarray(n - 1),
+        )
+        X, x = np.asarray(Xs), np.asarray(xs)
+    return X[:, :N], x[:, :N]
+
+
+def _passes_impl(F, p, q, P, Q, m):
+    import jax
+    import jax.numpy as jnp
+
+    L = F.shape[1]
+    idx = jnp.arange(L)
+
+    def back(Xn, inp):
+        Fi, pi, qi, i = inp
+        cand = jnp.minimum(Fi, jnp.min(pi + qi * Xn[:, None], axis=1))
+        Xi = jnp.where(i < m, jnp.maximum(cand, 0.0), 0.0)
+        return Xi, Xi
+
+    zero = jnp.zeros(F.shape[0], F.dtype)
+    _, Xb = jax.lax.scan(back, zero, (F.T, jnp.moveaxis(p, 1, 0), jnp.moveaxis(q, 1, 0), idx), reverse=True)
+    X = jnp.concatenate([Xb.T, zero[:, None]], axis=1)  # (B, L + 1)
+
+    def fwd(xi, inp):
+        Xn, Pi, Qi = inp
+        nxt = jnp.maximum(jnp.minimum(Xn, jnp.min(Pi + Qi * xi[:, None], axis=1)), 0.0)
+        return nxt, nxt
+
+    _, xf = jax.lax.scan(fwd, zero, (X[:, 1:].T, jnp.moveaxis(P, 1, 0), jnp.moveaxis(Q, 1, 0)))
+    x = jnp.concatenate([zero[:, None], xf.T], axis=1)
+    return X, x
+
+
+def _jit_passes():
+    import jax
+
+    return jax.jit(_passes_impl)
+
+
+class _Lazy:
+    fn = None
+
+    def __call__(self, *a):
+        if _Lazy.fn is None:
+            _Lazy.fn = _jit_passes()
+        return _Lazy.fn(*a)
+
+
+_passes_jit = _Lazy()
 
 
 def _profile(grids: list[_Grid]) -> list[np.ndarray]:
@@ -432,26 +531,18 @@ def _profile(grids: list[_Grid]) -> list[np.ndarray]:
     B = len(grids)
     n = np.array([len(g.s) for g in grids])
     N = int(n.max())
-    R = next((g.a.shape[1] for g in grids if len(g.s) > 1), 1)
-    F = np.full((B, max(N - 1, 1)), np.inf)
-    p = np.full((B, max(N - 1, 1), R), np.inf)
-    q = np.zeros_like(p)
-    P = np.full_like(p, np.inf)
-    Q = np.zeros_like(p)
-    xmax = np.zeros((B, N))
+    grids_ = [g for g in grids if len(g.s) > 1]
+    Rl = grids_[0].lo_a.shape[1] if grids_ else 1
+    Ru = grids_[0].up_a.shape[1] if grids_ else 1
+    M = max(N - 1, 1)
+    F = np.full((B, M), np.inf)
+    p, q = np.full((B, M, Rl), np.inf), np.zeros((B, M, Rl))
+    P, Q = np.full((B, M, Ru), np.inf), np.zeros((B, M, Ru))
     for i, g in enumerate(grids):
-        xmax[i, : n[i]] = g.xmax
-        for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, R, R) pair arrays
+        for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, Rl, Ru) pair arrays
             hi = min(lo + _CHUNK, n[i] - 1)
             F[i, lo:hi], p[i, lo:hi], q[i, lo:hi], P[i, lo:hi], Q[i, lo:hi] = _pass_coefficients(g, lo, hi)
-    X = np.zeros((B, N))
-    for i in range(N - 2, -1, -1):
-        cand = np.minimum(F[:, i], (p[:, i] + q[:, i] * X[:, i + 1, None]).min(axis=1))
-        X[:, i] = np.where(i < n - 1, np.maximum(cand, 0.0), 0.0)
-    x = np.zeros((B, N))
-    for i in range(N - 1):
-        nxt = np.minimum(X[:, i + 1], (P[:, i] + Q[:, i] * x[:, i, None]).min(axis=1))
-        x[:, i + 1] = np.maximum(nxt, 0.0)
+    X, x = _passes(F, p, q, P, Q, n)
     return [x[i, : n[i]] for i in range(B)]
 
 
@@ -488,7 +579,9 @@ def _run(
             if len(p.W) > 1:
                 grids.append(_grid(p, s, vmax, amax))
             else:
-                grids.append(_Grid(p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp, *([np.zeros((0, 1))] * 3)))
+                e = np.zeros((0, 1))
+                rest = (p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp)
+                grids.append(_Grid(*rest, e, e, e, e, e, e, e[:, 0]))
         xs = _profile(grids)
         out = [_build(g, x, names, lab) for g, x, lab in zip(grids, xs, labels)]
         if dt is None:
@@ -528,7 +621,7 @@ def parameterize(
     segments: Sequence[tuple[int, str]] | None = None,
     dt: float | None = None,
     *,
-    corner_angle: float = math.radians(3.0),
+    corner_angle: float = math.radians(10.0),
     max_step: float = 0.02,
     min_pieces: int = 64,
 ) -> JointTrajectory:
@@ -561,7 +654,7 @@ def parameterize_batch(
     joint_names: Sequence[str],
     dt: float | None = None,
     *,
-    corner_angle: float = math.radians(3.0),
+    corner_angle: float = math.radians(10.0),
     max_step: float = 0.02,
     min_pieces: int = 64,
 ) -> list[JointTrajectory]:

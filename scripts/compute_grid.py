@@ -1,6 +1,7 @@
 """Compute, verify and store a cell grid (thesis §4.2), and write its Rerun recording.
 
     python scripts/compute_grid.py --robot ur10 [--spec FILE] [--out grids/NAME] [--rrd PATH] [--workers N]
+        [--executor local|ray] [--ray-address ADDR]
 
 Interrupt it (Ctrl-C, or kill -9) and run the same command again: finished OMPL cells are kept in
 ``<out>.work/`` and not recomputed.
@@ -32,7 +33,12 @@ class Args:
     rrd: Path | None = None
     """Rerun recording to write (.rrd)."""
     workers: int = 2
-    """Processes for the OMPL fill-in."""
+    """Processes for the OMPL fill-in (with ``--executor ray``: shards in flight, 0 = every cluster CPU)."""
+    executor: Literal["local", "ray"] = "local"
+    """Where the OMPL fill-in runs: this machine's process pool, or Ray tasks (``pip install 'jaxplan[ray]'``)."""
+    ray_address: str | None = None
+    """Ray cluster to connect to (``auto``, ``host:6379``, ``ray://host:10001``); default: ``RAY_ADDRESS`` or a
+    local instance."""
     planner: Literal["RRTConnect", "RRT", "RRTstar", "KPIECE1", "PRM", "BKPIECE1", "LBKPIECE1", "BITstar"] = "RRTConnect"
     time_limit: float = 2.0
     """Seconds per OMPL attempt (thesis: 2.0)."""
@@ -56,14 +62,16 @@ class Bar:
 def main(args: Args) -> int:
     import jaxplan
     from jaxplan.grid import CellGrid, GridParams, compute_grid
+    from jaxplan.planning.fill import make_executor
     from jaxplan.workspace import WorkspaceSpec, default_spec
 
     # Every input is checked before any work starts.
     robot = jaxplan.load_robot(args.robot)
     spec = WorkspaceSpec.from_toml(args.spec) if args.spec else default_spec(robot.name)
     params = GridParams(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts, seed=args.seed)
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers < (0 if args.executor == "ray" else 1):
+        raise ValueError(f"--workers must be >= {0 if args.executor == 'ray' else 1}, got {args.workers}")
+    executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or ROOT / "grids" / spec.name
     out.parent.mkdir(parents=True, exist_ok=True)
     if not os.access(out.parent, os.W_OK):
@@ -76,7 +84,7 @@ def main(args: Args) -> int:
     print(f"robot {robot.name} ({robot.num_spheres} spheres), workspace {spec.name}: {spec.shape} {spec.min}..{spec.max}")
     t0 = time.perf_counter()
     grid = compute_grid(robot, spec, params, workers=args.workers, checkpoint_dir=out.with_name(out.name + ".work"),
-                        progress=Bar())
+                        progress=Bar(), executor=executor)
     t1 = time.perf_counter()
     grid.save(out)
     t_save = time.perf_counter() - t1

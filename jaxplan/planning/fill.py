@@ -1,9 +1,12 @@
-"""OMPL fill-in of the grid cells the batch candidates could not serve, in a process pool, resumable.
+"""OMPL fill-in of the grid cells the batch candidates could not serve, sharded over an executor, resumable.
 
 Each job plans one motion (approach: initial → cell, or retract: cell → final) in the tool-vertical
 chart's 4 coordinates with the same batched checker the batch phase used, so the tilt constraint holds
 by construction and the validity of every edge is one JAX call. Finished chunks of jobs are written to
 a `ResumeStore` as they arrive, so an interrupted run loses at most the chunks in flight.
+
+Executors: `LocalExecutor` (a process pool on this machine) and, with the ``ray`` extra,
+`jaxplan.planning.ray_executor.RayExecutor` (the same shards as Ray tasks on a cluster).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator, Protocol
 
 import jax
 import numpy as np
@@ -137,12 +140,94 @@ def _run_chunk(jobs: list[tuple[int, str]]) -> dict[tuple[int, str], tuple[np.nd
 # Driver side
 
 
-def fill_in(robot, spec, params, scene, chart, q_cell, jobs, *, workers=1, store=None, progress=None):
-    """Plan every ``(cell, kind)`` job; returns ``{job: (path or None, seconds)}``."""
+Job = tuple[int, str]
+"""One fill-in job: ``(cell index, "approach" | "retract")``."""
+JobResult = tuple[np.ndarray | None, float]
+"""Its joint path ``(T, dof)`` (None if OMPL failed) and the planning time [s]."""
+
+_SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+class Executor(Protocol):
+    """Where the fill-in shards run. ``map_chunks`` yields each shard's results as it finishes (any
+    order); the driver (`fill_in`) checkpoints them on arrival. Closing the iterator early (an error or
+    Ctrl-C in the driver) cancels the shards still running."""
+
+    chunk_jobs: int
+    """Jobs per shard (and per checkpoint file)."""
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]: ...
+
+
+class LocalExecutor:
+    """The fill-in on this machine: inline for ``workers <= 1``, else a spawn process pool whose
+    processes load the robot once (pool initializer) and run single-threaded XLA."""
+
+    def __init__(self, workers: int = 1, chunk_jobs: int = CHUNK_JOBS):
+        if workers < 1 or chunk_jobs < 1:
+            raise ValueError(f"LocalExecutor needs workers >= 1 and chunk_jobs >= 1, got {workers}, {chunk_jobs}")
+        self.workers, self.chunk_jobs = workers, chunk_jobs
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
+        if not chunks:
+            return
+        if self.workers <= 1:
+            _init_worker(*init)
+            for ch in chunks:
+                yield _run_chunk(ch)
+            return
+        ctx = mp.get_context("spawn")  # JAX is not fork-safe
+        env_flags = os.environ.get("XLA_FLAGS", "")
+        os.environ["XLA_FLAGS"] = (env_flags + " " + _SINGLE_THREAD_XLA).strip()
+        try:
+            with cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker,
+                                        initargs=init) as ex:
+                futs = [ex.submit(_run_chunk, ch) for ch in chunks]
+                try:
+                    for f in cf.as_completed(futs):
+                        yield f.result()
+                except BaseException:  # includes GeneratorExit: the driver stopped listening
+                    for f in futs:
+                        f.cancel()
+                    raise
+        finally:
+            os.environ["XLA_FLAGS"] = env_flags
+
+
+EXECUTORS = ("local", "ray")
+
+
+def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:
+    """``"local"`` (process pool of ``workers``) or ``"ray"`` (``workers`` concurrent shards, 0 = every
+    CPU of the cluster; ``address`` of a running cluster, None = ``RAY_ADDRESS`` or a local instance)."""
+    if name == "local":
+        if address is not None:
+            raise ValueError("--ray-address needs --executor ray")
+        return LocalExecutor(workers)
+    if name == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ValueError("executor 'ray' needs Ray, which is not installed: pip install 'jaxplan[ray]'") from None
+        from jaxplan.planning.ray_executor import RayExecutor
+
+        return RayExecutor(address=address, workers=workers or None)
+    raise ValueError(f"unknown executor {name!r}; choose one of {list(EXECUTORS)}")
+
+
+def fill_in(robot, spec, params, scene, chart, q_cell, jobs, *, workers=1, store=None, progress=None,
+            executor: Executor | None = None):
+    """Plan every ``(cell, kind)`` job; returns ``{job: (path or None, seconds)}``.
+
+    The jobs are cut into shards of ``executor.chunk_jobs`` (default: a `LocalExecutor` of ``workers``);
+    every shard is added to ``store`` as soon as it arrives, and jobs already in ``store`` are skipped.
+    Each job is seeded by its cell and kind alone, so the results do not depend on the executor.
+    """
     from jaxplan.grid import object_spheres, task_boxes
     from jaxplan.workspace import PoseGrid
 
-    results: dict[tuple[int, str], tuple[np.ndarray | None, float]] = {}
+    executor = executor if executor is not None else LocalExecutor(workers)
+    results: dict[Job, JobResult] = {}
     if store is not None:
         done = store.load()
         results.update({j: done[j] for j in jobs if j in done})
@@ -152,7 +237,8 @@ def fill_in(robot, spec, params, scene, chart, q_cell, jobs, *, workers=1, store
     boxes = task_boxes(spec, params, positions)
     obj = object_spheres(params)
     init = (robot, spec, params, scene, chart, np.asarray(q_cell), boxes, obj)
-    chunks = [todo[i : i + CHUNK_JOBS] for i in range(0, len(todo), CHUNK_JOBS)]
+    n = executor.chunk_jobs
+    chunks = [todo[i : i + n] for i in range(0, len(todo), n)]
     t0 = time.perf_counter()
     n0 = len(results)
 
@@ -167,32 +253,15 @@ def fill_in(robot, spec, params, scene, chart, q_cell, jobs, *, workers=1, store
     report()
     if not chunks:
         return results
-    if workers <= 1:
-        _init_worker(*init)
-        for ch in chunks:
-            r = _run_chunk(ch)
+    shards = executor.map_chunks(init, chunks)
+    try:
+        for r in shards:
             results.update(r)
             if store is not None:
                 store.add(r)
             report()
-        return results
-    ctx = mp.get_context("spawn")  # JAX is not fork-safe
-    env_flags = os.environ.get("XLA_FLAGS", "")
-    os.environ["XLA_FLAGS"] = (env_flags + " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1").strip()
-    try:
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=init) as ex:
-            futs = [ex.submit(_run_chunk, ch) for ch in chunks]
-            try:
-                for f in cf.as_completed(futs):
-                    r = f.result()
-                    results.update(r)
-                    if store is not None:
-                        store.add(r)
-                    report()
-            except BaseException:
-                for f in futs:
-                    f.cancel()
-                raise
     finally:
-        os.environ["XLA_FLAGS"] = env_flags
+        close = getattr(shards, "close", None)
+        if close is not None:
+            close()  # cancels the shards in flight when the loop above stopped early
     return results

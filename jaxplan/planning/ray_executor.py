@@ -1,0 +1,118 @@
+"""The OMPL fill-in on a Ray cluster (optional extra: ``pip install 'jaxplan[ray]'``).
+
+The driver (`jaxplan.planning.fill.fill_in`) cuts the fill-in jobs into shards; each shard becomes one
+Ray task. The task inputs (robot, scene, cell configurations, virtual boxes) are put into the object
+store once per `fill_in` call and passed to the tasks *unresolved*, so a worker process fetches and
+loads them only on its first shard and keeps them (and its compiled JAX functions) for the next ones.
+At most ``workers`` shards are in flight; results stream back with ``ray.wait`` and are checkpointed by
+the driver on arrival (`ResumeStore`). A worker that dies mid-shard is replaced by Ray and the shard
+re-run (``max_retries``); since every job is seeded by its cell and kind alone
+(``params.seed + 2 * cell + is_retract``), the retried shard gives the same paths, and the driver keeps
+exactly one result per job.
+
+Cluster use: every node needs jaxplan (and its robot assets) installed at the same version as the
+driver; the driver connects with ``address`` (or ``RAY_ADDRESS``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from typing import Any, Iterator
+
+from jaxplan.planning import fill
+from jaxplan.planning.fill import CHUNK_JOBS, Job, JobResult
+
+try:
+    import ray
+except ImportError as e:  # pragma: no cover - exercised only without the extra
+    raise ImportError("jaxplan.planning.ray_executor needs Ray: pip install 'jaxplan[ray]'") from e
+
+_LOADED: dict[str, Any] = {"key": None}
+"""Worker side: which task inputs this worker process has loaded into `fill._W`."""
+
+
+def _fill_shard(key: str, boxed_init: list, chunk: list[Job]) -> tuple[dict[Job, JobResult], dict]:
+    """One shard on a Ray worker: load the inputs once per worker process, then plan the jobs."""
+    t0 = time.perf_counter()
+    first = _LOADED["key"] != key
+    if first:
+        fill._init_worker(*ray.get(boxed_init[0]))
+        _LOADED["key"] = key
+    out = fill._run_chunk(chunk)
+    stats = {"jobs": len(chunk), "shard_s": time.perf_counter() - t0, "first_on_worker": first, "pid": os.getpid(),
+             "node": ray.get_runtime_context().get_node_id(), "first_job": list(chunk[0])}
+    return out, stats
+
+
+_remote_fill_shard = ray.remote(_fill_shard)
+
+
+class RayExecutor:
+    """Runs the fill-in shards as Ray tasks (see the module docstring).
+
+    ``address``: a running cluster (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``); None connects
+    to ``RAY_ADDRESS`` if set, otherwise starts a local instance (no dashboard). ``workers``: shards in
+    flight at once (None = every CPU of the cluster). ``max_retries``: re-runs of a shard whose worker
+    died. ``shard_stats`` collects, per finished shard, its job count, seconds on the worker and whether
+    it was the worker's first (which includes loading the inputs and compiling).
+    """
+
+    def __init__(self, address: str | None = None, workers: int | None = None, chunk_jobs: int = CHUNK_JOBS,
+                 max_retries: int = 3):
+        if workers is not None and workers < 1:
+            raise ValueError(f"RayExecutor workers must be >= 1 or None, got {workers}")
+        if chunk_jobs < 1 or max_retries < 0:
+            raise ValueError(f"RayExecutor needs chunk_jobs >= 1 and max_retries >= 0, got {chunk_jobs}, {max_retries}")
+        self.address, self.workers, self.chunk_jobs, self.max_retries = address, workers, chunk_jobs, max_retries
+        self.shard_stats: list[dict] = []
+        self.submitted = 0
+        """Shards submitted so far (a retry by Ray is not counted again)."""
+        self.rounds = 0
+        """`map_chunks` calls so far; each shard's stats carry its ``round``."""
+
+    def _connect(self) -> None:
+        if not ray.is_initialized():
+            if self.address is None and "RAY_ADDRESS" not in os.environ:
+                ray.init(include_dashboard=False, logging_level="warning")
+            else:
+                ray.init(address=self.address, logging_level="warning")
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
+        if not chunks:
+            return
+        self._connect()
+        n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        env = {"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " " + fill._SINGLE_THREAD_XLA).strip(),
+               "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
+        if "JAX_COMPILATION_CACHE_DIR" in os.environ:
+            env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]
+        task = _remote_fill_shard.options(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False,
+                                          runtime_env={"env_vars": env})
+        key = uuid.uuid4().hex
+        boxed = [ray.put(init)]  # in a list: Ray hands the ref over unresolved, the worker gets it once
+        round_ = self.rounds
+        self.rounds += 1
+        todo = iter(chunks)
+        pending: dict[Any, int] = {}
+
+        def submit() -> None:
+            ch = next(todo, None)
+            if ch is not None:
+                pending[task.remote(key, boxed, ch)] = len(ch)
+                self.submitted += 1
+
+        for _ in range(n):
+            submit()
+        try:
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                pending.pop(ref)
+                out, stats = ray.get(ref)
+                self.shard_stats.append({**stats, "round": round_})
+                submit()
+                yield out
+        finally:
+            for ref in pending:  # the driver stopped early (error, Ctrl-C): do not leave work behind
+                ray.cancel(ref, force=True)

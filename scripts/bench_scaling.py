@@ -1,0 +1,117 @@
+"""Scaling of the default UR10 grid: the local process pool vs Ray with 1 and 2 workers (issue 6).
+
+    python scripts/benchmark.py scaling --json benchmarks/scaling.json
+
+Each run computes and saves the whole grid (IK, batch, OMPL fill-in, verify, save) from an empty
+checkpoint directory. Ray runs on a local instance with as many CPUs as workers, started before the
+timer (as a cluster would be); its start-up time is reported apart (``ray_init_s``). Per-shard times of
+the Ray runs give the N-machine extrapolation: the serial part (IK + batch + verify + save, on the
+driver) plus, for each of the two fill-in rounds, the larger of (sum of shard times / cores) and the
+longest shard, plus one worker warm-up (first shard on a worker: loading the inputs, compiling).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".jax_cache"))
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+CORES_PER_MACHINE = 2
+MACHINES = (1, 2, 4, 8, 16, 32)
+
+
+def _grid_run(robot, spec, params, work: Path, **kw) -> tuple[float, dict, object]:
+    from jaxplan.grid import compute_grid
+
+    t0 = time.perf_counter()
+    g = compute_grid(robot, spec, params, checkpoint_dir=work / "ck", **kw)
+    t1 = time.perf_counter()
+    g.save(work / "grid")
+    t2 = time.perf_counter()
+    tm = dict(g.params["timings"])
+    tm["save_s"] = t2 - t1
+    return t2 - t0, tm, g
+
+
+def extrapolate(serial_s: float, shards: list[dict], cores: int) -> float:
+    """Wall time estimate on ``cores`` worker cores from one run's shard times (see the module docstring)."""
+    warm = [s["shard_s"] / s["jobs"] for s in shards if not s["first_on_worker"]]
+    per_job = statistics.mean(warm) if warm else 0.0
+    # A worker's first shard also loads the inputs and compiles: counted once (workers start together).
+    warmup = max([s["shard_s"] - per_job * s["jobs"] for s in shards if s["first_on_worker"]], default=0.0)
+    total = serial_s + max(warmup, 0.0)
+    for r in sorted({s["round"] for s in shards}):
+        ts = [s["shard_s"] - (max(warmup, 0.0) if s["first_on_worker"] else 0.0) for s in shards if s["round"] == r]
+        total += max(sum(ts) / cores, max(ts))
+    return total
+
+
+def run(args) -> dict:
+    import numpy as np
+    import ray
+
+    import jaxplan
+    from jaxplan.grid import GridParams
+    from jaxplan.planning.fill import LocalExecutor
+    from jaxplan.planning.ray_executor import RayExecutor
+    from jaxplan.workspace import default_spec
+
+    workers = max(2, int(args.workers))
+    robot = jaxplan.load_robot("ur10")
+    spec = default_spec("ur10")
+    params = GridParams(seed=1)
+    fig: dict = {"workers_local": workers, "ray": ray.__version__}
+    grids = {}
+    tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
+    try:
+        wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=LocalExecutor(workers))
+        fig["wall_s_local"], fig["phases_s_local"], grids["local"] = wall, tm, g
+        for n in (1, 2):
+            t = time.perf_counter()
+            ray.init(num_cpus=n, include_dashboard=False, logging_level="warning")
+            fig[f"ray_init_s_{n}"] = time.perf_counter() - t
+            try:
+                ex = RayExecutor(workers=n)
+                wall, tm, g = _grid_run(robot, spec, params, tmp / f"ray{n}", executor=ex)
+            finally:
+                ray.shutdown()
+            grids[f"ray_{n}"] = g
+            fig[f"wall_s_ray_{n}"], fig[f"phases_s_ray_{n}"] = wall, tm
+            fig[f"shards_ray_{n}"] = [{k: s[k] for k in ("round", "jobs", "shard_s", "first_on_worker", "pid")}
+                                      for s in ex.shard_stats]
+            fig[f"shard_s_sum_ray_{n}"] = float(sum(s["shard_s"] for s in ex.shard_stats))
+            fig[f"shard_s_max_ray_{n}"] = float(max((s["shard_s"] for s in ex.shard_stats), default=0.0))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_local"] - 1.0
+    fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
+    fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
+    fig["grids_identical"] = {k: all(np.array_equal(getattr(g, f), getattr(grids["local"], f)) for f in fields)
+                              for k, g in grids.items() if k != "local"}
+    fig["cells_total"], fig["counts"] = len(grids["local"]), grids["local"].counts()
+    tm = fig["phases_s_ray_1"]
+    serial = tm["ik_s"] + tm["batch_s"] + tm["verify_s"] + tm["save_s"]
+    fig["serial_s"] = serial
+    fig["ompl_jobs"] = tm["ompl_jobs"]
+    fig["extrapolation"] = {
+        "method": "serial (IK + batch + verify + save, from the 1-worker Ray run) + one worker warm-up + per fill-in "
+                  f"round max(sum of warm shard times / cores, longest shard); {CORES_PER_MACHINE} cores per machine",
+        "cores_per_machine": CORES_PER_MACHINE,
+        "check_2_cores_s": extrapolate(serial, fig["shards_ray_1"], 2),
+        "wall_s_by_machines": {str(m): extrapolate(serial, fig["shards_ray_1"], m * CORES_PER_MACHINE)
+                               for m in MACHINES},
+    }
+    print(f"{'executor':12s} {'wall s':>8s} {'ompl s':>8s}")
+    for k in ("local", "ray_1", "ray_2"):
+        print(f"{k:12s} {fig['wall_s_' + k]:8.1f} {fig['phases_s_' + k]['ompl_s']:8.1f}")
+    print(f"ray overhead {fig['ray_overhead']:+.1%}, efficiency at 2 workers {fig['efficiency_2']:.2f}, "
+          f"identical grids {fig['grids_identical']}")
+    return fig

@@ -1,0 +1,72 @@
+"""Smoke test of `scripts/benchmark.py thesis` (scripts/bench_thesis.py): 2 trials per configuration with short
+time limits on the small session grid; JSON structure, tilt figures, figure and table files; the projected
+constraint's analytic Jacobian against finite differences."""
+
+import argparse
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.workspace import gripper_down
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def bench_thesis():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("bench_thesis", ROOT / "scripts" / "bench_thesis.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_tool_down_jacobian_matches_finite_differences(ur10, bench_thesis):
+    import jax.numpy as jnp
+
+    fj = bench_thesis._fj()
+    q = np.array([0.3, -1.2, 1.5, -0.7, -1.2, 0.4])
+    f, J = (np.asarray(a, np.float64) for a in fj(ur10, jnp.asarray(q, jnp.float32)))
+    z = lambda x: np.asarray(jaxplan.tool_pose(ur10, np.asarray(x, np.float32)[None]), np.float64)[0, :2, 2]  # noqa: E731
+    np.testing.assert_allclose(f, z(q), atol=1e-6)
+    eps = 1e-3
+    Jn = np.stack([(z(q + eps * e) - z(q - eps * e)) / (2 * eps) for e in np.eye(6)], 1)
+    np.testing.assert_allclose(J, Jn, atol=2e-3)
+    # On the gripper-down chart the constraint holds.
+    f0, _ = fj(ur10, jnp.asarray(ur10.q_initial))
+    assert np.abs(np.asarray(f0)).max() < 1e-5
+
+
+def test_thesis_benchmark_smoke(ur10, small_grid, bench_thesis, tmp_path):
+    c = int(np.nonzero(small_grid.ok)[0][3])
+    p = small_grid.poses[c, :3, 3].astype(float) + [0.02, -0.02, 0.03]
+    T = gripper_down(p[None], np.array([0.6]))[0]
+    out = tmp_path / "thesis.json"
+    args = argparse.Namespace(trials=2, seed=0, targets=0, obstacles=10, json=out)
+    fig = bench_thesis.run(args, grid=small_grid, time_limit=0.3, target=T, warm_up=False)
+    json.dumps(fig)  # serialisable
+    assert set(fig) >= {"configs", "thesis", "target", "command", "multi"}
+    assert fig["multi"] is False and args.json == out
+    assert list(fig["configs"]) == list(bench_thesis.CONFIGS)
+    assert fig["thesis"]["precomputed"] == 47 and fig["thesis"]["orientation_constraint"] == 6
+    for name, cfg in fig["configs"].items():
+        assert cfg["trials"] == 2, name
+        assert 0 <= cfg["successes"] <= 2
+        for k in ("time_p50_s", "time_p25_s", "time_p75_s", "path_length_p50", "max_tilt_deg", "tilt_ok"):
+            assert k in cfg, (name, k)
+        if cfg["successes"]:
+            assert cfg["time_p25_s"] <= cfg["time_p50_s"] <= cfg["time_p75_s"]
+            assert np.isfinite(cfg["max_tilt_deg"]) and cfg["tilt_ok"] == (cfg["max_tilt_deg"] <= 1.0)
+    # The methods that keep the tool vertical do so on every returned path.
+    for name in ("precomputed", "constrained_by_construction"):
+        cfg = fig["configs"][name]
+        assert cfg["successes"] == 2, name
+        assert cfg["max_tilt_deg"] <= 1.0 and cfg["paths_collision_free"] == 2
+    assert (tmp_path / "thesis_fig5_2.png").stat().st_size > 1000
+    table = (tmp_path / "thesis_table5_1.md").read_text()
+    assert "| `precomputed` | 2/2 | 47 |" in table and "python scripts/benchmark.py thesis" in table
