@@ -152,3 +152,68 @@ def record_grid(robot: Robot, grid: CellGrid, path: str | Path, n_trajectories: 
     del rec
     os.replace(tmp, path)
     return path
+
+
+SEGMENT_COLORS = {"stored": (40, 110, 255), "online": (235, 50, 50)}  # thesis Fig 4.9: pre-computed blue, online red
+
+
+def log_scene(scene, entity: str = "world/scene") -> None:
+    """Boxes and spheres of a `Scene` (static)."""
+    import rerun as rr
+
+    bm = np.asarray(scene.box_mask)
+    if bm.any():
+        R = np.asarray(scene.box_R)[bm]
+        rr.log(f"{entity}/boxes", rr.Boxes3D(centers=np.asarray(scene.box_center)[bm], half_sizes=np.asarray(scene.box_half)[bm],
+                                            quaternions=_quat_xyzw(R), colors=(120, 120, 120)), static=True)
+    sm = np.asarray(scene.sphere_mask)
+    if sm.any():
+        rr.log(f"{entity}/spheres", rr.Points3D(np.asarray(scene.sphere_center)[sm], radii=np.asarray(scene.sphere_radius)[sm],
+                                               colors=(150, 150, 150)), static=True)
+
+
+def record_pick(robot: Robot, scene, results: list, path: str | Path, target_poses: list[np.ndarray] = ()) -> Path:
+    """A recording of pick results: scene, targets, each segment's tool path coloured by provenance
+    (stored blue, online red), and the time-parameterized motion on the ``time`` timeline (seconds)."""
+    import os
+    import tempfile
+
+    import rerun as rr
+
+    from jaxplan.planning.checker import densify
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".rrd.tmp")
+    os.close(fd)
+    rec = rr.RecordingStream("jaxplan_pick")
+    with rec:
+        rr.save(tmp)
+        rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        links = log_robot_model(robot)
+        log_scene(scene)
+        for i, T in enumerate(target_poses):
+            rr.log(f"world/targets/{i}", rr.Transform3D(translation=T[:3, 3], quaternion=_quat_xyzw(T[:3, :3])), static=True)
+            rr.log(f"world/targets/{i}", rr.TransformAxes3D(0.1) if hasattr(rr, "TransformAxes3D") else rr.Points3D([[0, 0, 0]]), static=True)
+        t0 = 0.0
+        for k, res in enumerate(results):
+            if not res.success:
+                continue
+            bounds = [s for s, _ in res.segments] + [len(res.path) - 1]
+            for j, (start, label) in enumerate(res.segments):
+                seg = densify(res.path[start : bounds[j + 1] + 1], np.radians(2.0)).astype(np.float32)
+                p = np.asarray(tool_pose(robot, seg))[:, :3, 3]
+                rr.log(f"world/motions/{k}/{j}_{label}", rr.LineStrips3D([p], colors=SEGMENT_COLORS.get(label, (0, 200, 0)),
+                                                                       radii=0.005), static=True)
+            tr = res.trajectory
+            ts = np.arange(0.0, tr.duration, 0.05)
+            qs = tr.sample(ts).astype(np.float32)
+            Ts = np.asarray(link_poses(robot, qs))
+            for t, q, T in zip(ts, qs, Ts):
+                rr.set_time("time", duration=t0 + float(t))
+                log_robot_state(robot, q, links=links, Ts=T)
+            t0 += tr.duration + 0.5
+    rec.flush()
+    del rec
+    os.replace(tmp, path)
+    return path

@@ -96,6 +96,25 @@ def run(args) -> dict:
     fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
     fig["grids_identical"] = {k: all(np.array_equal(getattr(g, f), getattr(grids["local"], f)) for f in fields)
                               for k, g in grids.items() if k != "local"}
+    # Where they differ: cells, with each run's status, sources and OMPL seconds (approach, retract).
+    ref = grids["local"]
+    for k, g in grids.items():
+        if k == "local":
+            continue
+        diff = np.zeros(len(ref), bool)
+        for f in fields:
+            a, b = getattr(g, f), getattr(ref, f)
+            if a.shape != b.shape:  # padded path arrays of another length: compare each cell's own path
+                continue
+            diff |= (a != b).reshape(len(ref), -1).any(-1)
+        for c in range(len(ref)):
+            for f, n in (("approach", "approach_len"), ("retract", "retract_len")):
+                la, lb = getattr(g, n)[c], getattr(ref, n)[c]
+                diff[c] |= la != lb or not np.array_equal(getattr(g, f)[c, :la], getattr(ref, f)[c, :lb])
+        fig[f"diff_cells_{k}"] = [
+            {"cell": int(c), "status": [int(g.status[c]), int(ref.status[c])], "source": [g.source[c].tolist(),
+             ref.source[c].tolist()], "plan_s": [g.plan_time[c].round(2).tolist(), ref.plan_time[c].round(2).tolist()]}
+            for c in np.nonzero(diff)[0]]
     fig["cells_total"], fig["counts"] = len(grids["local"]), grids["local"].counts()
     tm = fig["phases_s_ray_1"]
     serial = tm["ik_s"] + tm["batch_s"] + tm["verify_s"] + tm["save_s"]

@@ -40,7 +40,6 @@ successful trials, log axis, like thesis Fig 5.2) and ``thesis_table5_1[suffix].
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import textwrap
 import time
@@ -491,9 +490,9 @@ def _table(fig: dict, command: str, multi: bool) -> str:
 
 def _command(args, multi: bool) -> str:
     json_arg = getattr(args, "_thesis_json_arg", args.json)
-    cmd = f"python scripts/benchmark.py thesis --trials {args.trials} --seed {args.seed}"
-    if multi:
-        cmd += f" --targets {args.targets} --obstacles {args.obstacles}"
+    cmd = "python scripts/benchmark.py thesis"
+    cmd += f" --targets {args.targets} --obstacles {args.obstacles}" if multi else f" --trials {args.trials}"
+    cmd += f" --seed {args.seed}"
     if json_arg is not None:
         cmd += f" --json {json_arg}"
     return cmd

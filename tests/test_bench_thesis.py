@@ -3,7 +3,7 @@ time limits on the small session grid; JSON structure, tilt figures, figure and 
 constraint's analytic Jacobian against finite differences."""
 
 import argparse
-import importlib.util
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -19,11 +19,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def bench_thesis():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("bench_thesis", ROOT / "scripts" / "bench_thesis.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    scripts = str(ROOT / "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    return importlib.import_module("bench_thesis")
 
 
 def test_tool_down_jacobian_matches_finite_differences(ur10, bench_thesis):

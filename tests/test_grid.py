@@ -103,8 +103,8 @@ def test_script_rejects_bad_input_before_work(tmp_path):
 def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     """Kill -9 the script mid-OMPL, rerun the same command: finished chunks are reused."""
     spec = tmp_path / "w.toml"
-    # High, far cells: their retract needs OMPL (straight and lift candidates fail), so there is work to kill.
-    spec.write_text('name = "r"\nmin = [-0.49, -1.07, 0.56]\nmax = [-0.35, -1.0, 0.56]\nstep_xy = 0.07\nstep_z = 0.14\n')
+    # High cells near the robot: their retract needs OMPL (every batch candidate fails), so there is work to kill.
+    spec.write_text('name = "r"\nmin = [0.35, -0.44, 0.56]\nmax = [0.49, -0.37, 0.56]\nstep_xy = 0.07\nstep_z = 0.14\n')
     out = tmp_path / "g"
     cmd = [sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--spec", str(spec), "--out",
            str(out), "--workers", "1", "--time-limit", "0.5", "--attempts", "2"]
@@ -125,6 +125,7 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     assert r.returncode == 0, r.stdout + r.stderr
     g = CellGrid.load(out, ur10)
     assert len(g) == 3 * 2 * 1 * 2
+    assert g.params["timings"]["ompl_jobs"] > 0
     assert "ompl 0/0" not in r.stdout
     assert {f.name for f in work.rglob("chunk-*.npz")} >= finished_before
     assert (g.status == OK).sum() >= 1

@@ -1,0 +1,81 @@
+"""Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording.
+
+    python scripts/pick_demo.py [--grid grids/ur10_default] [--seed 0] [--picks 3] [--rrd out/pick_demo.rrd]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import tyro
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclasses.dataclass
+class Args:
+    grid: Path = ROOT / "grids" / "ur10_default"
+    """Stored grid (computed by `make grid`)."""
+    seed: int = 0
+    picks: int = 3
+    """Approach + retract cycles to plan and record."""
+    boxes: int = 6
+    """Random obstacle boxes."""
+    rrd: Path = ROOT / "out" / "pick_demo.rrd"
+    json: Path | None = None
+    """Write the first approach as a FollowJointTrajectory goal (JSON)."""
+
+
+def main(args: Args) -> int:
+    import json
+
+    import jaxplan
+    from jaxplan.collision import Scene, in_collision
+    from jaxplan.grid import CellGrid
+    from jaxplan.pick import PickPlanner
+    from jaxplan.viz import record_pick
+    from jaxplan.workspace import gripper_down
+
+    man = args.grid / "manifest.json"
+    if not man.is_file():
+        raise ValueError(f"no grid at {str(args.grid)!r}: run `make grid` first")
+    robot = jaxplan.load_robot(json.loads(man.read_text())["robot"])
+    grid = CellGrid.load(args.grid, robot)
+    rng = np.random.default_rng(args.seed)
+    lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
+    targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]
+    boxes = []
+    while len(boxes) < args.boxes:
+        c, h = rng.uniform([-1.2, -1.4, 0.0], [1.2, 0.8, 1.4]), rng.uniform(0.04, 0.12, 3)
+        if min(np.linalg.norm(c[:2] - T[:2, 3]) for T in targets) < 0.35:
+            continue
+        if bool(in_collision(robot, Scene.build(boxes=[(c, None, h)]), np.asarray(robot.q_initial)[None], margin=0.05)[0]):
+            continue
+        boxes.append((c, None, h))
+    scene = Scene.build(boxes=boxes)
+    pp = PickPlanner(robot, grid, scene)
+    results = []
+    for i, T in enumerate(targets):
+        a = pp.plan_approach(T)
+        print(f"pick {i}: approach {a.mode} ({a.reason}), {a.timings.get('total_s', 0) * 1e3:.1f} ms")
+        results.append(a)
+        if a.success:
+            r = pp.plan_retract(a.path[-1])
+            print(f"pick {i}: retract {r.mode} ({r.reason}), {r.timings.get('total_s', 0) * 1e3:.1f} ms")
+            results.append(r)
+            if args.json is not None and i == 0:
+                a.trajectory.to_json(args.json)
+    record_pick(robot, scene, results, args.rrd, targets)
+    print(f"recording -> {args.rrd}")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main(tyro.cli(Args)))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
