@@ -20,7 +20,7 @@ from jaxplan._pytree import pytree_dataclass
 from jaxplan.kinematics import Frame, _sum, _term, check_q, frames_soa, link_soa
 from jaxplan.robot import Robot
 
-BUCKETS = (8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024, 2048, 4096, 8192)
+BUCKETS = (4, 8, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 192, 256, 384, 512, 768, 1024, 2048, 4096, 8192)
 FAR = 1.0e4  # padding primitives sit here (and are masked out anyway)
 
 

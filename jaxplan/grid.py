@@ -590,6 +590,23 @@ def verify(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | None
     return out
 
 
+def revalidate(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | None = None) -> np.ndarray:
+    """Re-check every stored trajectory of the ok cells against a new ``scene`` (densely, approach
+    without and retract with the attached object). Only scene collisions are checked: limits, tilt,
+    self-collision and the task boxes do not depend on the scene and were verified when stored.
+    Returns ``(M,)`` True where the cell is still usable."""
+    p = params or GridParams(**grid.params["grid"])
+    check = dataclasses.replace(p.check(), scene_only=True)
+    ok_cells = np.nonzero(grid.status == OK)[0]
+    out = np.zeros(len(grid), bool)
+    if len(ok_cells):
+        a = paths_valid(robot, scene, grid.approach[ok_cells], grid.approach_len[ok_cells], check)
+        r = paths_valid(robot, scene, grid.retract[ok_cells], grid.retract_len[ok_cells], check, None,
+                        object_spheres(p))
+        out[ok_cells] = a & r
+    return out
+
+
 def _fingerprint(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene) -> str:
     h = hashlib.sha256()
     h.update(robot.model_hash.encode())

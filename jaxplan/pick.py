@@ -119,6 +119,23 @@ class PickPlanner:
         self._yaw = np.arctan2(grid.poses[self._ok, 1, 0], grid.poses[self._ok, 0, 0])
         self._named: dict[str, np.ndarray] = {}
 
+    def warm_up(self, max_states: int = 4096) -> float:
+        """Compile the query path for every padded size up to ``max_states`` dense states (with and
+        without the attached object) so that no query pays a compilation; returns the seconds spent."""
+        from jaxplan.planning.checker import states_valid
+
+        t = time.perf_counter()
+        q = np.asarray(self.robot.q_initial, np.float32)[None]
+        n = 1
+        while n <= max_states:
+            qs = np.repeat(q, n, 0)
+            states_valid(self.robot, self.scene, qs, self.params.check())
+            states_valid(self.robot, self.scene, qs, self.params.check(), attached=object_spheres(self.gparams))
+            n = max(65, 2 * n)
+        T = np.asarray(self.grid.poses[self._ok[0]], np.float64) if len(self._ok) else np.eye(4)
+        self._target_config(T, np.asarray(self.robot.q_initial, np.float64))
+        return time.perf_counter() - t
+
     # -- scene -------------------------------------------------------------------------------------
 
     def set_scene(self, scene: Scene) -> None:

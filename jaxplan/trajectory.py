@@ -467,16 +467,15 @@ def _passes(F, p, q, P, Q, n):
     B, M = F.shape
     N = M + 1
     L = 1 << max(4, (M - 1).bit_length())  # padded interval count
-    pad = L - M
 
     def padded(a, fill):
-        return np.pad(a, [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2), constant_values=fill)
+        out = np.full((a.shape[0], L) + a.shape[2:], fill, np.float64)
+        out[:, :M] = a
+        return out
 
     with jax.enable_x64(True):
-        Xs, xs = _passes_jit(
-            jnp.asarray(padded(F, 0.0)), jnp.asarray(padded(p, np.inf)), jnp.asarray(padded(q, 0.0)),
-            jnp.asarray(padded(P, np.inf)), jnp.asarray(padded(Q, 0.0)), jnp.asarray(n - 1),
-        )
+        Xs, xs = _passes_jit(padded(F, 0.0), padded(p, np.inf), padded(q, 0.0), padded(P, np.inf), padded(Q, 0.0),
+                             (n - 1).astype(np.int64))
         X, x = np.asarray(Xs), np.asarray(xs)
     return X[:, :N], x[:, :N]
 

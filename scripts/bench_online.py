@@ -60,7 +60,9 @@ def run(args) -> dict:
             boxes.append((c, None, h))
         return C.Scene.build(boxes=boxes, capacity={"box": 8})
 
-    # warm-up (compilation) on a few queries, not timed
+    # warm-up (compilation of every padded size), as a robot cell does at start-up; not timed
+    pp.set_scene(scene_for(gripper_down(((lo + hi) / 2)[None], np.zeros(1))[0]))
+    warm = pp.warm_up()
     for _ in range(3):
         T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
         pp.set_scene(scene_for(T))
@@ -91,6 +93,7 @@ def run(args) -> dict:
                 full_ms.append((time.perf_counter() - t) * 1e3)
     fig = {
         "queries": n,
+        "warm_up_s": warm,
         "query_p50_ms": float(np.median(q_ms)) if q_ms else math.nan,
         "query_p95_ms": float(np.percentile(q_ms, 95)) if q_ms else math.nan,
         "full_plan_p50_ms": float(np.median(full_ms)) if full_ms else math.nan,

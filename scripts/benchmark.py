@@ -173,7 +173,7 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
     import tempfile
 
     import jaxplan
-    from jaxplan.grid import CellGrid, GridParams, compute_grid, object_spheres, task_boxes, verify
+    from jaxplan.grid import CellGrid, GridParams, compute_grid, object_spheres, revalidate, task_boxes, verify
     from jaxplan.planning.checker import path_tilt_deg
     from jaxplan.planning.constrained import chart_for
     from jaxplan.planning.fill import plan_motion
@@ -205,10 +205,16 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
     boxes += [((rng.uniform(-0.5, 0.8), rng.uniform(-1.3, -1.15), rng.uniform(0.3, 0.9)), None, rng.uniform(0.05, 0.1, 3))
               for _ in range(5)]
     scene20 = jaxplan.Scene.build(boxes=boxes)
-    verify(robot, stored, scene20)  # compile
+    revalidate(robot, stored, scene20)  # compile
     t2 = time.perf_counter()
-    still = verify(robot, stored, scene20)
-    revalidate = time.perf_counter() - t2
+    still = revalidate(robot, stored, scene20)
+    revalidate_s = time.perf_counter() - t2
+    full = verify(robot, stored, scene20)
+    t3 = time.perf_counter()
+    full = verify(robot, stored, scene20)
+    verify_s = time.perf_counter() - t3
+    if not np.array_equal(full[ok], still[ok]):
+        raise RuntimeError("scene-only re-validation disagrees with the full verification")
 
     # OMPL alone, each cell as the thesis did (approach + retract planned from scratch), on a fixed
     # random subset of the reachable cells, extrapolated to all of them.
@@ -245,8 +251,9 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
         "ompl_only_median_cell_s": float(np.median(t_cells)),
         "speedup_vs_ompl_only": ompl_only / wall,
         "max_tilt_deg": float(tilt),
-        "revalidate_s": revalidate,
+        "revalidate_s": revalidate_s,
         "revalidate_cells_still_ok": int(still[ok].sum()),
+        "verify_full_s": verify_s,
     }
     print(f"{'cells total':28s} {fig['cells_total']}\n{'cells ok':28s} {fig['cells_ok']}")
     for k in ("wall_s", "wall_s_ompl_only", "speedup_vs_ompl_only", "max_tilt_deg", "revalidate_s", "load_s"):

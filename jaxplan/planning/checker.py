@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -34,6 +36,10 @@ class CheckParams:
     """Maximum joint step between densely checked path samples [deg]."""
     restricted: bool = True
     """Apply the task's joint restrictions (thesis §4.2.3.2) on top of the joint limits."""
+    scene_only: bool = False
+    """Check only what depends on the scene (robot and attached spheres vs obstacles): for re-validating
+    stored motions against a new scene, whose limits, tilt, self-collision and task boxes were verified
+    when they were stored and cannot change."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -48,23 +54,28 @@ def _vbox_hits(x, y, z, r, boxes):
     return hit
 
 
-@jax.jit
-def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att):
+@partial(jax.jit, static_argnames=("scene_only",))
+def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, scene_only=False):
     """``q (dof, N)`` → ``(N,)`` valid."""
-    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)
     frames = frames_soa(robot, q)
     x, y, z = spheres_soa(robot, frames)
     r = jnp.broadcast_to(robot.sphere_radius[:, None], x.shape)
-    hit = scene_hits_soa(scene, x, y, z, r + margin) | self_hits_soa(robot, x, y, z, 0.0)
+    hit = scene_hits_soa(scene, x, y, z, r + margin)
+    tool = link_soa(robot, frames, len(robot.link_names) - 1)
+    if attached.shape[0] > 0:
+        ax, ay, az, ar = attached_soa(tool, attached)
+        hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)
+    if scene_only:
+        return ~hit
+    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)
+    hit |= self_hits_soa(robot, x, y, z, 0.0)
     # Virtual boxes are task geometry away from the base: the base and shoulder (frames 0, 1) skip them.
     moving = np.asarray([f >= 2 for f in robot.sphere_frame])
     if moving.any() and vboxes.shape[0]:
         hit |= _vbox_hits(x[moving], y[moving], z[moving], r[moving], vboxes)
-    tool = link_soa(robot, frames, len(robot.link_names) - 1)
     ok &= -tool[0][8] >= cos_tol
     if attached.shape[0] > 0:
         ax, ay, az, ar = attached_soa(tool, attached)
-        hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)
         if vboxes_att.shape[0]:
             hit |= _vbox_hits(ax, ay, az, ar, vboxes_att)
     return ok & ~hit
@@ -93,15 +104,17 @@ def states_valid(
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
     lo = robot.restrict_lower if params.restricted else robot.lower
     hi = robot.restrict_upper if params.restricted else robot.upper
-    cos_tol = jnp.float32(math.cos(math.radians(params.tilt_tol_deg)))
+    cos_tol = np.float32(math.cos(math.radians(params.tilt_tol_deg)))
+    margin = np.float32(params.margin)
     out = np.empty(n, bool)
     size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))  # few shapes → few compiles
     for s in range(0, n, size):
         e = min(s + size, n)
         idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state
         v = _valid_core(
-            robot, scene, jnp.asarray(q[idx].T), lo, hi, cos_tol, jnp.float32(params.margin),
-            jnp.asarray(np.transpose(vb[idx], (1, 2, 0))), jnp.asarray(att), jnp.asarray(np.transpose(va[idx], (1, 2, 0))),
+            robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
+            np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
+            np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))), scene_only=params.scene_only,
         )
         out[s:e] = np.asarray(v)[: e - s]
     return out

@@ -79,6 +79,22 @@ _W: dict[str, Any] = {}
 def _init_worker(robot, spec, params, scene, chart, q_cell, boxes, obj) -> None:
     # Each worker is single-threaded: the pool supplies the parallelism.
     _W.update(robot=robot, spec=spec, params=params, scene=scene, chart=chart, q_cell=q_cell, boxes=boxes, obj=obj)
+    _warm_up(robot, scene, params, chart, boxes, obj)
+
+
+def _warm_up(robot, scene, params, chart, boxes, obj) -> None:
+    """Compile the checker shapes OMPL's callbacks use (single states, edges) before any timed planning:
+    compilation inside a planner's time limit would make results depend on which worker ran a job."""
+    from jaxplan.planning.checker import states_valid
+
+    check = params.check()
+    q = np.asarray(robot.q_initial, np.float32)[None]
+    u = np.asarray(_from_joints(robot, chart, q))
+    _to_joints(robot, chart, u)
+    for n in (1, 100, 200):
+        qs = np.repeat(q, n, 0)
+        states_valid(robot, scene, qs, check, boxes["storage"][0])
+        states_valid(robot, scene, qs, check, boxes["storage"][0], obj, boxes["storage_attached"][0])
 
 
 def plan_motion(
