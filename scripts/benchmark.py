@@ -125,7 +125,7 @@ def bench_kinematics(n: int = 10_000) -> dict:
                 fig["ik_analytic_per_s_py_opw"] = peer
         rows.append((robot.name, "ik analytic (8 branches)", n / t, peer))
 
-        # Numeric DLS IK (1,000 poses, seeds 0.3 rad off the answer, 60 iterations).
+        # Numeric DLS IK (1,000 poses, seeds 0.3 rad off the answer, 40 iterations, damping 0.02).
         m = 1000
         seeds = jnp.asarray(q[:m] + rng.uniform(-0.3, 0.3, (m, 6)).astype(np.float32))
         t = _median_time(lambda: jax.block_until_ready(ik_numeric_core(robot, T[:m], seeds)), repeats=5)

@@ -128,7 +128,7 @@ def solve_ik_numeric(
     T_world_tool: object,
     q0: object | None = None,
     *,
-    iterations: int = 60,
+    iterations: int = 40,
     tol_pos: float = 1e-4,
     tol_rot: float = 1e-3,
 ) -> tuple[jax.Array, jax.Array]:

@@ -37,8 +37,8 @@ def ik_numeric_core(
     robot: Robot,
     T_target: jax.Array,
     q0: jax.Array,
-    iterations: int = 60,
-    damping: float = 0.05,
+    iterations: int = 40,
+    damping: float = 0.02,
     max_step: float = 0.4,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Solve for ``T_target`` ``(B, 4, 4)`` from seeds ``q0`` ``(B, dof)``.
