@@ -27,7 +27,22 @@ class Args:
     robot: str = "ur10"
     """Robot name (robots/<name>/) or path to a robot.toml."""
     spec: Path | None = None
-    """Workspace TOML (default: robots/<robot>/workspace.toml)."""
+    """Workspace TOML (default: robots/<robot>/workspace.toml); the flags below override its fields."""
+    name: str | None = None
+    """Workspace/grid name."""
+    shape: Literal["box", "cylinder", "sphere"] | None = None
+    min: tuple[float, float, float] | None = None
+    """Lower corner [m]."""
+    max: tuple[float, float, float] | None = None
+    """Upper corner [m]."""
+    center: tuple[float, float, float] | None = None
+    radius: float | None = None
+    step_xy: float | None = None
+    """Horizontal step [m] (thesis: 0.07)."""
+    step_z: float | None = None
+    """Vertical step [m] (thesis: 0.14)."""
+    yaw_samples: int | None = None
+    """Yaws per position (thesis: 2)."""
     out: Path | None = None
     """Output grid directory (default: grids/<workspace name>)."""
     rrd: Path | None = None
@@ -68,6 +83,10 @@ def main(args: Args) -> int:
     # Every input is checked before any work starts.
     robot = jaxplan.load_robot(args.robot)
     spec = WorkspaceSpec.from_toml(args.spec) if args.spec else default_spec(robot.name)
+    overrides = {f: getattr(args, f) for f in ("name", "shape", "min", "max", "center", "radius", "step_xy", "step_z",
+                                               "yaw_samples") if getattr(args, f) is not None}
+    if overrides:
+        spec = dataclasses.replace(spec, **overrides)  # validated again by WorkspaceSpec
     params = GridParams(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts, seed=args.seed)
     if args.workers < (0 if args.executor == "ray" else 1):
         raise ValueError(f"--workers must be >= {0 if args.executor == 'ray' else 1}, got {args.workers}")

@@ -100,6 +100,18 @@ def test_script_rejects_bad_input_before_work(tmp_path):
     assert not (tmp_path / "g").exists()
 
 
+def test_cli_flags_override_the_spec(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--step-xy", "0",
+                        "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "step_xy must be > 0, got 0.0" in r.stderr
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--name", "tiny",
+                        "--min", "0.35", "-0.8", "0.0", "--max", "0.42", "-0.8", "0.0", "--out", str(tmp_path / "g"),
+                        "--workers", "1"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    g = CellGrid.load(tmp_path / "g")
+    assert g.name == "tiny" and len(g) == 2 * 1 * 1 * 2
+
+
 def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     """Kill -9 the script mid-OMPL, rerun the same command: finished chunks are reused."""
     spec = tmp_path / "w.toml"

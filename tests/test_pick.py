@@ -170,3 +170,19 @@ def test_bad_queries_are_clear(ur10, fanuc, small_grid):
         PickPlanner(fanuc, small_grid)
     res = pp.plan_approach(_target([3.0, 3.0, 0.2]))
     assert not res.success and res.mode == "failed" and "unreachable" in res.reason
+
+
+def test_pick_recording_colours_segments(tmp_path, ur10, small_grid):
+    from rerun.chunk import RrdReader
+
+    from jaxplan.viz import record_pick
+
+    pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[([1.5, 1.5, 0.2], None, [0.1] * 3)]), params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][4])
+    T = small_grid.poses[c].astype(float).copy()
+    T[:3, 3] += [0.01, 0.01, 0.02]
+    res = pp.plan_approach(T)
+    out = record_pick(ur10, pp.scene, [res], tmp_path / "p.rrd", [T])
+    ents = {ch.entity_path for ch in RrdReader(str(out)).store().stream()}
+    assert "/world/motions/0/0_stored" in ents and "/world/motions/0/1_online" in ents
+    assert "/world/scene/boxes" in ents and "/world/robot/forearm_link" in ents
