@@ -48,17 +48,7 @@ def run(args) -> dict:
     lo, hi = np.asarray(spec.min), np.asarray(spec.max)
 
     def scene_for(T):
-        boxes = []
-        while len(boxes) < 6:
-            c = rng.uniform([-1.2, -1.4, 0.0], [1.2, 0.8, 1.4])
-            h = rng.uniform(0.04, 0.12, 3)
-            if np.linalg.norm(c[:2] - T[:2, 3]) < 0.35:
-                continue
-            s = C.Scene.build(boxes=[(c, None, h)])
-            if bool(C.in_collision(robot, s, np.asarray(robot.q_initial)[None], margin=0.05)[0]):
-                continue
-            boxes.append((c, None, h))
-        return C.Scene.build(boxes=boxes, capacity={"box": 8})
+        return C.random_box_scene(robot, rng, 6, T[:2, 3], capacity=8)
 
     # warm-up (compilation of every padded size), as a robot cell does at start-up; not timed
     pp.set_scene(scene_for(gripper_down(((lo + hi) / 2)[None], np.zeros(1))[0]))

@@ -304,17 +304,8 @@ def _random_cases(robot, spec, n, k, rng):
         T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
         qg = _goal(robot, C.Scene.build(), T, q0, robot.restrict_lower, robot.restrict_upper, free, chart)
         keep = np.stack([q0] + ([qg] if qg is not None else []))
-        boxes = []
-        while len(boxes) < k:
-            c = rng.uniform([-1.2, -1.4, 0.0], [1.2, 0.8, 1.4])
-            h = rng.uniform(0.05, 0.15, 3)
-            if np.linalg.norm(c[:2] - T[:2, 3]) < 0.35:
-                continue
-            s = C.Scene.build(boxes=[(c, None, h)])
-            if bool(np.any(np.asarray(C.in_collision(robot, s, keep.astype(np.float32), margin=0.05)))):
-                continue
-            boxes.append((c, None, h))
-        cases.append(Case(T, C.Scene.build(boxes=boxes, capacity=cap)))
+        scene = C.random_box_scene(robot, rng, k, T[:2, 3], half=(0.05, 0.15), keep_clear=keep, capacity=cap["box"])
+        cases.append(Case(T, scene))
     return cases
 
 

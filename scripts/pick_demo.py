@@ -33,7 +33,7 @@ def main(args: Args) -> int:
     import json
 
     import jaxplan
-    from jaxplan.collision import Scene, in_collision
+    from jaxplan.collision import random_box_scene
     from jaxplan.grid import CellGrid
     from jaxplan.pick import PickPlanner
     from jaxplan.viz import record_pick
@@ -47,15 +47,7 @@ def main(args: Args) -> int:
     rng = np.random.default_rng(args.seed)
     lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
     targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]
-    boxes = []
-    while len(boxes) < args.boxes:
-        c, h = rng.uniform([-1.2, -1.4, 0.0], [1.2, 0.8, 1.4]), rng.uniform(0.04, 0.12, 3)
-        if min(np.linalg.norm(c[:2] - T[:2, 3]) for T in targets) < 0.35:
-            continue
-        if bool(in_collision(robot, Scene.build(boxes=[(c, None, h)]), np.asarray(robot.q_initial)[None], margin=0.05)[0]):
-            continue
-        boxes.append((c, None, h))
-    scene = Scene.build(boxes=boxes)
+    scene = random_box_scene(robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]))
     pp = PickPlanner(robot, grid, scene)
     results = []
     for i, T in enumerate(targets):

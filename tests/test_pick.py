@@ -22,17 +22,7 @@ def _target(p, yaw=0.0):
 
 def _random_scene(rng, robot, target, k=4):
     """Boxes around the cell, clear of the start and of a column over the target."""
-    boxes = []
-    while len(boxes) < k:
-        c = rng.uniform([-1.0, -1.3, 0.0], [1.0, 0.6, 1.3])
-        h = rng.uniform(0.04, 0.12, 3)
-        if np.linalg.norm(c[:2] - target[:2, 3]) < 0.35:
-            continue
-        s = C.Scene.build(boxes=[(c, None, h)])
-        if bool(C.in_collision(robot, s, np.asarray(robot.q_initial)[None], margin=0.05)[0]):
-            continue
-        boxes.append((c, None, h))
-    return C.Scene.build(boxes=boxes, capacity={"box": 8})
+    return C.random_box_scene(robot, rng, k, target[:2, 3], low=(-1.0, -1.3, 0.0), high=(1.0, 0.6, 1.3), capacity=8)
 
 
 def _coal_clear(robot, scene, path, attached=None, stride=3):
