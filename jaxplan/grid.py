@@ -25,7 +25,7 @@ import numpy as np
 
 from jaxplan.collision import Scene
 from jaxplan.ik import select_branch, solve_ik
-from jaxplan.planning.checker import CheckParams, paths_valid, states_valid
+from jaxplan.planning.checker import CheckParams, aabb_may_hit, paths_valid, states_valid, swept_aabbs
 from jaxplan.planning.constrained import VerticalChart, align_to_chart, chart_for, from_joints, to_joints
 from jaxplan.robot import Robot
 from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down
@@ -33,7 +33,7 @@ from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down
 STATUS = ("ok", "unreachable", "approach_failed", "retract_failed", "verify_failed")
 OK, UNREACHABLE, APPROACH_FAILED, RETRACT_FAILED, VERIFY_FAILED = range(5)
 SOURCE = ("none", "direct", "lift", "ompl", "via_initial")
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +164,9 @@ class CellGrid:
     """(M, 2) joint-space length [rad] of approach / retract."""
     source: np.ndarray
     """(M, 2) int8 index into `SOURCE`: how each motion was found."""
+    aabb: np.ndarray
+    """(M, 2, 6) swept AABB of approach / retract (retract with the object) over the dense samples:
+    the broad phase of every later re-check against a new scene."""
 
     def __len__(self) -> int:
         return len(self.status)
@@ -263,11 +266,12 @@ class CellGrid:
 
 ARRAY_FIELDS = (
     "poses", "q", "status", "approach", "approach_len", "retract", "retract_len", "plan_time", "path_length", "source",
+    "aabb",
 )
 _DTYPES = {
     "poses": np.float32, "q": np.float32, "status": np.int8, "approach": np.float32, "approach_len": np.int32,
     "retract": np.float32, "retract_len": np.int32, "plan_time": np.float32, "path_length": np.float32,
-    "source": np.int8,
+    "source": np.int8, "aabb": np.float32,
 }
 
 
@@ -514,6 +518,8 @@ def compute_grid(
         plan_time=np.stack([app.time, ret.time], -1),
         path_length=np.stack([path_lengths(A, A_len), path_lengths(R, R_len)], -1).astype(np.float32),
         source=np.stack([app.source, ret.source], -1) * (status == OK)[:, None],
+        aabb=np.stack([swept_aabbs(robot, A, A_len, params.resolution_deg),
+                       swept_aabbs(robot, R, R_len, params.resolution_deg, object_spheres(params))], 1),
     )
     bad = ~verify(robot, g, scene)
     g = dataclasses.replace(g, status=np.where(bad, VERIFY_FAILED, g.status).astype(np.int8))
@@ -599,11 +605,14 @@ def revalidate(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | 
     check = dataclasses.replace(p.check(), scene_only=True)
     ok_cells = np.nonzero(grid.status == OK)[0]
     out = np.zeros(len(grid), bool)
-    if len(ok_cells):
-        a = paths_valid(robot, scene, grid.approach[ok_cells], grid.approach_len[ok_cells], check)
-        r = paths_valid(robot, scene, grid.retract[ok_cells], grid.retract_len[ok_cells], check, None,
-                        object_spheres(p))
-        out[ok_cells] = a & r
+    out[ok_cells] = True
+    pad = check.margin + 1e-3
+    for k, (paths, lengths, att) in enumerate(
+        ((grid.approach, grid.approach_len, None), (grid.retract, grid.retract_len, object_spheres(p)))
+    ):
+        near = ok_cells[aabb_may_hit(grid.aabb[ok_cells, k], scene, pad)]  # broad phase
+        if len(near):
+            out[near] &= paths_valid(robot, scene, paths[near], lengths[near], check, None, att)
     return out
 
 

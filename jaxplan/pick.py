@@ -26,7 +26,7 @@ import numpy as np
 from jaxplan.collision import Scene
 from jaxplan.grid import OK, CellGrid, GridParams, object_spheres, realize
 from jaxplan.ik import check_poses, select_branch
-from jaxplan.planning.checker import CheckParams, densify, paths_valid
+from jaxplan.planning.checker import CheckParams, aabb_may_hit, densify, paths_valid
 from jaxplan.planning.constrained import align_to_chart, chart_for
 from jaxplan.robot import Robot
 from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize
@@ -157,6 +157,19 @@ class PickPlanner:
                                     jnp.asarray(q_ref[None], jnp.float32))
         return np.asarray(q)[0].astype(np.float64) if bool(found[0]) else None
 
+    def _stored_valid(self, cells: np.ndarray, kind: int) -> np.ndarray:
+        """Re-check the stored approach (kind 0) or retract (1, object attached) of ``cells`` against the
+        live scene: the swept-AABB broad phase, then one batched dense check of those that may hit."""
+        paths, lengths = (self.grid.approach, self.grid.approach_len) if kind == 0 else (self.grid.retract, self.grid.retract_len)
+        stored = [paths[c, : lengths[c]] for c in cells]
+        ok = np.ones(len(cells), bool)
+        may = np.ones(len(cells), bool)
+        if self.params.resolution_deg == self.gparams.resolution_deg:  # same samples: the broad phase is exact
+            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, self.params.margin + 1e-3)
+        if may.any():
+            ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)
+        return ok
+
     def _valid(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
         P = np.zeros((len(paths), max(len(p) for p in paths), self.robot.dof), np.float32)
         L = np.zeros(len(paths), np.int32)
@@ -231,7 +244,7 @@ class PickPlanner:
             else:
                 t = time.perf_counter()
                 stored = [self.grid.approach[c, : self.grid.approach_len[c]] for c in cands]
-                clear = self._valid(stored)
+                clear = self._stored_valid(cands, 0)
                 timings["recheck_s"] = time.perf_counter() - t
                 reason = f"all {len(cands)} stored approaches within {self.params.radius * 100:.0f} cm collide"
                 for c, path, ok in zip(cands, stored, clear):
@@ -289,7 +302,7 @@ class PickPlanner:
             reason = f"no ok cell within {self.params.radius * 100:.0f} cm"
             if len(cands):
                 stored = [self.grid.retract[c, : self.grid.retract_len[c]] for c in cands]
-                clear = self._valid(stored, attached=True)
+                clear = self._stored_valid(cands, 1)
                 reason = "every nearby stored retract collides"
                 for c, path, ok in zip(cands, stored, clear):
                     if not ok:

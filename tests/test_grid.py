@@ -141,3 +141,19 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     assert "ompl 0/0" not in r.stdout
     assert {f.name for f in work.rglob("chunk-*.npz")} >= finished_before
     assert (g.status == OK).sum() >= 1
+
+
+def test_revalidate_broad_phase_agrees_with_full_check(ur10, small_grid):
+    from jaxplan.collision import random_box_scene
+    from jaxplan.grid import revalidate
+
+    rng = np.random.default_rng(11)
+    ok = small_grid.ok
+    lost = 0
+    for _ in range(6):
+        scene = random_box_scene(ur10, rng, 12, np.zeros((0, 2)), low=(-0.6, -1.2, 0.0), high=(1.0, 0.3, 1.2))
+        fast = revalidate(ur10, small_grid, scene)
+        full = verify(ur10, small_grid, scene)
+        np.testing.assert_array_equal(fast[ok], full[ok])
+        lost += int((~fast[ok]).sum())
+    assert lost > 0  # the scenes do invalidate some stored motions

@@ -189,3 +189,82 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
     return out
 
 
+
+
+# --------------------------------------------------------------------------------------------------
+# Broad phase: swept axis-aligned bounding boxes of stored paths
+
+
+@jax.jit
+def _state_aabbs(robot, q, attached):
+    """Per-state AABB ``(6, N)`` (lo xyz, hi xyz) of all robot spheres and the attached spheres."""
+    frames = frames_soa(robot, q)
+    x, y, z = spheres_soa(robot, frames)
+    r = robot.sphere_radius[:, None]
+    lo = [jnp.min(c - r, axis=0) for c in (x, y, z)]
+    hi = [jnp.max(c + r, axis=0) for c in (x, y, z)]
+    if attached.shape[0] > 0:
+        tool = link_soa(robot, frames, len(robot.link_names) - 1)
+        ax, ay, az, ar = attached_soa(tool, attached)
+        lo = [jnp.minimum(l, jnp.min(c - ar, axis=0)) for l, c in zip(lo, (ax, ay, az))]
+        hi = [jnp.maximum(h, jnp.max(c + ar, axis=0)) for h, c in zip(hi, (ax, ay, az))]
+    return jnp.stack(lo + hi)
+
+
+def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0,
+                attached: np.ndarray | None = None) -> np.ndarray:
+    """AABB ``(C, 6)`` of every sphere (and attached sphere) over the samples of each densified path.
+
+    The samples are exactly those `paths_valid` checks at the same resolution, so a path whose AABB,
+    grown by the check margin, misses every obstacle passes the narrow phase too: the AABB test is an
+    exact broad phase for the dense check."""
+    C = len(paths)
+    out = np.empty((C, 6), np.float32)
+    out[:, :3], out[:, 3:] = np.inf, -np.inf
+    if C == 0:
+        return out
+    samples, owner = densify_batch(paths, lengths, math.radians(resolution_deg))
+    att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
+    for s in range(0, len(samples), CHUNK):
+        e = min(s + CHUNK, len(samples))
+        idx = np.minimum(np.arange(s, s + CHUNK), e - 1)
+        b = np.asarray(_state_aabbs(robot, np.ascontiguousarray(samples[idx].T.astype(np.float32)), att))[:, : e - s]
+        np.minimum.at(out[:, :3], owner[s:e], b[:3].T)
+        np.maximum.at(out[:, 3:], owner[s:e], b[3:].T)
+    return out
+
+
+def scene_aabbs(scene: Scene) -> np.ndarray:
+    """AABB ``(K, 6)`` of every real box, sphere and capsule of a scene (half-spaces are handled apart)."""
+    parts = []
+    m = np.asarray(scene.box_mask)
+    if m.any():
+        c, R, h = np.asarray(scene.box_center)[m], np.asarray(scene.box_R)[m], np.asarray(scene.box_half)[m]
+        ext = np.einsum("kij,kj->ki", np.abs(R), h)
+        parts.append(np.concatenate([c - ext, c + ext], 1))
+    m = np.asarray(scene.sphere_mask)
+    if m.any():
+        c, r = np.asarray(scene.sphere_center)[m], np.asarray(scene.sphere_radius)[m][:, None]
+        parts.append(np.concatenate([c - r, c + r], 1))
+    m = np.asarray(scene.capsule_mask)
+    if m.any():
+        a, b = np.asarray(scene.capsule_p0)[m], np.asarray(scene.capsule_p1)[m]
+        r = np.asarray(scene.capsule_radius)[m][:, None]
+        parts.append(np.concatenate([np.minimum(a, b) - r, np.maximum(a, b) + r], 1))
+    return np.concatenate(parts) if parts else np.zeros((0, 6), np.float32)
+
+
+def aabb_may_hit(aabbs: np.ndarray, scene: Scene, pad: float) -> np.ndarray:
+    """``(C,)``: whether a path's swept AABB, grown by ``pad``, touches any obstacle (conservative)."""
+    lo, hi = aabbs[:, None, :3] - pad, aabbs[:, None, 3:] + pad
+    ob = scene_aabbs(scene)
+    hit = np.zeros(len(aabbs), bool)
+    if len(ob):
+        hit |= np.any(np.all((lo <= ob[None, :, 3:]) & (hi >= ob[None, :, :3]), axis=-1), axis=1)
+    pm = np.asarray(scene.plane_mask)
+    if pm.any():
+        n, d = np.asarray(scene.plane_n)[pm], np.asarray(scene.plane_d)[pm]
+        # the AABB corner lowest along n: obstacle side is n·x < d
+        low_corner = np.where(n[None] >= 0, lo, hi)  # (C, P, 3)
+        hit |= np.any(np.einsum("cpk,pk->cp", low_corner, n) < d[None], axis=1)
+    return hit

@@ -1,0 +1,106 @@
+"""Print the README's benchmark tables from the JSON files in benchmarks/ (no figure is typed by hand).
+
+    python scripts/readme_tables.py > /tmp/tables.md
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+B = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def _load(name: str) -> dict | None:
+    p = B / f"{name}.json"
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def _m(x: float) -> str:
+    return f"{x / 1e6:.2f} M" if x >= 1e6 else f"{x / 1e3:.0f} k" if x >= 1e3 else f"{x:.3g}"
+
+
+def kinematics(d: dict) -> str:
+    mark = lambda ok: "yes" if ok else "**no**"  # noqa: E731
+    rows = [
+        ("FK per s (`(B,6)` in, `(B,4,4)` out)", _m(d["fk_per_s"]), _m(d["fk_per_s_fanuc"]), "≥ 5 M", mark(d["fk_per_s"] >= 5e6)),
+        ("pytorch-kinematics FK per s", _m(d["fk_per_s_pytorch_kinematics"]), _m(d["fk_per_s_pytorch_kinematics_fanuc"]), "", ""),
+        ("FK ratio vs pytorch-kinematics", f"{d['fk_ratio_vs_pytorch_kinematics']:.1f}×",
+         f"{d['fk_per_s_fanuc'] / d['fk_per_s_pytorch_kinematics_fanuc']:.1f}×", "≥ 10×", mark(d["fk_ratio_vs_pytorch_kinematics"] >= 10)),
+        ("collision per s (FK + spheres vs 20 rotated boxes + self)", _m(d["collision_per_s"]), _m(d["collision_per_s_fanuc"]), "≥ 1 M",
+         mark(d["collision_per_s"] >= 1e6)),
+        ("analytic IK per s (8 branches, limits, unwrapping)", _m(d["ik_analytic_per_s"]), _m(d["ik_analytic_per_s_fanuc"]), "≥ 1 M",
+         mark(d["ik_analytic_per_s"] >= 1e6)),
+        ("py-opw-kinematics per s (same FANUC poses, 1 thread)", "–", _m(d.get("ik_analytic_per_s_py_opw", float("nan"))), "", ""),
+        ("analytic IK ratio vs py-opw-kinematics", "–", f"{d.get('ik_ratio_vs_py_opw', float('nan')):.1f}×", "≥ 5×",
+         mark(d.get("ik_ratio_vs_py_opw", 0) >= 5)),
+        ("numeric DLS IK per s (1,000 poses)", f"{_m(d['ik_numeric_per_s'])} ({d['ik_numeric_converged']:.0%} conv.)",
+         f"{_m(d['ik_numeric_per_s_fanuc'])} ({d['ik_numeric_converged_fanuc']:.0%})", "≥ 10 k", mark(d["ik_numeric_per_s"] >= 1e4)),
+        ("cold start (load + first FK compile)", f"{d['cold_start_s']:.2f} s", "", "", ""),
+    ]
+    out = ["| figure | UR10 | FANUC /20M | target | met (UR10) |", "|---|---|---|---|---|"]
+    out += [f"| {' | '.join(r)} |" for r in rows]
+    return "\n".join(out) + f"\n\n({d['machine']['cpu']}, {d['machine']['cores']} cores, jax {d['machine']['jax']}, commit {d['commit']})"
+
+
+def grid(d: dict) -> str:
+    p = d["phases_s"]
+    rows = [
+        ("cells total / IK-reachable", f"{d['cells_total']} / {d['cells_ik_reachable']}", ""),
+        ("cells ok", str(d["cells_ok"]), "≥ 2,600"),
+        ("statuses", ", ".join(f"{k} {v}" for k, v in d["counts"].items()), ""),
+        ("wall_s (whole grid, 2 workers, incl. verification and save)", f"{d['wall_s']:.1f} s", "≤ 60 s"),
+        ("phases", f"IK {p['ik_s']:.1f} s, batch {p['batch_s']:.1f} s, OMPL {p['ompl_s']:.1f} s ({p['ompl_jobs']} jobs), "
+         f"verify {p['verify_s']:.1f} s", ""),
+        ("wall_s_ompl_only (each cell by OMPL as the thesis did; 20-cell sample extrapolated)",
+         f"{d['wall_s_ompl_only']:.0f} s (median cell {d['ompl_only_median_cell_s']:.2f} s)", ""),
+        ("speed-up vs OMPL only", f"{d['speedup_vs_ompl_only']:.0f}×", "≥ 20×"),
+        ("max_tilt_deg over every stored state (dense)", f"{d['max_tilt_deg']:.3f}°", "≤ 1°"),
+        ("revalidate_s (every stored trajectory vs 20 new boxes)", f"{d['revalidate_s']:.2f} s "
+         f"({d['revalidate_cells_still_ok']} cells still ok; full verify {d.get('verify_full_s', float('nan')):.2f} s)", "≤ 1 s"),
+        ("CellGrid.load", f"{d['load_s'] * 1e3:.0f} ms", "≤ 100 ms"),
+    ]
+    out = ["| figure | value | target |", "|---|---|---|"] + [f"| {' | '.join(r)} |" for r in rows]
+    return "\n".join(out)
+
+
+def online(d: dict) -> str:
+    rows = [
+        ("queries (random targets + 6 random boxes each)", str(d["queries"]), ""),
+        ("query_p50_ms (end to end incl. time parameterization)", f"{d['query_p50_ms']:.2f}", "≤ 5"),
+        ("query_p95_ms", f"{d['query_p95_ms']:.1f}", "≤ 20"),
+        ("full_plan_p50_ms (RRTConnect on the chart, same scene/checker)", f"{d['full_plan_p50_ms']:.1f}", ""),
+        ("speedup_p50", f"{d['speedup_p50']:.1f}×", "≥ 20×"),
+        ("success_rate / fallback_rate", f"{d['success_rate']:.3f} / {d['fallback_rate']:.3f}", ""),
+        ("modes", ", ".join(f"{k} {v}" for k, v in d["modes"].items()), ""),
+        ("colliding_returned (dense re-check at 0.5°)", str(d["colliding_returned"]), "0"),
+        ("warm-up (compile all padded sizes, once)", f"{d.get('warm_up_s', float('nan')):.1f} s", ""),
+    ]
+    return "\n".join(["| figure | value | target |", "|---|---|---|"] + [f"| {' | '.join(r)} |" for r in rows])
+
+
+def scaling(d: dict) -> str:
+    keys = ["wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "serial_s", "ompl_jobs"]
+    out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else f"| {k} | {d[k]} |"
+                                                 for k in keys if k in d]
+    ex = d.get("extrapolation", {})
+    if ex:
+        out.append("")
+        out.append(f"Extrapolation ({ex.get('method', '')}): " +
+                   ", ".join(f"{n} machines {v:.1f} s" for n, v in ex.get("wall_s_by_machines", {}).items()))
+    return "\n".join(out)
+
+
+def main() -> None:
+    for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling)):
+        d = _load(name)
+        if d is not None:
+            print(f"<!-- {name} -->\n{fn(d)}\n")
+    for md in ("thesis_table5_1.md", "thesis_table5_1_targets30_obstacles10.md"):
+        p = B / md
+        if p.is_file():
+            print(f"<!-- {md} -->\n{p.read_text()}\n")
+
+
+if __name__ == "__main__":
+    main()
