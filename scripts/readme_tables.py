@@ -1,6 +1,7 @@
-"""Print the README's benchmark tables from the JSON files in benchmarks/ (no figure is typed by hand).
+"""The README's benchmark tables, made from the JSON files in benchmarks/ (no figure is typed by hand).
 
-    python scripts/readme_tables.py > /tmp/tables.md
+    python scripts/readme_tables.py                     # print them
+    python scripts/readme_tables.py --update README.md  # rewrite the <!-- table:NAME --> blocks
 """
 
 from __future__ import annotations
@@ -91,15 +92,36 @@ def scaling(d: dict) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
+def tables() -> dict[str, str]:
+    out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling)):
         d = _load(name)
         if d is not None:
-            print(f"<!-- {name} -->\n{fn(d)}\n")
+            out[name] = fn(d)
     for md in ("thesis_table5_1.md", "thesis_table5_1_targets30_obstacles10.md"):
         p = B / md
         if p.is_file():
-            print(f"<!-- {md} -->\n{p.read_text()}\n")
+            out[md] = p.read_text().strip()
+    return out
+
+
+def main() -> None:
+    import re
+    import sys
+
+    t = tables()
+    if len(sys.argv) == 3 and sys.argv[1] == "--update":
+        readme = Path(sys.argv[2])
+        text = readme.read_text()
+        for name, body in t.items():
+            pat = re.compile(rf"(<!-- table:{re.escape(name)} -->\n).*?(<!-- /table -->)", re.S)
+            text = pat.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+        tmp = readme.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(readme)
+        return
+    for name, body in t.items():
+        print(f"<!-- {name} -->\n{body}\n")
 
 
 if __name__ == "__main__":
