@@ -133,7 +133,7 @@ class Scene:
         def mask(k, n):
             return jnp.asarray(np.arange(n) < k)
 
-        nP = cap.get("plane", bucket(len(pn), 4))  # noqa: E501
+        nP = cap.get("plane", bucket(len(pn), 4))
         nB = cap.get("box", bucket(len(bc)))
         nS = cap.get("sphere", bucket(len(sc)))
         nC = cap.get("capsule", bucket(len(c0)))

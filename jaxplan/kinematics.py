@@ -8,8 +8,6 @@ layout, check it, and transpose once.
 
 from __future__ import annotations
 
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -168,7 +166,7 @@ def jacobian_soa(robot: Robot, q: jax.Array) -> tuple[Frame, jax.Array]:
     return tool, jnp.stack(cols, 1)
 
 
-@partial(jax.jit, static_argnames=())
+@jax.jit
 def _jacobian(robot: Robot, q: jax.Array) -> jax.Array:
     _, J = jacobian_soa(robot, jnp.moveaxis(q, -1, 0))
     return jnp.moveaxis(J, (0, 1), (-2, -1))
