@@ -25,7 +25,7 @@ import numpy as np
 
 from jaxplan.collision import Scene
 from jaxplan.ik import select_branch, solve_ik
-from jaxplan.planning.checker import CheckParams, aabb_may_hit, paths_valid, states_valid, swept_aabbs
+from jaxplan.planning.checker import CheckParams, aabb_may_hit, paths_valid, swept_aabbs
 from jaxplan.planning.constrained import VerticalChart, align_to_chart, chart_for, from_joints, to_joints
 from jaxplan.robot import Robot
 from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down

@@ -462,7 +462,6 @@ def _passes(F, p, q, P, Q, n):
         x[0] = 0;    x[i+1] = max(0, min(X[i+1], min_m P[i,m] + Q[i,m] x[i]))
     """
     import jax
-    import jax.numpy as jnp
 
     B, M = F.shape
     N = M + 1

@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 from typing import Literal
 
-import tyro
 
 ROOT = Path(__file__).resolve().parent.parent
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".jax_cache"))
@@ -131,11 +130,6 @@ def main(args: Args) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main(tyro.cli(Args)))
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
-    except KeyboardInterrupt:
-        print("\ninterrupted: finished cells are kept; run the same command again to continue", file=sys.stderr)
-        sys.exit(130)
+    from jaxplan._cli import run
+
+    run(main, Args, "interrupted: finished cells are kept; run the same command again to continue")

@@ -132,7 +132,6 @@ def test_padding_is_masked_and_buckets_do_not_recompile(ur10):
 
 
 def test_distance_is_nan_free_at_zero(ur10):
-    c = jnp.asarray(ur10.sphere_center[:1])  # noqa: F841 (documentation of the case)
     scene = Scene.build(spheres=[([0.0, 0.0, 0.5], 0.1)], boxes=[([0.0, 0.0, 0.5], None, [0.0, 0.0, 0.0])])
     pts = jnp.asarray([[0.0, 0.0, 0.5]], jnp.float32)
     d = C.point_distances(scene, pts)

@@ -1,7 +1,6 @@
 """The cell grid end to end on a small UR10 workspace: statuses, dense re-check of every stored
 trajectory (collisions and tilt), storage round trip, corrupt files, robot hash, resume."""
 
-import dataclasses
 import json
 import shutil
 import subprocess
@@ -17,7 +16,7 @@ from jaxplan.planning.checker import path_tilt_deg
 from jaxplan.workspace import WorkspaceSpec
 
 ROOT = Path(__file__).resolve().parent.parent
-from conftest import PARAMS, SMALL  # noqa: E402
+from conftest import PARAMS  # noqa: E402
 
 
 def test_small_grid_is_verified(ur10, small_grid):

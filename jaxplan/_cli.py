@@ -1,0 +1,25 @@
+"""The scripts' entry point: tyro flags in, a clear one-line error (exit 2) for bad input out."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, TypeVar
+
+A = TypeVar("A")
+
+
+def run(main: Callable[[A], int], args_type: type[A], interrupted: str | None = None) -> None:
+    """``sys.exit(main(tyro.cli(args_type)))``; ``ValueError`` → ``error: …`` on stderr and exit 2,
+    Ctrl-C → ``interrupted`` (when given) and exit 130."""
+    import tyro
+
+    try:
+        sys.exit(main(tyro.cli(args_type)))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        if interrupted is None:
+            raise
+        print(f"\n{interrupted}", file=sys.stderr)
+        sys.exit(130)
