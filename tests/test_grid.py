@@ -140,6 +140,14 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     assert "ompl 0/0" not in r.stdout
     assert {f.name for f in work.rglob("chunk-*.npz")} >= finished_before
     assert (g.status == OK).sum() >= 1
+    # The same command uninterrupted, from scratch, gives the same cells (OMPL is seeded per job).
+    out2 = tmp_path / "h"
+    r2 = subprocess.run([*cmd[:cmd.index("--out") + 1], str(out2), *cmd[cmd.index("--out") + 2:]],
+                        capture_output=True, text=True, timeout=600)
+    assert r2.returncode == 0, r2.stdout + r2.stderr
+    h = CellGrid.load(out2, ur10)
+    for f in ("status", "q", "approach_len", "retract_len", "approach", "retract"):
+        np.testing.assert_array_equal(getattr(g, f), getattr(h, f), err_msg=f)
 
 
 def test_revalidate_broad_phase_agrees_with_full_check(ur10, small_grid):
