@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._pytree import pytree_dataclass, static
+from jaxplan._toml import read_toml
 
 ROBOTS_DIR = Path(os.environ.get("JAXPLAN_ROBOTS", Path(__file__).resolve().parent.parent / "robots"))
 
@@ -134,10 +134,7 @@ def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None)
             raise ValueError(
                 f"unknown robot {s!r}: not a file or directory, and not one of {available_robots()}"
             )
-    try:
-        spec = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"malformed robot file {str(path)!r}: {e}") from None
+    spec = read_toml(path, "robot")
     for key in ("name", "urdf"):
         if key not in spec:
             raise ValueError(f"robot file {str(path)!r} lacks the key {key!r}")
@@ -389,12 +386,7 @@ def _vector(value: Any, n: int, what: str) -> np.ndarray:
 
 def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], list[float], list[int]]:
     """Typed loader for ``spheres.toml`` (``[[sphere]]`` tables with link, center, radius)."""
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"sphere file not found: {str(path)!r}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"malformed sphere file {str(path)!r}: {e}") from None
+    data = read_toml(path, "sphere")
     extra = set(data) - {"sphere"}
     if extra:
         raise ValueError(f"sphere file {str(path)!r}: unknown top-level keys {sorted(extra)}")

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
+
+from jaxplan._toml import read_toml
 
 Shape = Literal["box", "cylinder", "sphere"]
 
@@ -81,12 +82,7 @@ class WorkspaceSpec:
     def from_toml(path: str | Path) -> "WorkspaceSpec":
         """Load from a TOML file whose keys are the field names (lists for the 3-vectors)."""
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ValueError(f"workspace file not found: {str(p)!r}") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"malformed workspace file {str(p)!r}: {e}") from None
+        data = read_toml(p, "workspace")
         data = data.get("workspace", data)
         known = {f.name for f in dataclasses.fields(WorkspaceSpec)}
         unknown = set(data) - known
