@@ -27,3 +27,18 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
     data = [f.name for f in fields if not f.metadata.get("static", False)]
     meta = [f.name for f in fields if f.metadata.get("static", False)]
     return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
+
+
+def tree_fingerprint(tree: Any) -> str:
+    """A digest of a pytree's structure (static fields included) and of every leaf's dtype, shape and bytes."""
+    import hashlib
+
+    import numpy as np
+
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    h = hashlib.sha256(str(treedef).encode())
+    for leaf in leaves:
+        a = np.asarray(leaf)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()

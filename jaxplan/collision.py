@@ -1,198 +1,21 @@
-"""Scenes of primitive obstacles and the batched sphere-model collision checks.
+"""Batched sphere-model collision checks and signed distances.
 
-The robot is a set of spheres (``robot.sphere_*``); the scene holds half-spaces, oriented boxes,
-spheres and capsules, each padded to a capacity bucket with a validity mask so that adding an
-obstacle inside the bucket reuses the compiled code. The hot check (`in_collision_soa`) works on a
-structure-of-arrays layout and compares squared distances (no square roots); the distance functions
-(`scene_distances`, `self_distances`) return signed distances and are what coal verifies.
+The robot is a set of spheres (``robot.sphere_*``) and the obstacles a padded `Scene`. The hot check
+(`in_collision_soa`, used by `jaxplan.planning.checker`) works on a structure-of-arrays layout and
+compares squared distances (no square roots); the distance functions (`scene_distances`,
+`self_distances`) return signed distances and are what tests compare with coal.
 """
 
 from __future__ import annotations
-
-import math
-from typing import Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxplan._pytree import pytree_dataclass
-from jaxplan.kinematics import Frame, _sum, _term, check_q, frames_soa, link_soa
+from jaxplan.errors import InvalidInput
+from jaxplan.kinematics import Frame, check_q, frames_soa, link_soa, sparse_sum, sparse_term
 from jaxplan.robot import Robot
-
-BUCKETS = (4, 8, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 192, 256, 384, 512, 768, 1024, 2048, 4096, 8192)
-FAR = 1.0e4  # padding primitives sit here (and are masked out anyway)
-
-
-def bucket(n: int, minimum: int = 8) -> int:
-    """Smallest capacity bucket holding ``n`` primitives; 0 for none (an absent kind costs nothing)."""
-    if n == 0:
-        return 0
-    for b in BUCKETS:
-        if b >= max(n, minimum):
-            return b
-    return int(2 ** math.ceil(math.log2(n)))
-
-
-@pytree_dataclass
-class Scene:
-    """Obstacles in the world frame. Every primitive array is padded; ``*_mask`` marks real entries.
-
-    Planes are half-spaces: the obstacle is ``{x : n·x < d}`` (``n`` unit, pointing into free space).
-    """
-
-    plane_n: jax.Array
-    """(P, 3) unit normals pointing to the free side."""
-    plane_d: jax.Array
-    """(P,) offsets: free where n·x ≥ d."""
-    plane_mask: jax.Array
-    box_center: jax.Array
-    """(K, 3) box centres."""
-    box_R: jax.Array
-    """(K, 3, 3) box orientations (columns are the box axes in the world)."""
-    box_half: jax.Array
-    """(K, 3) half extents."""
-    box_mask: jax.Array
-    sphere_center: jax.Array
-    """(M, 3)."""
-    sphere_radius: jax.Array
-    """(M,)."""
-    sphere_mask: jax.Array
-    capsule_p0: jax.Array
-    """(C, 3) segment start."""
-    capsule_p1: jax.Array
-    """(C, 3) segment end."""
-    capsule_radius: jax.Array
-    """(C,)."""
-    capsule_mask: jax.Array
-
-    @staticmethod
-    def build(
-        planes: Sequence[tuple[Sequence[float], float]] = (),
-        boxes: Sequence[tuple[Sequence[float], Sequence[Sequence[float]] | None, Sequence[float]]] = (),
-        spheres: Sequence[tuple[Sequence[float], float]] = (),
-        capsules: Sequence[tuple[Sequence[float], Sequence[float], float]] = (),
-        *,
-        capacity: dict[str, int] | None = None,
-    ) -> "Scene":
-        """Build a scene from plain lists.
-
-        planes: ``(normal, d)``; boxes: ``(center, R or None, half_extents)``; spheres: ``(center, r)``;
-        capsules: ``(p0, p1, r)``. ``capacity`` forces bucket sizes per kind (``"box"`` etc.).
-        """
-        cap = capacity or {}
-
-        def arr(x, shape, what):
-            a = np.asarray(x, dtype=np.float64)
-            if a.shape != shape:
-                raise ValueError(f"{what}: expected shape {shape}, got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"{what}: non-finite value {a.tolist()}")
-            return a
-
-        pn, pd = [], []
-        for i, (n, d) in enumerate(planes):
-            n = arr(n, (3,), f"plane #{i} normal")
-            if np.linalg.norm(n) < 1e-9:
-                raise ValueError(f"plane #{i} normal is zero")
-            pn.append(n / np.linalg.norm(n))
-            pd.append(float(arr(d, (), f"plane #{i} offset")))
-        bc, bR, bh = [], [], []
-        for i, (c, R, h) in enumerate(boxes):
-            bc.append(arr(c, (3,), f"box #{i} center"))
-            R = np.eye(3) if R is None else arr(R, (3, 3), f"box #{i} rotation")
-            if not np.allclose(R.T @ R, np.eye(3), atol=1e-5) or np.linalg.det(R) < 0:
-                raise ValueError(f"box #{i} rotation is not a rotation matrix: {R.tolist()}")
-            bR.append(R)
-            h = arr(h, (3,), f"box #{i} half extents")
-            if np.any(h < 0):
-                raise ValueError(f"box #{i} half extents must be >= 0, got {h.tolist()}")
-            bh.append(h)
-        sc, sr = [], []
-        for i, (c, r) in enumerate(spheres):
-            sc.append(arr(c, (3,), f"sphere #{i} center"))
-            r = float(arr(r, (), f"sphere #{i} radius"))
-            if r < 0:
-                raise ValueError(f"sphere #{i} radius must be >= 0, got {r}")
-            sr.append(r)
-        c0, c1, cr = [], [], []
-        for i, (a, b, r) in enumerate(capsules):
-            c0.append(arr(a, (3,), f"capsule #{i} p0"))
-            c1.append(arr(b, (3,), f"capsule #{i} p1"))
-            r = float(arr(r, (), f"capsule #{i} radius"))
-            if r < 0:
-                raise ValueError(f"capsule #{i} radius must be >= 0, got {r}")
-            cr.append(r)
-
-        def pad(rows, n, fill, shape):
-            out = np.broadcast_to(np.asarray(fill, np.float64), (n, *shape)).copy()
-            if rows:
-                out[: len(rows)] = np.asarray(rows).reshape(len(rows), *shape)
-            return jnp.asarray(out, jnp.float32)
-
-        def mask(k, n):
-            return jnp.asarray(np.arange(n) < k)
-
-        nP = cap.get("plane", bucket(len(pn), 4))
-        nB = cap.get("box", bucket(len(bc)))
-        nS = cap.get("sphere", bucket(len(sc)))
-        nC = cap.get("capsule", bucket(len(c0)))
-        for kind, k, n in (("plane", len(pn), nP), ("box", len(bc), nB), ("sphere", len(sc), nS), ("capsule", len(c0), nC)):
-            if k > n:
-                raise ValueError(f"{k} {kind}s do not fit the requested capacity {n}")
-        return Scene(
-            plane_n=pad(pn, nP, [0.0, 0.0, 1.0], (3,)),
-            plane_d=pad(pd, nP, -FAR, ()),
-            plane_mask=mask(len(pn), nP),
-            box_center=pad(bc, nB, [FAR, FAR, FAR], (3,)),
-            box_R=pad(bR, nB, np.eye(3), (3, 3)),
-            box_half=pad(bh, nB, [0.0, 0.0, 0.0], (3,)),
-            box_mask=mask(len(bc), nB),
-            sphere_center=pad(sc, nS, [FAR, FAR, FAR], (3,)),
-            sphere_radius=pad(sr, nS, 0.0, ()),
-            sphere_mask=mask(len(sc), nS),
-            capsule_p0=pad(c0, nC, [FAR, FAR, FAR], (3,)),
-            capsule_p1=pad(c1, nC, [FAR, FAR, FAR], (3,)),
-            capsule_radius=pad(cr, nC, 0.0, ()),
-            capsule_mask=mask(len(c0), nC),
-        )
-
-    def counts(self) -> dict[str, int]:
-        """Number of real primitives per kind."""
-        return {
-            "plane": int(self.plane_mask.sum()),
-            "box": int(self.box_mask.sum()),
-            "sphere": int(self.sphere_mask.sum()),
-            "capsule": int(self.capsule_mask.sum()),
-        }
-
-    def capacity(self) -> dict[str, int]:
-        return {
-            "plane": self.plane_mask.shape[0],
-            "box": self.box_mask.shape[0],
-            "sphere": self.sphere_mask.shape[0],
-            "capsule": self.capsule_mask.shape[0],
-        }
-
-    def merge(self, other: "Scene") -> "Scene":
-        """Both scenes' primitives in one scene (re-bucketed)."""
-        a, b = _lists(self), _lists(other)
-        return Scene.build(planes=a[0] + b[0], boxes=a[1] + b[1], spheres=a[2] + b[2], capsules=a[3] + b[3])
-
-
-def _lists(s: Scene) -> tuple[list, list, list, list]:
-    g = lambda x: np.asarray(x, np.float64)  # noqa: E731
-    pm, bm, sm, cm = (np.asarray(m) for m in (s.plane_mask, s.box_mask, s.sphere_mask, s.capsule_mask))
-    planes = [(g(n), float(d)) for n, d, m in zip(s.plane_n, s.plane_d, pm) if m]
-    boxes = [(g(c), g(R), g(h)) for c, R, h, m in zip(s.box_center, s.box_R, s.box_half, bm) if m]
-    spheres = [(g(c), float(r)) for c, r, m in zip(s.sphere_center, s.sphere_radius, sm) if m]
-    caps = [(g(a), g(b), float(r)) for a, b, r, m in zip(s.capsule_p0, s.capsule_p1, s.capsule_radius, cm) if m]
-    return planes, boxes, spheres, caps
-
-
-def empty_scene() -> Scene:
-    return Scene.build()
-
+from jaxplan.scene import Scene
 
 # --------------------------------------------------------------------------------------------------
 # Sphere centres
@@ -204,7 +27,7 @@ def spheres_soa(robot: Robot, frames: list[Frame]) -> tuple[jax.Array, jax.Array
     for k, f in enumerate(robot.sphere_frame):
         R, p = frames[f]
         c, code = robot.sphere_center[k], robot.sphere_pattern[k]
-        row = lambda a: _sum(p[a], *(_term(R[3 * a + j], code[j], c[j]) for j in range(3)))  # noqa: E731
+        row = lambda a: sparse_sum(p[a], *(sparse_term(R[3 * a + j], code[j], c[j]) for j in range(3)))  # noqa: E731
         xs.append(row(0))
         ys.append(row(1))
         zs.append(row(2))
@@ -302,7 +125,7 @@ def in_collision_soa(
 
 
 @jax.jit
-def _in_collision(robot: Robot, scene: Scene, q: jax.Array, margin: jax.Array, attached: jax.Array) -> jax.Array:
+def in_collision_core(robot: Robot, scene: Scene, q: jax.Array, margin: jax.Array, attached: jax.Array) -> jax.Array:
     return in_collision_soa(robot, scene, jnp.moveaxis(q, -1, 0), margin, attached)
 
 
@@ -312,13 +135,13 @@ def in_collision(
     """``(*batch,)`` bool: configuration ``q`` ``(*batch, dof)`` collides with the scene or itself."""
     q = check_q(robot, q)
     att = jnp.zeros((0, 4), jnp.float32) if attached is None else _check_attached(attached)
-    return _in_collision(robot, scene, q, jnp.float32(margin), att)
+    return in_collision_core(robot, scene, q, jnp.float32(margin), att)
 
 
 def _check_attached(a: object) -> jax.Array:
     a = np.asarray(a, np.float64)
     if a.ndim != 2 or a.shape[1] != 4 or not np.all(np.isfinite(a)) or np.any(a[:, 3] < 0):
-        raise ValueError(f"attached spheres must be finite (A, 4) rows [x, y, z, r>=0], got shape {a.shape}")
+        raise InvalidInput(f"attached spheres must be finite (A, 4) rows [x, y, z, r>=0], got shape {a.shape}")
     return jnp.asarray(a, jnp.float32)
 
 
@@ -388,36 +211,3 @@ def _self_distances(robot: Robot, q: jax.Array) -> jax.Array:
 def self_distances(robot: Robot, q: object) -> jax.Array:
     """Signed distances of the active self-collision sphere pairs, ``(*batch, P)`` [m]."""
     return _self_distances(robot, check_q(robot, q))
-
-
-def random_box_scene(
-    robot: Robot,
-    rng: np.random.Generator,
-    count: int,
-    avoid_xy: np.ndarray,
-    *,
-    avoid_radius: float = 0.35,
-    low: Sequence[float] = (-1.2, -1.4, 0.0),
-    high: Sequence[float] = (1.2, 0.8, 1.4),
-    half: tuple[float, float] = (0.04, 0.12),
-    keep_clear: np.ndarray | None = None,
-    clear_margin: float = 0.05,
-    capacity: int | None = None,
-) -> Scene:
-    """``count`` random axis-aligned boxes in the robot's surroundings (tests, benchmarks, demos).
-
-    Boxes keep ``avoid_radius`` (xy) from every point of ``avoid_xy (K, 2)`` (e.g. pick targets) and do not
-    touch the configurations ``keep_clear (N, dof)`` (default: the initial one) within ``clear_margin``.
-    """
-    keep = np.asarray(robot.q_initial, np.float32)[None] if keep_clear is None else np.asarray(keep_clear, np.float32)
-    avoid = np.asarray(avoid_xy, np.float64).reshape(-1, 2)
-    boxes = []
-    while len(boxes) < count:
-        c = rng.uniform(low, high)
-        h = rng.uniform(half[0], half[1], 3)
-        if len(avoid) and np.min(np.linalg.norm(avoid - c[:2], axis=1)) < avoid_radius:
-            continue
-        if bool(np.any(np.asarray(in_collision(robot, Scene.build(boxes=[(c, None, h)]), keep, margin=clear_margin)))):
-            continue
-        boxes.append((c, None, h))
-    return Scene.build(boxes=boxes, capacity={"box": capacity or bucket(count)})

@@ -12,13 +12,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan.errors import InvalidInput
 from jaxplan.robot import Robot
 
 # A frame in SoA form: (R, p) with R a 9-tuple (row-major) and p a 3-tuple of equally shaped arrays.
 Frame = tuple[tuple[jax.Array, ...], tuple[jax.Array, ...]]
 
 
-def _term(x, code: int, value):
+def sparse_term(x, code: int, value):
     """``x * value`` where the static ``code`` says value is 0 / ±1 / general; None for a zero term."""
     if code == 0 or (isinstance(x, float) and x == 0.0):
         return None
@@ -29,7 +30,7 @@ def _term(x, code: int, value):
     return x * value
 
 
-def _sum(*terms):
+def sparse_sum(*terms):
     out = None
     for t in terms:
         if t is not None:
@@ -41,9 +42,9 @@ def _compose(frame: Frame, R_c: jax.Array, p_c: jax.Array, code: tuple[int, ...]
     """``frame · (R_c, p_c)`` skipping the terms whose static ``code`` (9 R + 3 p entries) is 0 / ±1."""
     R, p = frame
     Rn = tuple(
-        _sum(*(_term(R[3 * a + k], code[3 * k + b], R_c[k, b]) for k in range(3))) for a in range(3) for b in range(3)
+        sparse_sum(*(sparse_term(R[3 * a + k], code[3 * k + b], R_c[k, b]) for k in range(3))) for a in range(3) for b in range(3)
     )
-    pn = tuple(_sum(p[a], *(_term(R[3 * a + k], code[9 + k], p_c[k]) for k in range(3))) for a in range(3))
+    pn = tuple(sparse_sum(p[a], *(sparse_term(R[3 * a + k], code[9 + k], p_c[k]) for k in range(3))) for a in range(3))
     return Rn, pn
 
 
@@ -109,21 +110,21 @@ def check_q(robot: Robot, q: object) -> jax.Array:
     """Validate a joint array ``(*batch, dof)``: shape and finiteness, with a clear error."""
     a = np.asarray(q) if not isinstance(q, jax.Array) else q
     if a.ndim < 1 or a.shape[-1] != robot.dof:
-        raise ValueError(f"joint array must have shape (*batch, {robot.dof}), got {tuple(a.shape)}")
+        raise InvalidInput(f"joint array must have shape (*batch, {robot.dof}), got {tuple(a.shape)}")
     if not bool(jnp.all(jnp.isfinite(a))):
         bad = np.argwhere(~np.isfinite(np.asarray(a)))[0]
-        raise ValueError(f"joint array has a non-finite value at index {tuple(int(i) for i in bad)}")
+        raise InvalidInput(f"joint array has a non-finite value at index {tuple(int(i) for i in bad)}")
     return jnp.asarray(a, jnp.float32)
 
 
 @jax.jit
-def _tool_pose(robot: Robot, q: jax.Array) -> jax.Array:
+def tool_pose_core(robot: Robot, q: jax.Array) -> jax.Array:
     qT = jnp.moveaxis(q, -1, 0)
     return _to_matrix(tool_soa(robot, qT), q.shape[:-1])
 
 
 @jax.jit
-def _link_poses(robot: Robot, q: jax.Array) -> jax.Array:
+def link_poses_core(robot: Robot, q: jax.Array) -> jax.Array:
     qT = jnp.moveaxis(q, -1, 0)
     frames = frames_soa(robot, qT)
     mats = [_to_matrix(link_soa(robot, frames, i), q.shape[:-1]) for i in range(len(robot.link_names))]
@@ -132,23 +133,23 @@ def _link_poses(robot: Robot, q: jax.Array) -> jax.Array:
 
 def tool_pose(robot: Robot, q: object) -> jax.Array:
     """``T_world_tool`` of shape ``(*batch, 4, 4)`` for joint values ``q`` of shape ``(*batch, dof)``."""
-    return _tool_pose(robot, check_q(robot, q))
+    return tool_pose_core(robot, check_q(robot, q))
 
 
 def link_poses(robot: Robot, q: object) -> jax.Array:
     """``Ts_world_link`` of shape ``(*batch, num_links, 4, 4)``, links in ``robot.link_names`` order."""
-    return _link_poses(robot, check_q(robot, q))
+    return link_poses_core(robot, check_q(robot, q))
 
 
 @jax.jit
-def _tilt(robot: Robot, q: jax.Array) -> jax.Array:
+def tool_tilt_core(robot: Robot, q: jax.Array) -> jax.Array:
     c = tilt_cos_soa(robot, jnp.moveaxis(q, -1, 0))
     return jnp.arccos(jnp.clip(c, -1.0, 1.0))
 
 
 def tool_tilt(robot: Robot, q: object) -> jax.Array:
     """Angle between the tool z axis and world −z [rad], shape ``(*batch,)``."""
-    return _tilt(robot, check_q(robot, q))
+    return tool_tilt_core(robot, check_q(robot, q))
 
 
 def jacobian_soa(robot: Robot, q: jax.Array) -> tuple[Frame, jax.Array]:
@@ -167,11 +168,11 @@ def jacobian_soa(robot: Robot, q: jax.Array) -> tuple[Frame, jax.Array]:
 
 
 @jax.jit
-def _jacobian(robot: Robot, q: jax.Array) -> jax.Array:
+def jacobian_core(robot: Robot, q: jax.Array) -> jax.Array:
     _, J = jacobian_soa(robot, jnp.moveaxis(q, -1, 0))
     return jnp.moveaxis(J, (0, 1), (-2, -1))
 
 
 def jacobian(robot: Robot, q: object) -> jax.Array:
     """Geometric Jacobian of the tool, ``(*batch, 6, dof)``, linear rows first, world frame."""
-    return _jacobian(robot, check_q(robot, q))
+    return jacobian_core(robot, check_q(robot, q))

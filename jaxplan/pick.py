@@ -19,52 +19,40 @@ import tempfile
 import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxplan.collision import Scene
-from jaxplan.grid import OK, CellGrid, GridParams, object_spheres, realize
-from jaxplan.ik import check_poses, select_branch
-from jaxplan.planning.checker import CheckParams, aabb_may_hit, densify, paths_valid
-from jaxplan.planning.constrained import align_to_chart, chart_for
+from jaxplan.errors import InvalidInput
+from jaxplan.grid.store import OK, CellGrid, require_robot
+from jaxplan.ik import check_poses
+from jaxplan.kinematics import tool_pose
+from jaxplan.paths import pad_paths
+from jaxplan.planning.chart import align_to_chart, chart_for, chart_ik_core, realize
+from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin, states_valid
+from jaxplan.planning.motion import plan_motion
+from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
+from jaxplan.scene import Scene, voxel_spheres
 from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize
 
 CANDIDATES = 8  # stored paths re-checked per query (padded: one compiled shape)
-
-
-@jax.jit
-def _target_on_chart(robot: Robot, chart, T: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
-    from jaxplan.ik import _solve
-
-    qs, valid = _solve(robot, T, q_ref)
-    qa, on = align_to_chart(robot, chart, qs)
-    return select_branch(qa, valid & on, q_ref, robot.restrict_lower, robot.restrict_upper)
 
 
 @dataclasses.dataclass(frozen=True)
 class PickParams:
     """Online planning parameters."""
 
+    check: CheckParams = CheckParams()
+    """Tolerances every returned state is checked with (margin, tilt, dense resolution)."""
     radius: float = 0.10
     """Cells within this distance of the target are candidates [m] (thesis §4.4.1: 10 cm)."""
     yaw_weight: float = 0.05
     """Metres of distance one radian of yaw difference counts for when ranking candidates."""
-    margin: float = 0.01
-    """Clearance of the robot spheres to the live scene [m]."""
-    tilt_tol_deg: float = 1.0
-    resolution_deg: float = 1.0
-    short_time_limit: float = 0.2
-    """OMPL time for the short motion when the straight one is blocked [s]."""
-    full_time_limit: float = 2.0
-    """OMPL time per attempt for the full fallback plan [s]."""
-    full_attempts: int = 3
-    planner: str = "RRTConnect"
+    short: PlannerConfig = PlannerConfig(time_limit=0.2, attempts=1, repeats=1)
+    """OMPL for the short motion when the straight one is blocked."""
+    full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
+    """OMPL for the full fallback plan."""
     seed: int = 1
-
-    def check(self) -> CheckParams:
-        return CheckParams(margin=self.margin, tilt_tol_deg=self.tilt_tol_deg, resolution_deg=self.resolution_deg)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,33 +75,16 @@ class PickResult:
     timings: dict[str, float]
 
 
-def voxel_spheres(points: np.ndarray, voxel: float = 0.05) -> list[tuple[np.ndarray, float]]:
-    """A sensed point cloud ``(N, 3)`` as obstacle spheres: one per occupied voxel, at the voxel's
-    centre, with the radius that covers the voxel (as a 3D collision map would give)."""
-    P = np.asarray(points, np.float64)
-    if P.ndim != 2 or P.shape[1] != 3:
-        raise ValueError(f"point cloud must have shape (N, 3), got {P.shape}")
-    P = P[np.all(np.isfinite(P), axis=1)]
-    if not (math.isfinite(voxel) and voxel > 0):
-        raise ValueError(f"voxel size must be > 0, got {voxel}")
-    keys = np.unique(np.floor(P / voxel).astype(np.int64), axis=0)
-    r = voxel * math.sqrt(3) / 2
-    return [((k + 0.5) * voxel, r) for k in keys]
-
-
 class PickPlanner:
     """Pick planning against a live scene with a stored `CellGrid`."""
 
     def __init__(self, robot: Robot, grid: CellGrid, scene: Scene | None = None, params: PickParams = PickParams()):
-        if grid.robot_hash != robot.model_hash:
-            raise ValueError(
-                f"grid {grid.name!r} was computed for robot {grid.robot_name!r} (hash {grid.robot_hash[:12]}…), "
-                f"not for {robot.name!r} ({robot.model_hash[:12]}…)"
-            )
+        require_robot(robot, grid.robot_name, grid.robot_hash, f"grid {grid.name!r}")
         self.robot, self.grid, self.params = robot, grid, params
         self.scene = scene if scene is not None else Scene.build()
         self.chart = chart_for(robot, robot.q_initial)
-        self.gparams = GridParams(**grid.params["grid"])
+        self.gparams = grid.grid_params
+        self._obj = self.gparams.geometry.object_spheres()
         self._ok = np.nonzero(grid.status == OK)[0]
         self._pos = grid.poses[self._ok, :3, 3].astype(np.float64)
         self._yaw = np.arctan2(grid.poses[self._ok, 1, 0], grid.poses[self._ok, 0, 0])
@@ -122,18 +93,16 @@ class PickPlanner:
     def warm_up(self, max_states: int = 4096) -> float:
         """Compile the query path for every padded size up to ``max_states`` dense states (with and
         without the attached object) so that no query pays a compilation; returns the seconds spent."""
-        from jaxplan.planning.checker import states_valid
-
         t = time.perf_counter()
         q = np.asarray(self.robot.q_initial, np.float32)[None]
         n = 1
         while n <= max_states:
             qs = np.repeat(q, n, 0)
-            states_valid(self.robot, self.scene, qs, self.params.check())
-            states_valid(self.robot, self.scene, qs, self.params.check(), attached=object_spheres(self.gparams))
+            states_valid(self.robot, self.scene, qs, self.params.check)
+            states_valid(self.robot, self.scene, qs, self.params.check, attached=self._obj)
             n = max(65, 2 * n)
         T = np.asarray(self.grid.poses[self._ok[0]], np.float64) if len(self._ok) else np.eye(4)
-        self._target_config(T, np.asarray(self.robot.q_initial, np.float64))
+        self.target_config(T, np.asarray(self.robot.q_initial, np.float64))
         return time.perf_counter() - t
 
     # -- scene -------------------------------------------------------------------------------------
@@ -151,10 +120,10 @@ class PickPlanner:
 
     # -- helpers -----------------------------------------------------------------------------------
 
-    def _target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
+    def target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
         """The IK branch on the chart, within the restrictions, nearest ``q_ref`` (one compiled call)."""
-        q, found = _target_on_chart(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
-                                    jnp.asarray(q_ref[None], jnp.float32))
+        q, found = chart_ik_core(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
+                                 jnp.asarray(q_ref[None], jnp.float32))
         return np.asarray(q)[0].astype(np.float64) if bool(found[0]) else None
 
     def _stored_valid(self, cells: np.ndarray, kind: int) -> np.ndarray:
@@ -164,37 +133,31 @@ class PickPlanner:
         stored = [paths[c, : lengths[c]] for c in cells]
         ok = np.ones(len(cells), bool)
         may = np.ones(len(cells), bool)
-        if self.params.resolution_deg == self.gparams.resolution_deg:  # same samples: the broad phase is exact
-            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, self.params.margin + 1e-3)
+        if self.params.check.resolution_deg == self.gparams.check.resolution_deg:  # same samples: exact broad phase
+            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, resolve_margin(self.robot, self.params.check) + 1e-3)
         if may.any():
             ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)
         return ok
 
     def _valid(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
-        P = np.zeros((len(paths), max(len(p) for p in paths), self.robot.dof), np.float32)
-        L = np.zeros(len(paths), np.int32)
-        for i, p in enumerate(paths):
-            P[i, : len(p)], P[i, len(p) :], L[i] = p, p[-1], len(p)
-        att = object_spheres(self.gparams) if attached else None
-        return paths_valid(self.robot, self.scene, P, L, self.params.check(), attached=att)
+        P, L = pad_paths(paths, self.robot.dof)
+        att = self._obj if attached else None
+        return paths_valid(self.robot, self.scene, P, L, self.params.check, attached=att)
 
     def _short(self, q_from: np.ndarray, q_to: np.ndarray, attached: bool) -> tuple[np.ndarray | None, str]:
         """The short online motion on the chart: straight if clear, else OMPL with a small budget."""
-        res = math.radians(self.params.resolution_deg)
+        res = math.radians(self.params.check.resolution_deg)
         straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
         if self._valid([straight], attached)[0]:
             return straight, "straight"
-        path = self._ompl(q_from, q_to, attached, self.params.short_time_limit, 1)
+        path = self._ompl(q_from, q_to, attached, self.params.short)
         return path, "ompl" if path is not None else "blocked"
 
-    def _ompl(self, q_from, q_to, attached: bool, time_limit: float, attempts: int) -> np.ndarray | None:
-        from jaxplan.planning.fill import plan_motion
-
-        p = dataclasses.replace(self.gparams, planner=self.params.planner, time_limit=time_limit, attempts=attempts,
-                                repeats=1, margin=self.params.margin)
-        att = object_spheres(self.gparams) if attached else None
-        path, _ = plan_motion(self.robot, self.scene, p, self.chart, np.asarray(q_from, np.float32),
-                              np.asarray(q_to, np.float32), None, att, None, self.params.seed)
+    def _ompl(self, q_from, q_to, attached: bool, planner: PlannerConfig) -> np.ndarray | None:
+        att = self._obj if attached else None
+        path, _ = plan_motion(self.robot, self.scene, self.params.check, planner, self.chart,
+                              np.asarray(q_from, np.float32), np.asarray(q_to, np.float32), None, att, None,
+                              self.params.seed)
         if path is not None and not self._valid([path], attached)[0]:
             return None  # never trust a path the dense checker rejects
         return path
@@ -224,14 +187,14 @@ class PickPlanner:
         t0 = time.perf_counter()
         T = np.asarray(check_poses(target_pose), np.float64)
         if T.shape != (4, 4):
-            raise ValueError(f"target pose must be one (4, 4) matrix, got shape {T.shape}")
+            raise InvalidInput(f"target pose must be one (4, 4) matrix, got shape {T.shape}")
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, -T[2, 2]))))
-        if tilt > self.params.tilt_tol_deg:
-            raise ValueError(f"target pose is not gripper-down: tool z is {tilt:.2f}° from world −z")
+        if tilt > self.params.check.tilt_tol_deg:
+            raise InvalidInput(f"target pose is not gripper-down: tool z is {tilt:.2f}° from world −z")
         q_init = np.asarray(self.robot.q_initial, np.float64)
         q_cur = q_init if current_q is None else np.asarray(current_q, np.float64)
         if q_cur.shape != (self.robot.dof,) or not np.all(np.isfinite(q_cur)):
-            raise ValueError(f"current_q must be {self.robot.dof} finite numbers, got {current_q!r}")
+            raise InvalidInput(f"current_q must be {self.robot.dof} finite numbers, got {current_q!r}")
         timings: dict[str, float] = {}
         p, yaw = T[:3, 3], math.atan2(T[1, 0], T[0, 0])
         at_start = np.abs(q_cur - q_init).max() < 1e-3
@@ -251,7 +214,7 @@ class PickPlanner:
                     if not ok:
                         continue
                     t = time.perf_counter()
-                    q_t = self._target_config(T, self.grid.q[c].astype(np.float64))
+                    q_t = self.target_config(T, self.grid.q[c].astype(np.float64))
                     if q_t is None:
                         reason = "target has no IK solution on the grid's chart within the restrictions"
                         break
@@ -265,7 +228,7 @@ class PickPlanner:
                                         f"cell {c} ({dist * 100:.1f} cm away, short motion {how})", int(c), timings, t0)
         # Fallback: the whole motion online, same constraints.
         t = time.perf_counter()
-        q_t = self._target_config(T, q_cur)
+        q_t = self.target_config(T, q_cur)
         if q_t is None:
             timings["total_s"] = time.perf_counter() - t0
             return PickResult(False, None, [], None, "failed", reason + "; target unreachable on the chart", -1, timings)
@@ -277,11 +240,11 @@ class PickPlanner:
         return self._finish([(full, "online")], "full_plan", reason, -1, timings, t0)
 
     def _full(self, q_from, q_to, attached: bool) -> np.ndarray | None:
-        res = math.radians(self.params.resolution_deg)
+        res = math.radians(self.params.check.resolution_deg)
         straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
         if self._valid([straight], attached)[0]:
             return straight
-        return self._ompl(q_from, q_to, attached, self.params.full_time_limit, self.params.full_attempts)
+        return self._ompl(q_from, q_to, attached, self.params.full)
 
     def plan_retract(self, grasp_q: np.ndarray) -> PickResult:
         """Motion from the grasp configuration to the final configuration with the object attached:
@@ -289,9 +252,7 @@ class PickPlanner:
         t0 = time.perf_counter()
         q_g = np.asarray(grasp_q, np.float64)
         if q_g.shape != (self.robot.dof,) or not np.all(np.isfinite(q_g)):
-            raise ValueError(f"grasp_q must be {self.robot.dof} finite numbers, got {grasp_q!r}")
-        from jaxplan.kinematics import tool_pose
-
+            raise InvalidInput(f"grasp_q must be {self.robot.dof} finite numbers, got {grasp_q!r}")
         T = np.asarray(tool_pose(self.robot, q_g[None]))[0]
         q_on, on = align_to_chart(self.robot, self.chart, q_g[None])
         timings: dict[str, float] = {}
@@ -326,9 +287,9 @@ class PickPlanner:
         ``directory/<name>.json`` when a directory is given."""
         P = np.asarray(path, np.float64)
         if P.ndim != 2 or P.shape[1] != self.robot.dof or not np.all(np.isfinite(P)):
-            raise ValueError(f"named motion {name!r} must be finite (T, {self.robot.dof}) waypoints, got {P.shape}")
+            raise InvalidInput(f"named motion {name!r} must be finite (T, {self.robot.dof}) waypoints, got {P.shape}")
         if not name or "/" in name:
-            raise ValueError(f"bad motion name {name!r}")
+            raise InvalidInput(f"bad motion name {name!r}")
         self._named[name] = P
         if directory is None:
             return None
@@ -350,9 +311,9 @@ class PickPlanner:
                 data = json.loads(f.read_text())
                 P = np.asarray(data["waypoints"], np.float64)
             except (json.JSONDecodeError, KeyError, ValueError) as e:
-                raise ValueError(f"corrupt named motion file {str(f)!r}: {e}") from None
+                raise InvalidInput(f"corrupt named motion file {str(f)!r}: {e}") from None
             if data.get("robot_hash") != self.robot.model_hash:
-                raise ValueError(f"named motion {str(f)!r} belongs to another robot model")
+                raise InvalidInput(f"named motion {str(f)!r} belongs to another robot model")
             self.save_named(data["name"], P)
             names.append(data["name"])
         return names
@@ -360,12 +321,12 @@ class PickPlanner:
     def named(self, name: str, attached: bool = False) -> PickResult:
         """A named motion, collision-checked densely against the current scene before it is returned."""
         if name not in self._named:
-            raise ValueError(f"unknown named motion {name!r}; known: {sorted(self._named)}")
+            raise InvalidInput(f"unknown named motion {name!r}; known: {sorted(self._named)}")
         t0 = time.perf_counter()
         P = self._named[name].astype(np.float32)
-        check = dataclasses.replace(self.params.check(), tilt_tol_deg=180.0)  # named motions need not be vertical
+        check = dataclasses.replace(self.params.check, tilt_tol_deg=180.0)  # named motions need not be vertical
         L = np.asarray([len(P)])
-        att = object_spheres(self.gparams) if attached else None
+        att = self._obj if attached else None
         ok = bool(paths_valid(self.robot, self.scene, P[None], L, check, attached=att)[0])
         if not ok:
             return PickResult(False, None, [], None, "failed", f"named motion {name!r} collides with the scene", -1,
@@ -375,10 +336,11 @@ class PickPlanner:
 
 def dense_recheck(robot: Robot, scene: Scene, path: np.ndarray, params: PickParams = PickParams(),
                   attached: np.ndarray | None = None) -> bool:
-    """Independent re-check of a returned path at half the planning resolution."""
-    check = dataclasses.replace(params.check(), resolution_deg=params.resolution_deg / 2)
+    """Re-check of a returned path with the same sphere checker at half the planning resolution (the
+    independent re-check on the real meshes is `jaxplan.exact`)."""
+    check = dataclasses.replace(params.check, resolution_deg=params.check.resolution_deg / 2)
     P = np.asarray(path, np.float32)[None]
     return bool(paths_valid(robot, scene, P, np.asarray([len(path)]), check, attached=attached)[0])
 
 
-__all__ = ["PickParams", "PickPlanner", "PickResult", "dense_recheck", "densify", "voxel_spheres"]
+__all__ = ["PickParams", "PickPlanner", "PickResult", "dense_recheck"]

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxplan.grid import STATUS, CellGrid
+from jaxplan.description import parse_urdf
+from jaxplan.grid.store import STATUS, CellGrid
 from jaxplan.kinematics import link_poses, tool_pose
-from jaxplan.robot import ROBOTS_DIR, Robot
+from jaxplan.paths import densify, densify_batch
+from jaxplan.robot import Robot
 
 STATUS_COLORS = {
     "ok": (230, 80, 200),  # pink, as thesis Fig 4.7
@@ -35,10 +37,8 @@ def _quat_xyzw(R: np.ndarray) -> np.ndarray:
 
 def _link_meshes(robot: Robot) -> dict[str, tuple[Path, np.ndarray]]:
     """Visual mesh file and its origin (4x4, in the link frame) per link, read with pytorch-kinematics."""
-    import pytorch_kinematics as pk
-
-    urdf = next((ROBOTS_DIR / robot.name).glob("*.urdf"))
-    chain = pk.build_chain_from_urdf(urdf.read_bytes())
+    urdf = Path(robot.urdf_path)
+    chain = parse_urdf(urdf)
     out = {}
     for name in robot.link_names:
         frame = chain.find_frame(name + "_frame") or chain.find_frame(name)
@@ -93,8 +93,6 @@ def log_trajectories(robot: Robot, grid: CellGrid, cells: list[int], entity: str
     """Tool paths of the approach (blue) and retract (orange) of the chosen cells, one entity each."""
     import rerun as rr
 
-    from jaxplan.planning.checker import densify_batch
-
     for kind, paths, lengths, color in (
         ("approach", grid.approach, grid.approach_len, (40, 110, 255)),
         ("retract", grid.retract, grid.retract_len, (255, 150, 30)),
@@ -117,8 +115,6 @@ def record_grid(robot: Robot, grid: CellGrid, path: str | Path, n_trajectories: 
     import tempfile
 
     import rerun as rr
-
-    from jaxplan.planning.checker import densify
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -179,8 +175,6 @@ def record_pick(robot: Robot, scene, results: list, path: str | Path, target_pos
     import tempfile
 
     import rerun as rr
-
-    from jaxplan.planning.checker import densify
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

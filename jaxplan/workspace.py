@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 
 from jaxplan._toml import read_toml
+from jaxplan.errors import WorkspaceError
 
 Shape = Literal["box", "cylinder", "sphere"]
 
@@ -53,44 +54,56 @@ class WorkspaceSpec:
         self.validate()
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first bad field."""
+        """Raise `WorkspaceError` naming the first bad field."""
         for f in ("min", "max", "center"):
             v = getattr(self, f)
             if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
-                raise ValueError(f"workspace {self.name!r}: {f} must be 3 finite numbers, got {v!r}")
+                raise WorkspaceError(f"workspace {self.name!r}: {f} must be 3 finite numbers, got {v!r}")
         if self.shape not in ("box", "cylinder", "sphere"):
-            raise ValueError(f"workspace {self.name!r}: unknown shape {self.shape!r} (box, cylinder, sphere)")
+            raise WorkspaceError(f"workspace {self.name!r}: unknown shape {self.shape!r} (box, cylinder, sphere)")
         axes = "xyz"
         for i in range(3):
             if self.shape == "box" or (self.shape == "cylinder" and i == 2):
                 if self.min[i] > self.max[i]:
-                    raise ValueError(
+                    raise WorkspaceError(
                         f"workspace {self.name!r}: min {axes[i]} = {self.min[i]} > max {axes[i]} = {self.max[i]}"
                     )
         if self.shape != "box" and not (math.isfinite(self.radius) and self.radius > 0):
-            raise ValueError(f"workspace {self.name!r}: a {self.shape} needs radius > 0, got {self.radius}")
+            raise WorkspaceError(f"workspace {self.name!r}: a {self.shape} needs radius > 0, got {self.radius}")
         for f in ("step_xy", "step_z"):
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"workspace {self.name!r}: {f} must be > 0, got {v!r}")
+                raise WorkspaceError(f"workspace {self.name!r}: {f} must be > 0, got {v!r}")
         if not (isinstance(self.yaw_samples, int) and self.yaw_samples >= 1):
-            raise ValueError(f"workspace {self.name!r}: yaw_samples must be an integer >= 1, got {self.yaw_samples!r}")
+            raise WorkspaceError(f"workspace {self.name!r}: yaw_samples must be an integer >= 1, got {self.yaw_samples!r}")
         if not self.name or "/" in self.name:
-            raise ValueError(f"workspace name must be non-empty without '/', got {self.name!r}")
+            raise WorkspaceError(f"workspace name must be non-empty without '/', got {self.name!r}")
 
     @staticmethod
     def from_toml(path: str | Path) -> "WorkspaceSpec":
         """Load from a TOML file whose keys are the field names (lists for the 3-vectors)."""
         p = Path(path)
-        data = read_toml(p, "workspace")
+        data = read_toml(p, "workspace", WorkspaceError)
         data = data.get("workspace", data)
         known = {f.name for f in dataclasses.fields(WorkspaceSpec)}
         unknown = set(data) - known
         if unknown:
-            raise ValueError(f"workspace file {str(p)!r}: unknown keys {sorted(unknown)}; known {sorted(known)}")
+            raise WorkspaceError(f"workspace file {str(p)!r}: unknown keys {sorted(unknown)}; known {sorted(known)}")
+        try:
+            return WorkspaceSpec.from_dict(data)
+        except WorkspaceError as e:
+            raise WorkspaceError(f"workspace file {str(p)!r}: {e}") from None
+
+    @staticmethod
+    def from_dict(data: dict) -> "WorkspaceSpec":
+        """From a plain dict (TOML table, stored manifest); 3-vectors may be lists."""
+        data = dict(data)
         for k in ("min", "max", "center"):
             if k in data:
-                data[k] = tuple(float(x) for x in data[k])
+                v = data[k]
+                if not isinstance(v, (list, tuple)) or not all(isinstance(x, (int, float)) for x in v):
+                    raise WorkspaceError(f"{k} = {v!r}: must be 3 finite numbers")
+                data[k] = tuple(float(x) for x in v)
         return WorkspaceSpec(**data)
 
     def to_dict(self) -> dict:
@@ -148,7 +161,7 @@ class PoseGrid:
     def from_spec(spec: WorkspaceSpec) -> "PoseGrid":
         P, Y = spec.positions(), spec.yaws()
         if len(P) == 0:
-            raise ValueError(f"workspace {spec.name!r} contains no lattice point (region smaller than a step?)")
+            raise WorkspaceError(f"workspace {spec.name!r} contains no lattice point (region smaller than a step?)")
         pos = np.repeat(P, len(Y), axis=0)
         yaw = np.tile(Y, len(P))
         return PoseGrid(pos, yaw, gripper_down(pos, yaw))
@@ -157,11 +170,4 @@ class PoseGrid:
         return len(self.yaws)
 
 
-def default_spec(robot_name: str) -> WorkspaceSpec:
-    """The robot's default pick workspace, ``robots/<name>/workspace.toml``."""
-    from jaxplan.robot import ROBOTS_DIR
-
-    p = ROBOTS_DIR / robot_name / "workspace.toml"
-    if not p.is_file():
-        raise ValueError(f"robot {robot_name!r} has no default workspace ({p})")
-    return WorkspaceSpec.from_toml(p)
+__all__ = ["R_DOWN", "PoseGrid", "WorkspaceSpec", "gripper_down"]

@@ -19,36 +19,30 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _grid(robot):
-    from jaxplan.grid import CellGrid, GridParams, compute_grid
-    from jaxplan.workspace import default_spec
+def default_grid(robot_name: str, workers: int = 2):
+    """The robot's default grid (``grids/<workspace name>``), computed and saved if missing or stale."""
+    import jaxplan
+    from jaxplan.grid import GridParams, load_or_compute
 
-    path = ROOT / "grids" / "ur10_default"
-    try:
-        return CellGrid.load(path, robot)
-    except ValueError:
-        g = compute_grid(robot, default_spec("ur10"), GridParams(seed=1), workers=2)
-        g.save(path)
-        return g
+    robot = jaxplan.load_robot(robot_name)
+    spec = jaxplan.default_workspace(robot_name)
+    return robot, spec, load_or_compute(robot, spec, ROOT / "grids" / spec.name, GridParams(seed=1), workers=workers)
 
 
 def run(args) -> dict:
-    import jaxplan
-    from jaxplan import collision as C
+    from jaxplan.clutter import random_box_scene
     from jaxplan.pick import PickParams, PickPlanner, dense_recheck
-    from jaxplan.planning.fill import plan_motion
-    from jaxplan.workspace import default_spec, gripper_down
+    from jaxplan.planning.motion import plan_motion
+    from jaxplan.workspace import gripper_down
 
     n = max(args.targets, 200) if args.targets else 200
-    robot = jaxplan.load_robot("ur10")
-    grid = _grid(robot)
-    spec = default_spec("ur10")
+    robot, spec, grid = default_grid(args.robot)
     rng = np.random.default_rng(args.seed)
     pp = PickPlanner(robot, grid, params=PickParams())
     lo, hi = np.asarray(spec.min), np.asarray(spec.max)
 
     def scene_for(T):
-        return C.random_box_scene(robot, rng, 6, T[:2, 3], capacity=8)
+        return random_box_scene(robot, rng, 6, T[:2, 3], capacity=8)
 
     # warm-up (compilation of every padded size), as a robot cell does at start-up; not timed
     pp.set_scene(scene_for(gripper_down(((lo + hi) / 2)[None], np.zeros(1))[0]))
@@ -58,7 +52,7 @@ def run(args) -> dict:
         pp.set_scene(scene_for(T))
         pp.plan_approach(T)
 
-    full_params = dataclasses.replace(pp.gparams, attempts=1, repeats=1)
+    full_cfg = dataclasses.replace(pp.gparams.planner, attempts=1, repeats=1)
     q_ms, full_ms, modes, colliding, success, full_ok = [], [], {}, 0, 0, 0
     for i in range(n):
         T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
@@ -73,15 +67,16 @@ def run(args) -> dict:
             if not dense_recheck(robot, pp.scene, res.path):
                 colliding += 1
         # The peer: a full RRTConnect plan with the same constraints, same target and scene.
-        q_t = pp._target_config(T, np.asarray(robot.q_initial, np.float64))
+        q_t = pp.target_config(T, np.asarray(robot.q_initial, np.float64))
         if q_t is not None:
             t = time.perf_counter()
-            path, _ = plan_motion(robot, pp.scene, full_params, pp.chart, np.asarray(robot.q_initial), q_t,
-                                  None, None, None, 1 + i, try_direct=False)
+            path, _ = plan_motion(robot, pp.scene, pp.gparams.check, full_cfg, pp.chart, np.asarray(robot.q_initial),
+                                  q_t, None, None, None, 1 + i, try_direct=False)
             if path is not None:
                 full_ok += 1
                 full_ms.append((time.perf_counter() - t) * 1e3)
     fig = {
+        "robot": robot.name,
         "queries": n,
         "warm_up_s": warm,
         "query_p50_ms": float(np.median(q_ms)) if q_ms else math.nan,

@@ -59,9 +59,9 @@ def run(args) -> dict:
 
     import jaxplan
     from jaxplan.grid import GridParams
-    from jaxplan.planning.fill import LocalExecutor
-    from jaxplan.planning.ray_executor import RayExecutor
-    from jaxplan.workspace import default_spec
+    from jaxplan.grid.executors import LocalExecutor
+    from jaxplan.grid.ray_executor import RayExecutor
+    from jaxplan.description import default_workspace as default_spec
 
     workers = max(2, int(args.workers))
     robot = jaxplan.load_robot("ur10")

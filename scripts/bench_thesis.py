@@ -99,10 +99,10 @@ class Trial:
 
 def _goal(robot, scene, T, q_ref, lo, hi, check, chart=None) -> np.ndarray | None:
     """The IK branch nearest ``q_ref`` (max-norm) inside ``[lo, hi]`` that ``check`` accepts; on ``chart``
-    (aligned to its 2π-branch, as `PickPlanner._target_config`) when one is given."""
+    (aligned to its 2π-branch, as `PickPlanner.target_config`) when one is given."""
     from jaxplan.ik import select_branch, solve_ik
     from jaxplan.planning.checker import states_valid
-    from jaxplan.planning.constrained import align_to_chart
+    from jaxplan.planning.chart import align_to_chart
 
     qs, valid = solve_ik(robot, T[None], q_ref)
     valid = np.asarray(valid)
@@ -121,8 +121,9 @@ def _goal(robot, scene, T, q_ref, lo, hi, check, chart=None) -> np.ndarray | Non
 
 def _plan_joint(robot, scene, q0, qg, lo, hi, check, time_limit, seed) -> Trial:
     """RRTConnect in 6-D joint space through the project's OMPL adapter (one batched check per edge)."""
-    from jaxplan.planning import PlannerConfig, plan
     from jaxplan.planning.checker import states_valid
+    from jaxplan.planning.ompl import plan
+    from jaxplan.planning.params import PlannerConfig
 
     cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1, simplify=True,
                         resolution=math.radians(1.0), seed=seed, try_direct=False)
@@ -246,20 +247,23 @@ def _plan_projected(robot, scene, q0, qg, check, time_limit, seed) -> Trial:
 
 
 def _plan_chart(robot, scene, chart, q0, qg, time_limit, seed, try_direct) -> Trial:
-    from jaxplan.grid import GridParams
-    from jaxplan.planning.fill import plan_motion
+    from jaxplan.planning.motion import plan_motion
+    from jaxplan.planning.params import CheckParams, PlannerConfig
 
-    p = GridParams(time_limit=time_limit, attempts=1, repeats=1)
+    cfg = PlannerConfig(time_limit=time_limit, attempts=1, repeats=1)
     t = time.perf_counter()
-    path, _ = plan_motion(robot, scene, p, chart, np.asarray(q0, np.float32), np.asarray(qg, np.float32),
+    path, _ = plan_motion(robot, scene, CheckParams(margin=0.01), cfg, chart, np.asarray(q0, np.float32),
+                          np.asarray(qg, np.float32),
                           None, None, None, seed, try_direct=try_direct)
     return Trial(path is not None, time.perf_counter() - t, path, "ok" if path is not None else "no solution")
 
 
 def _plan_precomputed(robot, grid, scene, T, time_limit, seed) -> Trial:
     from jaxplan.pick import PickParams, PickPlanner
+    from jaxplan.planning.params import PlannerConfig
 
-    pp = PickPlanner(robot, grid, scene, PickParams(seed=seed, full_time_limit=time_limit, full_attempts=1))
+    pp = PickPlanner(robot, grid, scene, PickParams(seed=seed, full=PlannerConfig(time_limit=time_limit, attempts=1,
+                                                                                   repeats=1)))
     t = time.perf_counter()
     res = pp.plan_approach(T)
     return Trial(res.success, time.perf_counter() - t, res.path, res.mode)
@@ -289,22 +293,23 @@ def _random_cases(robot, spec, n, k, rng):
     """``n`` random gripper-down targets in the workspace box (random yaw), each with ``k`` random boxes
     (half extents 5–15 cm) around the robot, none within 0.35 m (xy) of the target, none touching the start
     configuration or the target's chart configuration (5 cm margin)."""
-    from jaxplan import collision as C
-    from jaxplan.planning.checker import CheckParams
-    from jaxplan.planning.constrained import chart_for
+    from jaxplan.clutter import random_box_scene
+    from jaxplan.planning.chart import chart_for
+    from jaxplan.planning.params import CheckParams
+    from jaxplan.scene import Scene, bucket
     from jaxplan.workspace import gripper_down
 
     chart = chart_for(robot, robot.q_initial)
     lo, hi = np.asarray(spec.min, float), np.asarray(spec.max, float)
     q0 = np.asarray(robot.q_initial, np.float64)
     free = CheckParams(tilt_tol_deg=180.0, restricted=True, margin=0.0)
-    cap = {"box": C.bucket(k)}
+    cap = {"box": bucket(k)}
     cases = []
     for _ in range(n):
         T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
-        qg = _goal(robot, C.Scene.build(), T, q0, robot.restrict_lower, robot.restrict_upper, free, chart)
+        qg = _goal(robot, Scene.build(), T, q0, robot.restrict_lower, robot.restrict_upper, free, chart)
         keep = np.stack([q0] + ([qg] if qg is not None else []))
-        scene = C.random_box_scene(robot, rng, k, T[:2, 3], half=(0.05, 0.15), keep_clear=keep, capacity=cap["box"])
+        scene = random_box_scene(robot, rng, k, T[:2, 3], half=(0.05, 0.15), keep_clear=keep, capacity=cap["box"])
         cases.append(Case(T, scene))
     return cases
 
@@ -314,7 +319,8 @@ def _random_cases(robot, spec, n, k, rng):
 
 
 def _stats(robot, scene_of, trials: list[tuple[int, Trial]]) -> dict:
-    from jaxplan.planning.checker import CheckParams, path_tilt_deg, paths_valid
+    from jaxplan.planning.checker import path_tilt_deg, paths_valid
+    from jaxplan.planning.params import CheckParams
 
     ok = [(i, t) for i, t in trials if t.success]
     times = np.array([t.time_s for _, t in ok])
@@ -354,7 +360,8 @@ def _stats(robot, scene_of, trials: list[tuple[int, Trial]]) -> dict:
 
 def _warm_up(robot, scene):
     """Compile the checker for every padded batch size it will see (64 … 16384), not timed."""
-    from jaxplan.planning.checker import CHUNK, CheckParams, states_valid
+    from jaxplan.planning.checker import CHUNK, states_valid
+    from jaxplan.planning.params import CheckParams
 
     q = np.asarray(robot.q_initial, np.float32)[None]
     n = 64
@@ -367,8 +374,8 @@ def compare(robot, grid, cases: list[Case], *, seed: int = 0, time_limit: float 
             warm_up: bool = True, progress=print) -> dict:
     """Run every configuration on every case (``trials`` = len(cases); a case may repeat) and return
     ``{"configs": {NAME: stats}}``."""
-    from jaxplan.planning.checker import CheckParams
-    from jaxplan.planning.constrained import chart_for
+    from jaxplan.planning.params import CheckParams
+    from jaxplan.planning.chart import chart_for
 
     q0 = np.asarray(robot.q_initial, np.float64)
     chart = chart_for(robot, robot.q_initial)
@@ -493,14 +500,12 @@ def run(args, *, grid=None, time_limit: float = 2.0, target: np.ndarray | None =
     """The dispatcher's entry point. Keyword overrides (for tests): ``grid`` (a `CellGrid`, default the
     stored default UR10 grid), ``time_limit`` [s], ``target`` (4, 4) for the single case, ``warm_up``."""
     import jaxplan
-    from jaxplan.workspace import default_spec
+    from bench_online import default_grid
 
-    robot = jaxplan.load_robot("ur10")
-    spec = default_spec("ur10")
+    robot_name = getattr(args, "robot", "ur10")
+    robot, spec = jaxplan.load_robot(robot_name), jaxplan.default_workspace(robot_name)
     if grid is None:
-        from bench_online import _grid
-
-        grid = _grid(robot)
+        _, _, grid = default_grid(robot_name)
     multi = bool(args.targets)
     suffix = f"_targets{args.targets}_obstacles{args.obstacles}" if multi else ""
     if not hasattr(args, "_thesis_json_arg"):
@@ -541,8 +546,8 @@ def run(args, *, grid=None, time_limit: float = 2.0, target: np.ndarray | None =
     if multi and args.json is not None and not Path(args.json).stem.endswith(suffix):
         args.json = Path(args.json).with_name(Path(args.json).stem + suffix + Path(args.json).suffix)
     png = out_dir / f"thesis_fig5_2{suffix}.png"
-    title = (f"UR10, {args.targets} random targets, {args.obstacles} boxes each" if multi else
-             f"UR10, thesis §5.1 single target, {args.trials} trials") + f", RRTConnect {time_limit:g} s, 1 attempt"
+    title = (f"{robot.name}, {args.targets} random targets, {args.obstacles} boxes each" if multi else
+             f"{robot.name}, thesis §5.1 single target, {args.trials} trials") + f", RRTConnect {time_limit:g} s, 1 attempt"
     _figure(fig, png, title)
     md = out_dir / f"thesis_table5_1{suffix}.md"
     md.write_text(_table(fig, command, multi))

@@ -70,14 +70,14 @@ def bench_kinematics(n: int = 10_000) -> dict:
     import jaxplan
     from jaxplan import collision as C
     from jaxplan import kinematics as K
-    from jaxplan.ik import _solve
+    from jaxplan.ik import solve_ik_core
     from jaxplan.ik.numeric import ik_numeric_core
 
     torch.set_num_threads(os.cpu_count() or 1)
     t_cold = time.perf_counter()
     ur = jaxplan.load_robot("ur10")
     q0 = jnp.zeros((n, 6), jnp.float32)
-    K._tool_pose(ur, q0).block_until_ready()
+    K.tool_pose_core(ur, q0).block_until_ready()
     cold = time.perf_counter() - t_cold
 
     fig: dict = {"batch": n, "cold_start_s": cold}
@@ -86,8 +86,8 @@ def bench_kinematics(n: int = 10_000) -> dict:
     for robot in (ur, jaxplan.load_robot("fanuc_m20ia20m")):
         q = rng.uniform(np.asarray(robot.lower), np.asarray(robot.upper), (n, 6)).astype(np.float32)
         qj = jnp.asarray(q)
-        t = _median_time(lambda: K._tool_pose(robot, qj).block_until_ready())
-        urdf = next((ROOT / "robots" / robot.name).glob("*.urdf"))
+        t = _median_time(lambda: K.tool_pose_core(robot, qj).block_until_ready())
+        urdf = Path(robot.urdf_path)
         chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), robot.tool_link)
         qt = torch.tensor(q)
         with torch.no_grad():
@@ -107,16 +107,16 @@ def bench_kinematics(n: int = 10_000) -> dict:
             Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
             R = np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
             boxes.append((rng.uniform(-1.5, 1.5, 3), R, rng.uniform(0.05, 0.2, 3)))
-        scene = C.Scene.build(boxes=boxes)
+        scene = jaxplan.Scene.build(boxes=boxes)
         att = jnp.zeros((0, 4), jnp.float32)
-        t = _median_time(lambda: C._in_collision(robot, scene, qj, jnp.float32(0.0), att).block_until_ready())
+        t = _median_time(lambda: C.in_collision_core(robot, scene, qj, jnp.float32(0.0), att).block_until_ready())
         fig["collision_per_s" if robot is ur else "collision_per_s_fanuc"] = n / t
         rows.append((robot.name, "collision (20 boxes + self)", n / t, float("nan")))
 
         # Analytic IK, all branches.
         T = jnp.asarray(np.asarray(K.tool_pose(robot, q)))
         ref = jnp.asarray(robot.q_initial)[None].repeat(n, 0)
-        t = _median_time(lambda: jax.block_until_ready(_solve(robot, T, ref)))
+        t = _median_time(lambda: jax.block_until_ready(solve_ik_core(robot, T, ref)))
         fig["ik_analytic_per_s" if robot is ur else "ik_analytic_per_s_fanuc"] = n / t
         peer = float("nan")
         if robot is not ur:
@@ -168,19 +168,18 @@ def _py_opw(robot, T_tool: np.ndarray) -> float:
 # --------------------------------------------------------------------------------------------------
 
 
-def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
+def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20) -> dict:
     import shutil
     import tempfile
 
     import jaxplan
-    from jaxplan.grid import CellGrid, GridParams, compute_grid, object_spheres, revalidate, task_boxes, verify
+    from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
+    from jaxplan.planning.chart import chart_for
     from jaxplan.planning.checker import path_tilt_deg
-    from jaxplan.planning.constrained import chart_for
-    from jaxplan.planning.fill import plan_motion
-    from jaxplan.workspace import default_spec
+    from jaxplan.planning.motion import plan_motion
 
-    robot = jaxplan.load_robot("ur10")
-    spec = default_spec("ur10")
+    robot = jaxplan.load_robot(robot_name)
+    spec = jaxplan.default_workspace(robot_name)
     params = GridParams(seed=1)
     work = Path(tempfile.mkdtemp(prefix="jaxplan-bench-"))
     try:
@@ -221,22 +220,23 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
     chart = chart_for(robot, robot.q_initial)
     reach = np.nonzero(g.status != 0 + 1)[0]
     sub = rng.choice(reach, size=min(ompl_sample, len(reach)), replace=False)
-    tb = task_boxes(spec, params, stored.poses[:, :3, 3])
-    obj = object_spheres(params)
-    no_direct = dataclasses.replace(params)
+    tb = params.geometry.virtual_boxes(stored.poses[:, :3, 3])
+    obj = params.geometry.object_spheres()
+    empty = jaxplan.Scene.build()
     t_cells = []
     ok_only = 0
     for c in sub:
         t = time.perf_counter()
-        a, _ = plan_motion(robot, jaxplan.Scene.build(), no_direct, chart, np.asarray(robot.q_initial), stored.q[c],
+        a, _ = plan_motion(robot, empty, params.check, params.planner, chart, np.asarray(robot.q_initial), stored.q[c],
                            tb["storage"][c], None, None, 1 + int(c), try_direct=False)
         if a is not None:
-            r, _ = plan_motion(robot, jaxplan.Scene.build(), no_direct, chart, stored.q[c], np.asarray(robot.q_final),
+            r, _ = plan_motion(robot, empty, params.check, params.planner, chart, stored.q[c], np.asarray(robot.q_final),
                                tb["storage"][c], obj, tb["storage_attached"][c], 2 + int(c), try_direct=False)
             ok_only += r is not None
         t_cells.append(time.perf_counter() - t)
     ompl_only = float(np.mean(t_cells)) * len(reach)
     fig = {
+        "robot": robot.name,
         "cells_total": len(stored),
         "cells_ok": int(stored.ok.sum()),
         "cells_ik_reachable": stored.params["ik_reachable"],
@@ -264,6 +264,8 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
 @dataclasses.dataclass
 class Args:
     which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "thesis", "scaling"]]
+    robot: str = "ur10"
+    """Robot (grid, online, thesis): a name in robots/ or a path to a robot.toml."""
     """Which benchmark (online, thesis and scaling live in scripts/bench_<name>.py)."""
     json: Path | None = None
     """Where to write the figures."""
@@ -283,7 +285,7 @@ def main(args: Args) -> None:
     if args.which == "kinematics":
         fig = bench_kinematics()
     elif args.which == "grid":
-        fig = bench_grid(args.workers)
+        fig = bench_grid(args.robot, args.workers)
     else:
         import importlib
 

@@ -75,29 +75,28 @@ class Bar:
 
 def main(args: Args) -> int:
     import jaxplan
-    from jaxplan.grid import CellGrid, GridParams, compute_grid
-    from jaxplan.planning.fill import make_executor
-    from jaxplan.workspace import WorkspaceSpec, default_spec
+    from jaxplan.errors import InvalidInput
+    from jaxplan.grid import CellGrid, GridParams, compute_grid, verify
+    from jaxplan.grid.executors import make_executor
 
     # Every input is checked before any work starts.
     robot = jaxplan.load_robot(args.robot)
-    spec = WorkspaceSpec.from_toml(args.spec) if args.spec else default_spec(robot.name)
+    spec = jaxplan.WorkspaceSpec.from_toml(args.spec) if args.spec else jaxplan.default_workspace(args.robot)
     overrides = {f: getattr(args, f) for f in ("name", "shape", "min", "max", "center", "radius", "step_xy", "step_z",
                                                "yaw_samples") if getattr(args, f) is not None}
     if overrides:
         spec = dataclasses.replace(spec, **overrides)  # validated again by WorkspaceSpec
-    params = GridParams(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts, seed=args.seed)
-    if args.workers < (0 if args.executor == "ray" else 1):
-        raise ValueError(f"--workers must be >= {0 if args.executor == 'ray' else 1}, got {args.workers}")
+    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts)
+    params = GridParams(planner=planner, seed=args.seed)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or ROOT / "grids" / spec.name
     out.parent.mkdir(parents=True, exist_ok=True)
     if not os.access(out.parent, os.W_OK):
-        raise ValueError(f"output directory {str(out.parent)!r} is not writable")
+        raise InvalidInput(f"output directory {str(out.parent)!r} is not writable")
     if args.rrd is not None:
         args.rrd.parent.mkdir(parents=True, exist_ok=True)
         if not os.access(args.rrd.parent, os.W_OK):
-            raise ValueError(f"recording directory {str(args.rrd.parent)!r} is not writable")
+            raise InvalidInput(f"recording directory {str(args.rrd.parent)!r} is not writable")
 
     print(f"robot {robot.name} ({robot.num_spheres} spheres), workspace {spec.name}: {spec.shape} {spec.min}..{spec.max}")
     t0 = time.perf_counter()
@@ -107,8 +106,6 @@ def main(args: Args) -> int:
     grid.save(out)
     t_save = time.perf_counter() - t1
     # Re-check every stored trajectory after storage with the same dense checker (thesis §4.2.5).
-    from jaxplan.grid import verify
-
     t2 = time.perf_counter()
     stored = CellGrid.load(out, robot)
     recheck = verify(robot, stored, jaxplan.Scene.build())
@@ -130,6 +127,6 @@ def main(args: Args) -> int:
 
 
 if __name__ == "__main__":
-    from jaxplan._cli import run
+    from jaxplan.cli import run
 
     run(main, Args, "interrupted: finished cells are kept; run the same command again to continue")

@@ -31,7 +31,7 @@ def main(args: Args) -> int:
     import json
 
     import jaxplan
-    from jaxplan.collision import random_box_scene
+    from jaxplan.clutter import random_box_scene
     from jaxplan.grid import CellGrid
     from jaxplan.pick import PickPlanner
     from jaxplan.viz import record_pick
@@ -39,7 +39,7 @@ def main(args: Args) -> int:
 
     man = args.grid / "manifest.json"
     if not man.is_file():
-        raise ValueError(f"no grid at {str(args.grid)!r}: run `make grid` first")
+        raise jaxplan.InvalidInput(f"no grid at {str(args.grid)!r}: run `make grid` first")
     robot = jaxplan.load_robot(json.loads(man.read_text())["robot"])
     grid = CellGrid.load(args.grid, robot)
     rng = np.random.default_rng(args.seed)
@@ -64,6 +64,6 @@ def main(args: Args) -> int:
 
 
 if __name__ == "__main__":
-    from jaxplan._cli import run
+    from jaxplan.cli import run
 
     run(main, Args)

@@ -33,7 +33,7 @@ def main(args: Args) -> int:
 
     man = json.loads((args.grid / "manifest.json").read_text()) if (args.grid / "manifest.json").is_file() else None
     if man is None:
-        raise ValueError(f"not a jaxplan grid (no manifest.json): {str(args.grid)!r}")
+        raise jaxplan.InvalidInput(f"not a jaxplan grid (no manifest.json): {str(args.grid)!r}")
     robot = jaxplan.load_robot(man["robot"])
     grid = CellGrid.load(args.grid, robot)
     out = args.rrd or args.grid.with_suffix(".rrd")
@@ -47,6 +47,6 @@ def main(args: Args) -> int:
 
 
 if __name__ == "__main__":
-    from jaxplan._cli import run
+    from jaxplan.cli import run
 
     run(main, Args)

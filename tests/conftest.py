@@ -26,11 +26,12 @@ def robot(request):
     return jaxplan.load_robot(request.param)
 
 
-from jaxplan.grid import GridParams  # noqa: E402
+from jaxplan.grid import GridParams
+from jaxplan.planning.params import PlannerConfig  # noqa: E402
 from jaxplan.workspace import WorkspaceSpec  # noqa: E402
 
 SMALL = WorkspaceSpec(name="small", min=(0.35, -0.8, 0.0), max=(0.56, -0.66, 0.14), step_xy=0.07, step_z=0.14)
-PARAMS = GridParams(time_limit=0.5, attempts=2, seed=3)
+PARAMS = GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3)
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from jaxplan import collision as C
-from jaxplan.collision import Scene
+from jaxplan.scene import Scene
 
 
 def _rot(rng):
@@ -124,11 +124,11 @@ def test_padding_is_masked_and_buckets_do_not_recompile(ur10):
     far = Scene.build(boxes=[([5.0, 5.0, 5.0], None, [0.1, 0.1, 0.1])])
     assert not bool(C.in_collision(ur10, far, q)[0])
     C.in_collision(ur10, far, q)
-    before = C._in_collision._cache_size()
+    before = C.in_collision_core._cache_size()
     on_robot = Scene.build(boxes=[([5.0, 5.0, 5.0], None, [0.1] * 3), ([0.0, 0.0, 0.3], None, [0.2] * 3)])
     assert on_robot.capacity() == far.capacity()
     assert bool(C.in_collision(ur10, on_robot, q)[0])
-    assert C._in_collision._cache_size() == before
+    assert C.in_collision_core._cache_size() == before
 
 
 def test_distance_is_nan_free_at_zero(ur10):

@@ -78,10 +78,16 @@ def test_corrupt_and_truncated_grids(tmp_path, small_grid):
 
 
 def test_bad_grid_parameters():
-    with pytest.raises(ValueError, match=r"unknown planner 'RRTfast'"):
-        GridParams(planner="RRTfast")
-    with pytest.raises(ValueError, match=r"time_limit must be > 0"):
-        GridParams(time_limit=0.0)
+    with pytest.raises(jaxplan.JaxplanError, match=r"planner = 'RRTfast': unknown planner"):
+        GridParams(planner=jaxplan.PlannerConfig(planner="RRTfast"))
+    with pytest.raises(jaxplan.JaxplanError, match=r"time_limit = 0.0: must be"):
+        GridParams(planner=jaxplan.PlannerConfig(time_limit=0.0))
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.planner must be a PlannerConfig"):
+        GridParams(planner="RRTConnect")
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.lift = -1.0: must be >= 0"):
+        GridParams(lift=-1.0)
+    p = GridParams(check=jaxplan.CheckParams(margin=0.02), seed=4)
+    assert GridParams.from_dict(p.to_dict()) == p
 
 
 def test_unreachable_workspace_is_an_error(ur10):
@@ -151,7 +157,7 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
 
 
 def test_revalidate_broad_phase_agrees_with_full_check(ur10, small_grid):
-    from jaxplan.collision import random_box_scene
+    from jaxplan.clutter import random_box_scene
     from jaxplan.grid import revalidate
 
     rng = np.random.default_rng(11)

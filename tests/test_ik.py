@@ -52,9 +52,7 @@ def test_unreachable_and_bad_poses(ur10):
 
 
 def test_numeric_ik_on_any_urdf(robot):
-    from jaxplan.robot import ROBOTS_DIR
-
-    bare = jaxplan.load_robot(next((ROBOTS_DIR / robot.name).glob("*.urdf")), tool_link="tool0")
+    bare = jaxplan.load_robot(robot.urdf_path, tool_link="tool0")
     rng = np.random.default_rng(1)
     q = rng.uniform(-1.5, 1.5, (200, 6)).astype(np.float32)
     T = np.asarray(tool_pose(bare, q))

@@ -8,12 +8,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxplan.ik.opw import R_FLANGE_TOOL0, OPWParams, opw_fk, opw_ik, opw_wrist
-from jaxplan.ik.ur import URParams, atan2, ur_fk_dh, ur_ik
+import jaxplan
+from jaxplan.ik.common import atan2
+from jaxplan.ik.opw import R_FLANGE_TOOL0, opw_fk, opw_ik, opw_wrist
+from jaxplan.ik.ur import ur_fk_dh, ur_ik
 
 N = 10_000
-UR = URParams.ur10()
-FANUC = OPWParams.fanuc_m20ia20m()
+# The parameters of the shipped robot files (robots/*/robot.toml [ik]), not a second copy of them.
+UR = jaxplan.load_robot("ur10").ik_params
+FANUC = jaxplan.load_robot("fanuc_m20ia20m").ik_params
 
 
 # ---------------------------------------------------------------- plain-numpy URDF chains (float64)

@@ -6,7 +6,9 @@ import pytorch_kinematics as pk
 import torch
 
 from jaxplan import kinematics as K
-from jaxplan.robot import ROBOTS_DIR
+from jaxplan.description import robots_dir
+
+ROBOTS_DIR = robots_dir()
 
 
 def _reference_chain(robot):

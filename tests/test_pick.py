@@ -7,13 +7,15 @@ import pytest
 
 import jaxplan
 from jaxplan import collision as C
-from jaxplan.grid import object_spheres
-from jaxplan.pick import PickParams, PickPlanner, dense_recheck, voxel_spheres
+from jaxplan.clutter import random_box_scene
+from jaxplan.planning.params import PlannerConfig
+from jaxplan.pick import PickParams, PickPlanner, dense_recheck
+from jaxplan.scene import voxel_spheres
 from jaxplan.planning import checker
-from jaxplan.planning.checker import densify
+from jaxplan.paths import densify
 from jaxplan.workspace import gripper_down
 
-FAST = PickParams(full_time_limit=0.3, full_attempts=1, short_time_limit=0.1)
+FAST = PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1), short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
 
 
 def _target(p, yaw=0.0):
@@ -22,7 +24,7 @@ def _target(p, yaw=0.0):
 
 def _random_scene(rng, robot, target, k=4):
     """Boxes around the cell, clear of the start and of a column over the target."""
-    return C.random_box_scene(robot, rng, k, target[:2, 3], low=(-1.0, -1.3, 0.0), high=(1.0, 0.6, 1.3), capacity=8)
+    return random_box_scene(robot, rng, k, target[:2, 3], low=(-1.0, -1.3, 0.0), high=(1.0, 0.6, 1.3), capacity=8)
 
 
 def _coal_clear(robot, scene, path, attached=None, stride=3):
@@ -111,7 +113,7 @@ def test_plan_retract_with_object(ur10, small_grid):
     grasp[0] += 0.02  # a grasp configuration near the cell, still on the chart
     res = pp.plan_retract(grasp)
     assert res.success and [lab for _, lab in res.segments] == ["online", "stored"]
-    assert dense_recheck(ur10, pp.scene, res.path, attached=object_spheres(pp.gparams))
+    assert dense_recheck(ur10, pp.scene, res.path, attached=pp.gparams.geometry.object_spheres())
     np.testing.assert_allclose(res.path[-1], np.asarray(ur10.q_final), atol=1e-4)
 
 

@@ -7,8 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from jaxplan.planning import PLANNERS, PlannerConfig, densify, path_length, path_valid, plan
-from jaxplan.planning import ompl_adapter
+from jaxplan.errors import JaxplanError
+from jaxplan.paths import densify, path_length
+from jaxplan.planning.ompl import path_valid, plan
+from jaxplan.planning.params import PLANNERS, PlannerConfig
+from jaxplan.planning import ompl as ompl_adapter
 
 RES = PlannerConfig().resolution
 
@@ -157,7 +160,7 @@ def test_simplification_fallback_to_valid_unsimplified(monkeypatch):
     start, goal, lo, hi = problem(n)
     checker = wall_with_gap(n, margin=0.03)
     # A "simplifier" whose shortcut crosses the wall must never be returned.
-    monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path, t: np.stack([path[0], path[-1]]))
+    monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path: np.stack([path[0], path[-1]]))
     res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2))
     assert res.success and res.message == "ok (unsimplified)"
     assert res.path.shape[0] > 2 and path_valid(res.path, checker, RES)
@@ -173,7 +176,7 @@ def test_failure_when_even_unsimplified_path_fails(monkeypatch):
     assert not res.success and res.path is None and res.length == math.inf
     assert "re-validation" in res.message
     # (OMPL's simplifier itself repairs such a path, so stub it out as well for the simplify branch.)
-    monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path, t: through_wall.copy())
+    monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path: through_wall.copy())
     res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2))
     assert not res.success and "re-validation" in res.message
 
@@ -260,7 +263,7 @@ def test_is_valid_exception_propagates_from_ompl_callbacks():
 
 def test_bad_is_valid_output_shape_raises():
     start, goal, lo, hi = problem(2)
-    with pytest.raises(ValueError, match=r"is_valid returned shape \(\)"):
+    with pytest.raises(TypeError, match=r"is_valid returned shape \(\)"):  # a programming error, not bad input
         plan(start, goal, lo, hi, lambda x: True)
 
 
@@ -297,27 +300,27 @@ def test_densify_properties():
 def test_bad_inputs_raise(kwargs, match):
     start, goal, lo, hi = problem(2)
     args = dict(start=start, goal=goal, lower=lo, upper=hi) | kwargs
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(JaxplanError, match=match):
         plan(args["start"], args["goal"], args["lower"], args["upper"], Boxes([]))
 
 
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(planner="BiTRRT"), "unknown planner 'BiTRRT'"),
+        (dict(planner="BiTRRT"), "planner = 'BiTRRT': unknown planner"),
         (dict(planner="__import__('os')"), "unknown planner"),
-        (dict(time_limit=0.0), "time_limit must be .* got 0.0"),
-        (dict(time_limit=-1.0), "time_limit must be .* got -1.0"),
-        (dict(attempts=0), "attempts must be .* got 0"),
-        (dict(repeats=0), "repeats must be .* got 0"),
-        (dict(resolution=0.0), "resolution must be .* got 0.0"),
-        (dict(resolution=math.nan), "resolution must be .* got nan"),
-        (dict(range=-0.1), "range must be .* got -0.1"),
-        (dict(seed=0), "seed must be .* got 0"),
+        (dict(time_limit=0.0), r"time_limit = 0.0: must be a finite number > 0"),
+        (dict(time_limit=-1.0), r"time_limit = -1.0: must be"),
+        (dict(attempts=0), r"attempts = 0: must be an integer >= 1"),
+        (dict(repeats=0), r"repeats = 0: must be"),
+        (dict(resolution=0.0), r"resolution = 0.0: must be"),
+        (dict(resolution=math.nan), r"resolution = nan: must be"),
+        (dict(range=-0.1), r"range = -0.1: must be a finite number >= 0"),
+        (dict(seed=0), r"seed = 0: must be an integer >= 1"),
     ],
 )
 def test_bad_config_raises(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(JaxplanError, match=match):
         PlannerConfig(**kwargs)
 
 

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 from jaxplan.grid import GridParams, compute_grid
-from jaxplan.planning.fill import make_executor
+from jaxplan.planning.params import PlannerConfig
+from jaxplan.grid.executors import make_executor
 from jaxplan.workspace import WorkspaceSpec
 
 # High cells on the far side whose retract needs OMPL (straight, lift and via-initial candidates fail).
 SPEC = WorkspaceSpec(name="rr", min=(0.35, -0.44, 0.56), max=(0.35, -0.37, 0.56), step_xy=0.07, step_z=0.14)
-PARAMS = GridParams(time_limit=0.5, attempts=2, seed=3)
+PARAMS = GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3)
 # ray.init starts its processes with fork + exec, which JAX's fork warning cannot tell apart from a bare fork.
 pytestmark = pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")
 FIELDS = ("status", "q", "approach", "approach_len", "retract", "retract_len", "source")
@@ -61,7 +62,7 @@ def _kill_first_busy_worker(stop: threading.Event, killed: list, delay: float = 
 
 def test_ray_grid_equals_local_despite_killed_worker(tmp_path, ur10, ray_local, local_grid):
     pytest.importorskip("psutil")
-    from jaxplan.planning.ray_executor import RayExecutor
+    from jaxplan.grid.ray_executor import RayExecutor
 
     ex = RayExecutor(workers=2, chunk_jobs=1, max_retries=3)
     stop, killed = threading.Event(), []
@@ -84,7 +85,7 @@ def test_ray_grid_equals_local_despite_killed_worker(tmp_path, ur10, ray_local, 
 
 
 def test_interrupted_driver_resumes_from_checkpoints(tmp_path, ur10, ray_local, local_grid):
-    from jaxplan.planning.ray_executor import RayExecutor
+    from jaxplan.grid.ray_executor import RayExecutor
 
     class Killed(Exception):
         pass
@@ -118,7 +119,7 @@ def test_ray_executor_without_ray_is_a_clear_error(monkeypatch):
 
 def test_core_imports_without_ray():
     code = ("import sys; sys.modules['ray'] = None\n"
-            "import jaxplan, jaxplan.grid, jaxplan.planning.fill as f\n"
+            "import jaxplan, jaxplan.grid, jaxplan.grid.executors as f\n"
             "assert isinstance(f.make_executor('local', 2), f.LocalExecutor)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

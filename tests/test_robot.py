@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 import jaxplan
-from jaxplan.robot import ROBOTS_DIR
+from jaxplan.description import robots_dir
+
+ROBOTS_DIR = robots_dir()
 
 
 def test_load_by_name_and_path(ur10):
@@ -36,7 +38,7 @@ def test_malformed_urdf(tmp_path):
 
 
 def test_unknown_tool_link():
-    with pytest.raises(ValueError, match=r"tool link 'gripper' is not in the URDF"):
+    with pytest.raises(ValueError, match=r"ur10.urdf': tool_link = 'gripper': not a link of the URDF"):
         jaxplan.load_robot(ROBOTS_DIR / "ur10" / "ur10.urdf", tool_link="gripper")
 
 
@@ -49,7 +51,7 @@ def _copy_robot(tmp_path):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ('[[sphere]]\nlink = "nope"\ncenter = [0, 0, 0]\nradius = 0.1\n', r"unknown link 'nope'"),
+        ('[[sphere]]\nlink = "nope"\ncenter = [0, 0, 0]\nradius = 0.1\n', r"sphere #0: link = 'nope': unknown link"),
         ('[[sphere]]\nlink = "forearm_link"\ncenter = [0, 0]\nradius = 0.1\n', r"expected 3 numbers"),
         ('[[sphere]]\nlink = "forearm_link"\ncenter = [0, 0, 0]\nradius = -0.1\n', r"radius must be positive"),
         ('[[sphere]]\nlink = "forearm_link"\ncenter = [0, 0, 0]\nradius = 0.1\ncolor = 1\n', r"keys must be"),

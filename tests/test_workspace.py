@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from jaxplan.workspace import PoseGrid, WorkspaceSpec, default_spec
+from jaxplan.description import default_workspace as default_spec
+from jaxplan.workspace import PoseGrid, WorkspaceSpec
 
 
 def test_box_lattice_and_yaws():

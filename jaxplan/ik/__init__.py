@@ -14,50 +14,100 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik.numeric import ik_numeric_core
+from jaxplan.ik.opw import OPWParams, opw_fk, opw_ik
+from jaxplan.ik.ur import URParams, ur_fk_dh, ur_ik
 from jaxplan.robot import Robot
 
 NUM_BRANCHES = 8
+IK_FAMILIES = ("ur", "opw", "numeric")
+"""``ur``: Universal Robots (Hawkins 2013); ``opw``: ortho-parallel arms with a spherical wrist
+(Brandstötter et al. 2014); ``numeric``: any serial chain (damped least squares, no closed form)."""
+
+IK_FRAMES = {"ur": ("base_link_inertia", "wrist_3_link"), "opw": ("base_link", "link_6")}
+"""Default frames the analytic solvers work in, per family (URDF link names): (solver base, solver tip)."""
+
+_KEYS = {"ur": ("d1", "a2", "a3", "d4", "d5", "d6"),
+         "opw": ("a1", "a2", "b", "c1", "c2", "c3", "c4", "joint_offsets", "joint_sign_corrections")}
 
 
-def params_from_spec(family: str, spec: dict[str, Any], robot_name: str) -> Any:
-    """IK parameters from a robot.toml ``[ik]`` table."""
+def params_from_spec(family: str, spec: dict[str, Any], where: str) -> Any:
+    """IK parameters from a robot.toml ``[ik]`` table (``where`` names it in errors)."""
+    if family not in _KEYS:
+        raise RobotDescriptionError(f"{where}.family = {family!r}: no analytic parameters for this family")
+    keys = _KEYS[family]
+    missing = [k for k in keys if k not in spec]
+    if missing:
+        raise RobotDescriptionError(f"{where}: family {family!r} needs keys {missing}")
+    extra = sorted(set(spec) - set(keys) - {"family", "base_frame", "tip_frame"})
+    if extra:
+        raise RobotDescriptionError(f"{where}: unknown keys {extra} for family {family!r}")
+    for k in keys:
+        v = np.asarray(spec[k], dtype=object)
+        try:
+            ok = np.all(np.isfinite(np.asarray(spec[k], np.float64)))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise RobotDescriptionError(f"{where}.{k} = {v.tolist()!r}: expected finite numbers")
+    # float64 leaves: exact in x64 mode (tests against float64 references), float32 inside jit otherwise.
     if family == "ur":
-        from jaxplan.ik.ur import URParams
+        return URParams(*(np.float64(spec[k]) for k in keys))
+    off = np.asarray(spec["joint_offsets"], np.float64)
+    sgn = np.asarray(spec["joint_sign_corrections"], np.float64)
+    if off.shape != (6,):
+        raise RobotDescriptionError(f"{where}.joint_offsets = {off.tolist()}: expected 6 numbers")
+    if sgn.shape != (6,) or not np.all(np.abs(sgn) == 1):
+        raise RobotDescriptionError(f"{where}.joint_sign_corrections = {sgn.tolist()}: expected 6 values of +1 or -1")
+    return OPWParams(*(np.float64(spec[k]) for k in keys[:7]), off, sgn)
 
-        keys = ("d1", "a2", "a3", "d4", "d5", "d6")
-        missing = [k for k in keys if k not in spec]
-        if missing:
-            raise ValueError(f"{robot_name}: [ik] family 'ur' needs keys {missing}")
-        return URParams(*(jnp.float32(spec[k]) for k in keys))
-    if family == "opw":
-        from jaxplan.ik.opw import OPWParams
 
-        keys = ("a1", "a2", "b", "c1", "c2", "c3", "c4", "joint_offsets", "joint_sign_corrections")
-        missing = [k for k in keys if k not in spec]
-        if missing:
-            raise ValueError(f"{robot_name}: [ik] family 'opw' needs keys {missing}")
-        vals = [jnp.float32(spec[k]) for k in keys[:7]]
-        off = jnp.asarray(spec["joint_offsets"], jnp.float32)
-        sgn = jnp.asarray(spec["joint_sign_corrections"], jnp.float32)
-        if off.shape != (6,) or sgn.shape != (6,):
-            raise ValueError(f"{robot_name}: [ik] joint_offsets and joint_sign_corrections need 6 values")
-        return OPWParams(*vals, off, sgn)
-    raise ValueError(f"{robot_name}: unknown IK family {family!r}; known: 'ur', 'opw', 'numeric'")
+def _urdf_fk(robot: Robot, q: np.ndarray, link: int) -> np.ndarray:
+    """Float64 numpy FK of link ``link`` for ``q (N, dof)`` from the robot's constant transforms (load-time checks)."""
+    T = np.tile(np.eye(4), (len(q), 1, 1))
+    C_R, C_p = np.asarray(robot.C_R, np.float64), np.asarray(robot.C_p, np.float64)
+    for i in range(robot.link_frame[link]):
+        C = np.eye(4)
+        C[:3, :3], C[:3, 3] = C_R[i], C_p[i]
+        c, s = np.cos(q[:, i]), np.sin(q[:, i])
+        Rz = np.tile(np.eye(4), (len(q), 1, 1))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        T = T @ C @ Rz
+    return T @ np.asarray(robot.T_frame_link[link], np.float64)
+
+
+def check_ik_fits(robot: Robot, where: str, samples: int = 16) -> None:
+    """Raise `RobotDescriptionError` unless the analytic family's forward kinematics reproduces the URDF's
+    solver-tip pose (in the solver base) at random configurations: the IK would otherwise be wrong."""
+    rng = np.random.default_rng(0)
+    lo, hi = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
+    q = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (samples, robot.dof))
+    T_tool = _urdf_fk(robot, q, len(robot.link_names) - 1)
+    T_base = np.asarray(robot.T_world_ikbase, np.float64)
+    T_tip = np.linalg.inv(T_base) @ T_tool @ np.linalg.inv(np.asarray(robot.T_iktip_tool, np.float64))
+    fk = ur_fk_dh if robot.ik_family == "ur" else opw_fk
+    R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
+    err = max(float(np.abs(np.asarray(R) - T_tip[:, :3, :3]).max()), float(np.abs(np.asarray(p) - T_tip[:, :3, 3]).max()))
+    if not err < 1e-3:
+        raise RobotDescriptionError(
+            f"{where} = {robot.ik_family!r}: the family's closed form does not fit this robot's kinematics "
+            f"(its forward kinematics is {err:.3g} off the URDF at random configurations); use family = 'numeric' "
+            "or fix the [ik] parameters and frames")
 
 
 def check_poses(T: object) -> jax.Array:
     """Validate ``(*batch, 4, 4)`` poses: shape, finiteness, rotation part orthonormal."""
     a = np.asarray(T, dtype=np.float64)
     if a.ndim < 2 or a.shape[-2:] != (4, 4):
-        raise ValueError(f"poses must have shape (*batch, 4, 4), got {a.shape}")
+        raise InvalidInput(f"poses must have shape (*batch, 4, 4), got {a.shape}")
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
-        raise ValueError(f"pose array has a non-finite value at index {tuple(int(i) for i in bad)}")
+        raise InvalidInput(f"pose array has a non-finite value at index {tuple(int(i) for i in bad)}")
     R = a[..., :3, :3]
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() if a.size else 0.0
     if err > 1e-4:
-        raise ValueError(f"pose rotation is not orthonormal (max |RᵀR − I| = {err:.3g})")
+        raise InvalidInput(f"pose rotation is not orthonormal (max |RᵀR − I| = {err:.3g})")
     return jnp.asarray(a, jnp.float32)
 
 
@@ -70,8 +120,22 @@ def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array
     return jnp.where(q < lower - 1e-6, q + two_pi, q)
 
 
+def within_limits(robot: Robot, q: jax.Array, lower: jax.Array | None = None, upper: jax.Array | None = None,
+                  tol: float = 1e-6) -> jax.Array:
+    """``(*B,)``: ``q (*B, dof)`` inside ``[lower, upper]`` (default: the joint limits) and the coupled limits."""
+    lo = robot.lower if lower is None else lower
+    hi = robot.upper if upper is None else upper
+    ok = jnp.all((q >= lo - tol) & (q <= hi + tol), -1)
+    if robot.coupled_A.shape[0]:
+        s = q @ robot.coupled_A.T
+        ok &= jnp.all((s >= robot.coupled_lower - tol) & (s <= robot.coupled_upper + tol), -1)
+    return ok
+
+
 @jax.jit
-def _solve(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
+def solve_ik_core(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The jitted core of `solve_ik` (no input checks): ``T (*B, 4, 4)``, ``q_ref (*B, dof)`` →
+    ``q (*B, 8, dof)``, ``valid (*B, 8)``."""
     # Solver frames: T_ikbase_iktip = T_world_ikbase⁻¹ · T_world_tool · T_iktip_tool⁻¹ (rigid inverses).
     Rb, pb = robot.T_world_ikbase[:3, :3], robot.T_world_ikbase[:3, 3]
     Rt, pt = robot.T_iktip_tool[:3, :3], robot.T_iktip_tool[:3, 3]
@@ -79,34 +143,29 @@ def _solve(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tuple[jax
     R = Rb.T @ Rw @ Rt.T
     p = (pw - pb) @ Rb - jnp.einsum("...ij,j->...i", R, pt)
     if robot.ik_family == "ur":
-        from jaxplan.ik.ur import ur_ik
-
         q, valid = ur_ik(robot.ik_params, R, p)
     elif robot.ik_family == "opw":
-        from jaxplan.ik.opw import opw_ik
-
         q, valid = opw_ik(robot.ik_params, R, p)
     else:
-        raise ValueError(f"robot {robot.name!r} has no analytic IK (family {robot.ik_family!r})")
+        raise InvalidInput(f"robot {robot.name!r} has no analytic IK (family {robot.ik_family!r})")
     q = wrap_near(q, q_ref[..., None, :], robot.lower, robot.upper)
-    inside = jnp.all((q >= robot.lower - 1e-6) & (q <= robot.upper + 1e-6), -1)
-    return q, valid & inside
+    return q, valid & within_limits(robot, q)
 
 
 def solve_ik(robot: Robot, T_world_tool: object, q_ref: object | None = None) -> tuple[jax.Array, jax.Array]:
     """All analytic IK branches for tool poses ``(*batch, 4, 4)``.
 
-    Returns ``q (*batch, 8, dof)`` and ``valid (*batch, 8)`` (reachable and inside the joint limits).
-    Joints with more than 2π of range are unwrapped to the value nearest ``q_ref`` (default: the
-    robot's initial configuration).
+    Returns ``q (*batch, 8, dof)`` and ``valid (*batch, 8)`` (reachable and inside the joint limits,
+    coupled limits included). Joints with more than 2π of range are unwrapped to the value nearest
+    ``q_ref`` (default: the robot's initial configuration).
     """
     if robot.ik_family not in ("ur", "opw"):
-        raise ValueError(f"robot {robot.name!r} has no analytic IK; use solve_ik_numeric")
+        raise InvalidInput(f"robot {robot.name!r} has no analytic IK; use solve_ik_numeric")
     T = check_poses(T_world_tool)
     ref = robot.q_initial if q_ref is None else jnp.asarray(q_ref, jnp.float32)
     if ref.shape[-1] != robot.dof:
-        raise ValueError(f"q_ref must end in {robot.dof} joints, got shape {ref.shape}")
-    return _solve(robot, T, jnp.broadcast_to(ref, T.shape[:-2] + (robot.dof,)))
+        raise InvalidInput(f"q_ref must end in {robot.dof} joints, got shape {ref.shape}")
+    return solve_ik_core(robot, T, jnp.broadcast_to(ref, T.shape[:-2] + (robot.dof,)))
 
 
 def select_branch(
@@ -143,3 +202,19 @@ def solve_ik_numeric(
     q, ep, er = ik_numeric_core(robot, T.reshape(-1, 4, 4), seed, iterations=iterations)
     ok = (ep < tol_pos) & (er < tol_rot)
     return q.reshape(batch + (robot.dof,)), ok.reshape(batch)
+
+
+__all__ = [
+    "IK_FAMILIES",
+    "IK_FRAMES",
+    "NUM_BRANCHES",
+    "check_ik_fits",
+    "check_poses",
+    "params_from_spec",
+    "select_branch",
+    "solve_ik",
+    "solve_ik_core",
+    "solve_ik_numeric",
+    "within_limits",
+    "wrap_near",
+]

@@ -41,8 +41,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._pytree import pytree_dataclass
-# Shared elementwise helpers live in ur.py (the first of the two closed forms); both modules use them.
-from jaxplan.ik.ur import _as_float, _assemble, _branch_signs, _check_pose, _flatten_pose, _wrap, atan2
+from jaxplan.errors import InvalidInput
+from jaxplan.ik.common import as_float, assemble, atan2, branch_signs, check_pose, flatten_pose, wrap_pi
 
 __all__ = ["OPWParams", "R_FLANGE_TOOL0", "opw_ik", "opw_fk", "opw_wrist"]
 
@@ -75,24 +75,6 @@ class OPWParams:
     """(6,) ``joint_offsets`` [rad]."""
     signs: jax.Array
     """(6,) ``joint_sign_corrections`` (+1 or -1)."""
-
-    @classmethod
-    def fanuc_m20ia20m(cls) -> "OPWParams":
-        """FANUC M-20iA/20M (robots.md §2.5), for the ``base_link``/``flange`` frames of §2.3."""
-        return cls(
-            a1=0.15, a2=-0.15, b=0.0, c1=0.525, c2=0.79, c3=0.86, c4=0.10,
-            offsets=np.array([0.0, 0.0, -math.pi / 2, 0.0, 0.0, math.pi]),
-            signs=np.array([1.0, 1.0, -1.0, -1.0, -1.0, -1.0]),
-        )  # fmt: skip
-
-    @classmethod
-    def fanuc_m20ia(cls) -> "OPWParams":
-        """Standard FANUC M-20iA, ros-industrial ``fanuc_m20ia_support/config/opw_parameters_m20ia.yaml``."""
-        return cls(
-            a1=0.15, a2=-0.25, b=0.0, c1=0.525, c2=0.79, c3=0.835, c4=0.10,
-            offsets=np.array([0.0, 0.0, -math.pi / 2, 0.0, 0.0, math.pi]),
-            signs=np.array([1.0, 1.0, -1.0, -1.0, -1.0, -1.0]),
-        )  # fmt: skip
 
 
 def _tool_rows(R: jax.Array):
@@ -134,9 +116,9 @@ def opw_ik(params: OPWParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, ja
         ``q`` ``(*batch, 8, 6)`` in URDF joint convention, wrapped to [-pi, pi] (joint limits are not applied;
         invalid branches filled with 0), and ``valid`` ``(*batch, 8)``.
     """
-    R, p = _as_float(R, p)
-    _check_pose(R, p)
-    R, p, batch = _flatten_pose(R, p)
+    R, p = as_float(R, p)
+    check_pose(R, p)
+    R, p, batch = flatten_pose(R, p)
     q, valid = _opw_ik_flat(params, R, p)
     return q.reshape(batch + (8, 6)), valid.reshape(batch + (8,))
 
@@ -178,9 +160,9 @@ def _opw_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arr
     dn2 = (C2 - k) * (C2 - k)
     psi3 = atan2(a2, C3)
 
-    # Branch axes (wrist flip, shoulder, elbow) lead, the pose batch is last (see jaxplan.ik.ur._assemble).
-    sh = _branch_signs(dt, 1)  # (1, 2, 1, 1): front / back
-    sg = _branch_signs(dt, 2)  # (1, 1, 2, 1): elbow +acos / -acos
+    # Branch axes (wrist flip, shoulder, elbow) lead, the pose batch is last (see jaxplan.ik.ur.assemble).
+    sh = branch_signs(dt, 1)  # (1, 2, 1, 1): front / back
+    sg = branch_signs(dt, 2)  # (1, 1, 2, 1): elbow +acos / -acos
     # theta1 = atan2(cy, cx) - atan2(b, T) (front) or atan2(cy, cx) + atan2(b, T) - pi (back).
     c1 = jnp.where(degenerate, sh, (sh * cx * T + cy * b) * inv_rho2)
     s1 = jnp.where(degenerate, 0.0, (sh * cy * T - cx * b) * inv_rho2)
@@ -218,9 +200,9 @@ def _opw_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arr
     s23 = s2 * c3_ + c2 * s3_
     q4, q5, q6 = _wrist(e, c1, s1, c23, s23)
     # Wrist flip (axis 0): (q4 + pi, -q5, q6 - pi).
-    flip = _branch_signs(dt, 0)  # (2, 1, 1, 1): [1, -1]
+    flip = branch_signs(dt, 0)  # (2, 1, 1, 1): [1, -1]
     half = 0.5 * math.pi * (1.0 - flip)  # [0, pi]
-    return _assemble((th1, th2, th3, q4 + half, flip * q5, q6 - half), ok, batch, offsets, signs)
+    return assemble((th1, th2, th3, q4 + half, flip * q5, q6 - half), ok, batch, offsets, signs)
 
 
 @jax.jit
@@ -229,9 +211,9 @@ def opw_fk(params: OPWParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
 
     Returns ``R`` ``(*batch, 3, 3)`` (flange axes: x out of the flange) and ``p`` ``(*batch, 3)``.
     """
-    (q,) = _as_float(q)
+    (q,) = as_float(q)
     if q.shape[-1:] != (6,):
-        raise ValueError(f"q must have shape (*batch, 6), got {q.shape}")
+        raise InvalidInput(f"q must have shape (*batch, 6), got {q.shape}")
     dt = q.dtype
     a1, a2, b, C1, C2, C3, C4 = (
         jnp.asarray(v, dt) for v in (params.a1, params.a2, params.b, params.c1, params.c2, params.c3, params.c4)
@@ -281,11 +263,11 @@ def opw_wrist(params: OPWParams, q123: jax.Array, R: jax.Array) -> tuple[jax.Arr
         is False only for non-finite input; joint limits are not applied).
         The flange *position* follows from ``q123`` and the orientation (``opw_fk``).
     """
-    q123, R = _as_float(q123, R)
+    q123, R = as_float(q123, R)
     if q123.shape[-1:] != (3,):
-        raise ValueError(f"q123 must have shape (*batch, 3), got {q123.shape}")
+        raise InvalidInput(f"q123 must have shape (*batch, 3), got {q123.shape}")
     if R.shape[-2:] != (3, 3):
-        raise ValueError(f"R must have shape (*batch, 3, 3), got {R.shape}")
+        raise InvalidInput(f"R must have shape (*batch, 3, 3), got {R.shape}")
     dt = R.dtype
     offsets = jnp.asarray(params.offsets, dt)
     signs = jnp.asarray(params.signs, dt)
@@ -301,7 +283,7 @@ def opw_wrist(params: OPWParams, q123: jax.Array, R: jax.Array) -> tuple[jax.Arr
         ],
         -2,
     )
-    w = _wrap((w + offsets[3:]) * signs[3:])
+    w = wrap_pi((w + offsets[3:]) * signs[3:])
     finite = jnp.all(jnp.isfinite(w), axis=-1)
     w = jnp.where(finite[..., None], w, 0.0)
     return w, finite

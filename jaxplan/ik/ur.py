@@ -44,17 +44,14 @@ Numerics and speed (shared with :mod:`jaxplan.ik.opw`)
 
 from __future__ import annotations
 
-import math
-
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from jaxplan._pytree import pytree_dataclass
+from jaxplan.errors import InvalidInput
+from jaxplan.ik.common import as_float, assemble, atan2, branch_signs, check_pose, flatten_pose
 
-__all__ = ["URParams", "ur_ik", "ur_fk_dh", "atan2"]
-
-_TWO_PI = 2.0 * math.pi
+__all__ = ["URParams", "ur_fk_dh", "ur_ik"]
 
 
 @pytree_dataclass
@@ -74,101 +71,6 @@ class URParams:
     d6: float | jax.Array
     """Wrist 2 to flange distance."""
 
-    @classmethod
-    def ur10(cls) -> "URParams":
-        """UR10 (CB3), ros-industrial ``ur_description/config/ur10/physical_parameters.yaml`` (robots.md §1.2)."""
-        return cls(d1=0.1273, a2=-0.612, a3=-0.5723, d4=0.163941, d5=0.1157, d6=0.0922)
-
-    @classmethod
-    def ur5(cls) -> "URParams":
-        """UR5 (CB3), ros-industrial ``ur_description/config/ur5/physical_parameters.yaml``."""
-        return cls(d1=0.089159, a2=-0.425, a3=-0.39225, d4=0.10915, d5=0.09465, d6=0.0823)
-
-
-# atan(t) = t * P(t^2) on [0, 1]: minimax (Lawson-reweighted least squares) fit, max error 3.7e-8 rad in
-# float64 arithmetic and 1.4e-7 rad when evaluated in float32 (the ulp of pi is 2.4e-7).
-_ATAN_COEFFS = (
-    0.99999934, -0.33329861, 0.19946566, -0.13908629, 0.09642197, -0.05591232, 0.02186295, -0.00405457,
-)  # fmt: skip
-
-
-def atan2(y: jax.Array, x: jax.Array) -> jax.Array:
-    """``arctan2`` that is fast on the CPU in float32; exact ``jnp.arctan2`` for other dtypes.
-
-    XLA:CPU lowers ``atan2`` to a scalar libm call (~40 ns per element on this machine, 30x a ``sin``),
-    which dominated the IK. This is a range reduction to ``[0, 1]`` plus an odd polynomial, all
-    vectorisable elementwise ops; ``atan2(0, 0) = 0``, result in ``[-pi, pi]``.
-    """
-    dt = jnp.result_type(y, x)
-    if dt != jnp.float32:
-        return jnp.arctan2(y, x)
-    ax, ay = jnp.abs(x), jnp.abs(y)
-    mx = jnp.maximum(ax, ay)
-    mn = jnp.minimum(ax, ay)
-    t = mn / jnp.where(mx > 0, mx, 1.0)
-    z = t * t
-    acc = jnp.float32(_ATAN_COEFFS[-1])
-    for c in _ATAN_COEFFS[-2::-1]:
-        acc = acc * z + jnp.float32(c)
-    r = acc * t
-    r = jnp.where(ay > ax, (0.5 * math.pi) - r, r)
-    r = jnp.where(x < 0, math.pi - r, r)
-    return jnp.where(y < 0, -r, r)
-
-
-def _branch_signs(dtype, axis: int) -> jax.Array:
-    """``[1, -1]`` along leading branch axis ``axis``: shape (2, 1, 1, 1), (1, 2, 1, 1) or (1, 1, 2, 1).
-
-    The last axis is the flattened pose batch: keeping it innermost lets XLA vectorise over poses.
-    """
-    shape = [1, 1, 1, 1]
-    shape[axis] = 2
-    return jnp.asarray(np.array([1.0, -1.0]).reshape(shape), dtype)
-
-
-def _flatten_pose(R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array, tuple[int, ...]]:
-    """Broadcast ``R (*b, 3, 3)`` and ``p (*b, 3)`` to a common batch and flatten it: ``(n, 3, 3)``, ``(n, 3)``."""
-    batch = jnp.broadcast_shapes(R.shape[:-2], p.shape[:-1])
-    R = jnp.broadcast_to(R, batch + (3, 3)).reshape(-1, 3, 3)
-    p = jnp.broadcast_to(p, batch + (3,)).reshape(-1, 3)
-    return R, p, batch
-
-
-def _assemble(qs, ok, batch, offsets=None, signs=None) -> tuple[jax.Array, jax.Array]:
-    """Six ``(2, 2, 2, n)``-broadcastable joint arrays and validity -> ``q (*batch, 8, 6)``, ``valid (*batch, 8)``.
-
-    Applies ``q = (q + offsets) * signs`` when given, wraps to [-pi, pi] and zeroes invalid branches.
-    """
-    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in qs), jnp.shape(ok))
-    n = shape[-1]
-    valid = jnp.broadcast_to(ok, shape).reshape(8, n).T.reshape(batch + (8,))
-    q = jnp.stack([jnp.broadcast_to(x, shape).reshape(8, n) for x in qs], axis=-1)  # (8, n, 6)
-    if offsets is not None:
-        q = (q + offsets) * signs
-    q = _wrap(q)
-    q = jnp.transpose(q, (1, 0, 2)).reshape(batch + (8, 6))
-    return jnp.where(valid[..., None], q, 0.0), valid
-
-
-def _wrap(q: jax.Array) -> jax.Array:
-    """Wrap to [-pi, pi] (one multiply and a round; no trigonometric calls)."""
-    return q - _TWO_PI * jnp.round(q * (1.0 / _TWO_PI))
-
-
-def _as_float(*xs: jax.Array) -> list[jax.Array]:
-    xs = [jnp.asarray(x) for x in xs]
-    dtype = jnp.result_type(*[x.dtype for x in xs], jnp.float32)
-    if not jnp.issubdtype(dtype, jnp.floating):
-        dtype = jnp.float32
-    return [x.astype(dtype) for x in xs]
-
-
-def _check_pose(R: jax.Array, p: jax.Array) -> None:
-    if R.shape[-2:] != (3, 3):
-        raise ValueError(f"R must have shape (*batch, 3, 3), got {R.shape}")
-    if p.shape[-1:] != (3,):
-        raise ValueError(f"p must have shape (*batch, 3), got {p.shape}")
-
 
 def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Array]:
     """All eight closed-form IK branches of a UR arm.
@@ -183,9 +85,9 @@ def ur_ik(params: URParams, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.
         module docstring; invalid branches are filled with 0.
         ``valid``: ``(*batch, 8)`` bool; False where the pose is out of reach for that branch.
     """
-    R, p = _as_float(R, p)
-    _check_pose(R, p)
-    R, p, batch = _flatten_pose(R, p)
+    R, p = as_float(R, p)
+    check_pose(R, p)
+    R, p, batch = flatten_pose(R, p)
     q, valid = _ur_ik_flat(params, R, p)
     return q.reshape(batch + (8, 6)), valid.reshape(batch + (8,))
 
@@ -226,7 +128,7 @@ def _ur_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arra
     up2 = (a2 + a3) * (a2 + a3)
     dn2 = (a2 - a3) * (a2 - a3)
 
-    sh = _branch_signs(dt, 0)  # (2, 1, 1, 1): the two roots of q1
+    sh = branch_signs(dt, 0)  # (2, 1, 1, 1): the two roots of q1
     c1 = jnp.where(degenerate, 1.0, (sh * p5x * T - p5y * d4) * inv_rho2)
     s1 = jnp.where(degenerate, 0.0, (sh * p5y * T + p5x * d4) * inv_rho2)
     q1 = atan2(s1, c1)
@@ -258,7 +160,7 @@ def _ur_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arra
     c6r = A * inv_n5
     s6r = -B * inv_n5
 
-    wr = _branch_signs(dt, 1)  # (1, 2, 1, 1): q5 >= 0 / q5 <= 0
+    wr = branch_signs(dt, 1)  # (1, 2, 1, 1): q5 >= 0 / q5 <= 0
     # The q5 <= 0 branch negates s5, c6, s6 (away from the singularity).
     q5 = wr * q5p
     c6 = jnp.where(sing, c6s, wr * c6r)
@@ -292,7 +194,7 @@ def _ur_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arra
     c3 = jnp.clip(jnp.where(opc < omc, opc - 1.0, 1.0 - omc), -1.0, 1.0)
     q3p = atan2(s3p, c3)
     ok = ok1 & ok3
-    el = _branch_signs(dt, 2)  # (1, 1, 2, 1): q3 >= 0 / q3 <= 0
+    el = branch_signs(dt, 2)  # (1, 1, 2, 1): q3 >= 0 / q3 <= 0
     s3 = el * s3p
     q3 = el * q3p
     # q2 = atan2(Y, X) - atan2(a3 s3, a2 + a3 c3), as one atan2.
@@ -301,7 +203,7 @@ def _ur_ik_flat(params, R: jax.Array, p: jax.Array) -> tuple[jax.Array, jax.Arra
     q2 = atan2(Y * u - X * w, X * u + Y * w)
     q4 = q234 - q2 - q3
 
-    return _assemble((q1, q2, q3, q4, q5, q6), ok, batch)
+    return assemble((q1, q2, q3, q4, q5, q6), ok, batch)
 
 
 def _dh(q: jax.Array, d: jax.Array, a: jax.Array, ca: float, sa: float):
@@ -326,9 +228,9 @@ def ur_fk_dh(params: URParams, q: jax.Array) -> tuple[jax.Array, jax.Array]:
 
     Returns ``R`` ``(*batch, 3, 3)`` and ``p`` ``(*batch, 3)``.
     """
-    (q,) = _as_float(q)
+    (q,) = as_float(q)
     if q.shape[-1:] != (6,):
-        raise ValueError(f"q must have shape (*batch, 6), got {q.shape}")
+        raise InvalidInput(f"q must have shape (*batch, 6), got {q.shape}")
     dt = q.dtype
     z = jnp.zeros((), dt)
     ds = (params.d1, z, z, params.d4, params.d5, params.d6)

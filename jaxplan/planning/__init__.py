@@ -1,23 +1,14 @@
-"""Sampling-based planning (OMPL adapter with batched validity checks)."""
+"""Planning: the state checker, the tool-vertical charts, OMPL on the chart.
 
-from jaxplan.planning.ompl_adapter import PLANNERS as PLANNERS
-from jaxplan.planning.ompl_adapter import BatchValidity as BatchValidity
-from jaxplan.planning.ompl_adapter import PlannerConfig as PlannerConfig
-from jaxplan.planning.ompl_adapter import PlannerName as PlannerName
-from jaxplan.planning.ompl_adapter import PlanResult as PlanResult
-from jaxplan.planning.ompl_adapter import densify as densify
-from jaxplan.planning.ompl_adapter import path_length as path_length
-from jaxplan.planning.ompl_adapter import path_valid as path_valid
-from jaxplan.planning.ompl_adapter import plan as plan
+Modules: `params` (check tolerances, planner settings), `checker` (the one dense batched checker),
+`chart` (tool-vertical coordinates, IK onto the chart, chart paths), `ompl` (OMPL 2.x with one batched
+validity call per edge), `motion` (one motion on the chart). Importing this package does not load OMPL;
+`jaxplan.planning.ompl` does.
+"""
 
-__all__ = [
-    "PLANNERS",
-    "BatchValidity",
-    "PlanResult",
-    "PlannerConfig",
-    "PlannerName",
-    "densify",
-    "path_length",
-    "path_valid",
-    "plan",
-]
+from jaxplan.planning.params import PLANNERS as PLANNERS
+from jaxplan.planning.params import CheckParams as CheckParams
+from jaxplan.planning.params import PlannerConfig as PlannerConfig
+from jaxplan.planning.params import PlannerName as PlannerName
+
+__all__ = ["PLANNERS", "CheckParams", "PlannerConfig", "PlannerName"]

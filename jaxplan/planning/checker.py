@@ -9,7 +9,6 @@ tool-attached object clears the scene and its own virtual boxes. Paths are densi
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from functools import partial
 
@@ -17,29 +16,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxplan.collision import Scene, attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
-from jaxplan.kinematics import frames_soa, link_soa
+from jaxplan.collision import attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
+from jaxplan.kinematics import frames_soa, link_soa, tool_tilt
+from jaxplan.paths import densify_batch
+from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
+from jaxplan.scene import Scene
 
 CHUNK = 16384
-
-
-@dataclasses.dataclass(frozen=True)
-class CheckParams:
-    """Tolerances of the state check (plain numbers; a change recompiles nothing)."""
-
-    margin: float = 0.01
-    """Clearance added to every robot sphere against the scene [m]."""
-    tilt_tol_deg: float = 1.0
-    """Maximum angle between tool z and world −z [deg]."""
-    resolution_deg: float = 1.0
-    """Maximum joint step between densely checked path samples [deg]."""
-    restricted: bool = True
-    """Apply the task's joint restrictions (thesis §4.2.3.2) on top of the joint limits."""
-    scene_only: bool = False
-    """Check only what depends on the scene (robot and attached spheres vs obstacles): for re-validating
-    stored motions against a new scene, whose limits, tilt, self-collision and task boxes were verified
-    when they were stored and cannot change."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -56,29 +40,37 @@ def _vbox_hits(x, y, z, r, boxes):
 
 @partial(jax.jit, static_argnames=("scene_only",))
 def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, scene_only=False):
-    """``q (dof, N)`` → ``(N,)`` valid."""
+    """``q (dof, N)`` → ``(N,)`` valid. Each guard is one line, so that a test can delete it."""
     frames = frames_soa(robot, q)
     x, y, z = spheres_soa(robot, frames)
     r = jnp.broadcast_to(robot.sphere_radius[:, None], x.shape)
-    hit = scene_hits_soa(scene, x, y, z, r + margin)
     tool = link_soa(robot, frames, len(robot.link_names) - 1)
-    if attached.shape[0] > 0:
+    has_obj = attached.shape[0] > 0
+    if has_obj:
         ax, ay, az, ar = attached_soa(tool, attached)
-        hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)
+    hit = scene_hits_soa(scene, x, y, z, r + margin)  # guard: robot spheres vs scene, with the margin
+    if has_obj:
+        hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)  # guard: attached object vs scene
     if scene_only:
         return ~hit
-    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)
-    hit |= self_hits_soa(robot, x, y, z, 0.0)
+    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)  # guard: joint limits and restrictions
+    if robot.coupled_A.shape[0]:
+        s = robot.coupled_A @ q
+        ok &= jnp.all((s >= robot.coupled_lower[:, None]) & (s <= robot.coupled_upper[:, None]), axis=0)  # guard: coupled limits
+    ok &= -tool[0][8] >= cos_tol  # guard: tool tilt
+    hit |= self_hits_soa(robot, x, y, z, 0.0)  # guard: self-collision pairs
     # Virtual boxes are task geometry away from the base: the base and shoulder (frames 0, 1) skip them.
     moving = np.asarray([f >= 2 for f in robot.sphere_frame])
     if moving.any() and vboxes.shape[0]:
-        hit |= _vbox_hits(x[moving], y[moving], z[moving], r[moving], vboxes)
-    ok &= -tool[0][8] >= cos_tol
-    if attached.shape[0] > 0:
-        ax, ay, az, ar = attached_soa(tool, attached)
-        if vboxes_att.shape[0]:
-            hit |= _vbox_hits(ax, ay, az, ar, vboxes_att)
+        hit |= _vbox_hits(x[moving], y[moving], z[moving], r[moving], vboxes)  # guard: storage surface, pick object
+    if has_obj and vboxes_att.shape[0]:
+        hit |= _vbox_hits(ax, ay, az, ar, vboxes_att)  # guard: attached object vs storage surface
     return ok & ~hit
+
+
+def resolve_margin(robot: Robot, params: CheckParams) -> float:
+    """The clearance margin a check uses: ``params.margin``, or the robot's own (`Robot.margin`)."""
+    return float(robot.margin) if params.margin is None else float(params.margin)
 
 
 def states_valid(
@@ -105,7 +97,7 @@ def states_valid(
     lo = robot.restrict_lower if params.restricted else robot.lower
     hi = robot.restrict_upper if params.restricted else robot.upper
     cos_tol = np.float32(math.cos(math.radians(params.tilt_tol_deg)))
-    margin = np.float32(params.margin)
+    margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
     size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))  # few shapes → few compiles
     for s in range(0, n, size):
@@ -118,38 +110,6 @@ def states_valid(
         )
         out[s:e] = np.asarray(v)[: e - s]
     return out
-
-
-def densify(path: np.ndarray, resolution: float) -> np.ndarray:
-    """Waypoints ``(T, dof)`` → samples with max joint step ≤ ``resolution`` [rad], every waypoint kept."""
-    path = np.asarray(path, np.float64)
-    if len(path) < 2:
-        return path.copy()
-    out = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
-        n = max(1, int(math.ceil(np.abs(b - a).max() / resolution - 1e-9)))
-        t = np.arange(1, n + 1)[:, None] / n
-        out.append(a + (b - a) * t)
-    return np.concatenate(out)
-
-
-def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Padded paths ``(C, T, dof)`` with ``lengths (C,)`` → dense samples ``(N, dof)`` and owner ``(N,)``."""
-    paths = np.asarray(paths, np.float64)
-    C, T, _ = paths.shape
-    seg_ok = np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)
-    d = np.abs(np.diff(paths, axis=1)).max(-1)
-    n = np.where(seg_ok, np.maximum(1, np.ceil(d / resolution - 1e-9)), 0).astype(np.int64)
-    owners, samples = [np.arange(C)], [paths[:, 0]]
-    cnt = n.ravel()
-    if cnt.sum():
-        seg = np.repeat(np.arange(cnt.size), cnt)
-        k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
-        c, t = np.divmod(seg, T - 1)
-        frac = (k / cnt[seg])[:, None]
-        samples.append(paths[c, t] + (paths[c, t + 1] - paths[c, t]) * frac)
-        owners.append(c)
-    return np.concatenate(samples), np.concatenate(owners)
 
 
 def paths_valid(
@@ -180,8 +140,6 @@ def paths_valid(
 
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
     """Maximum tool tilt along each densified path [deg], ``(C,)``."""
-    from jaxplan.kinematics import tool_tilt
-
     samples, owner = densify_batch(paths, lengths, math.radians(resolution_deg))
     tilt = np.degrees(np.asarray(tool_tilt(robot, samples.astype(np.float32))))
     out = np.zeros(len(paths))

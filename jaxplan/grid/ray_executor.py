@@ -1,6 +1,6 @@
 """The OMPL fill-in on a Ray cluster (optional extra: ``pip install 'jaxplan[ray]'``).
 
-The driver (`jaxplan.planning.fill.fill_in`) cuts the fill-in jobs into shards; each shard becomes one
+The driver (`jaxplan.grid.fill.fill_in`) cuts the fill-in jobs into shards; each shard becomes one
 Ray task. The task inputs (robot, scene, cell configurations, virtual boxes) are put into the object
 store once per `fill_in` call and passed to the tasks *unresolved*, so a worker process fetches and
 loads them only on its first shard and keeps them (and its compiled JAX functions) for the next ones.
@@ -21,16 +21,16 @@ import time
 import uuid
 from typing import Any, Iterator
 
-from jaxplan.planning import fill
-from jaxplan.planning.fill import CHUNK_JOBS, Job, JobResult
+from jaxplan.errors import InvalidInput
+from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk
 
 try:
     import ray
 except ImportError as e:  # pragma: no cover - exercised only without the extra
-    raise ImportError("jaxplan.planning.ray_executor needs Ray: pip install 'jaxplan[ray]'") from e
+    raise ImportError("jaxplan.grid.ray_executor needs Ray: pip install 'jaxplan[ray]'") from e
 
 _LOADED: dict[str, Any] = {"key": None}
-"""Worker side: which task inputs this worker process has loaded into `fill._W`."""
+"""Worker side: which task inputs this worker process has loaded (`init_worker`)."""
 
 
 def _fill_shard(key: str, boxed_init: list, chunk: list[Job]) -> tuple[dict[Job, JobResult], dict]:
@@ -38,9 +38,9 @@ def _fill_shard(key: str, boxed_init: list, chunk: list[Job]) -> tuple[dict[Job,
     t0 = time.perf_counter()
     first = _LOADED["key"] != key
     if first:
-        fill._init_worker(*ray.get(boxed_init[0]))
+        init_worker(*ray.get(boxed_init[0]))
         _LOADED["key"] = key
-    out = fill._run_chunk(chunk)
+    out = run_chunk(chunk)
     stats = {"jobs": len(chunk), "shard_s": time.perf_counter() - t0, "first_on_worker": first, "pid": os.getpid(),
              "node": ray.get_runtime_context().get_node_id(), "first_job": list(chunk[0])}
     return out, stats
@@ -62,9 +62,9 @@ class RayExecutor:
     def __init__(self, address: str | None = None, workers: int | None = None, chunk_jobs: int = CHUNK_JOBS,
                  max_retries: int = 3):
         if workers is not None and workers < 1:
-            raise ValueError(f"RayExecutor workers must be >= 1 or None, got {workers}")
+            raise InvalidInput(f"RayExecutor workers must be >= 1 or None, got {workers}")
         if chunk_jobs < 1 or max_retries < 0:
-            raise ValueError(f"RayExecutor needs chunk_jobs >= 1 and max_retries >= 0, got {chunk_jobs}, {max_retries}")
+            raise InvalidInput(f"RayExecutor needs chunk_jobs >= 1 and max_retries >= 0, got {chunk_jobs}, {max_retries}")
         self.address, self.workers, self.chunk_jobs, self.max_retries = address, workers, chunk_jobs, max_retries
         self.shard_stats: list[dict] = []
         self.submitted = 0
@@ -84,7 +84,7 @@ class RayExecutor:
             return
         self._connect()
         n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        env = {"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " " + fill._SINGLE_THREAD_XLA).strip(),
+        env = {"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(),
                "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
         if "JAX_COMPILATION_CACHE_DIR" in os.environ:
             env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]

@@ -34,28 +34,20 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import Literal, Protocol
+from typing import Protocol
 
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-__all__ = [
-    "PLANNERS",
-    "BatchValidity",
-    "PlanResult",
-    "PlannerConfig",
-    "PlannerName",
-    "densify",
-    "path_length",
-    "path_valid",
-    "plan",
-]
+from jaxplan.errors import InvalidInput
+from jaxplan.paths import densify, path_length, segment_points
+from jaxplan.planning.params import PLANNERS, PlannerConfig
 
-PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "KPIECE1", "PRM", "BKPIECE1", "LBKPIECE1", "BITstar"]
+__all__ = ["BatchValidity", "PlanResult", "path_valid", "plan"]
 
-# Constant name -> class table (never eval). Order is the brief's order.
+# Constant name -> class table (never eval), in the order of `PLANNERS`.
 _PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
     "RRTConnect": og.RRTConnect,
     "RRT": og.RRT,
@@ -66,64 +58,13 @@ _PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
     "LBKPIECE1": og.LBKPIECE1,
     "BITstar": og.BITstar,
 }
-PLANNERS: tuple[str, ...] = tuple(_PLANNER_CLASSES)
-
-_SEED_MAX = 2**32 - 1
+assert tuple(_PLANNER_CLASSES) == PLANNERS
 
 
 class BatchValidity(Protocol):
     def __call__(self, states: np.ndarray) -> np.ndarray:
         """(K, n) float64 -> (K,) bool, True where the state is valid."""
         ...
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-@dataclasses.dataclass(frozen=True)
-class PlannerConfig:
-    planner: PlannerName = "RRTConnect"
-    time_limit: float = 2.0
-    """Seconds per attempt (thesis default)."""
-    attempts: int = 5
-    """Up to this many attempts until one succeeds (thesis)."""
-    repeats: int = 2
-    """Runs in total after the first success (the successful one included); shortest kept (thesis)."""
-    simplify: bool = True
-    """Simplify with ``og.PathSimplifier``; the result is re-validated, else the raw path is kept."""
-    resolution: float = 0.0174533
-    """Maximum coordinate step (rad) between densely checked states (1 degree)."""
-    range: float = 0.0
-    """Planner range (``setRange``); 0 = OMPL default; ignored by planners without a range."""
-    seed: int | None = None
-    """``ompl.util.RNG.setSeed`` at the start of ``plan`` when given (1 .. 2**32-1)."""
-    try_direct: bool = True
-    """Return the straight segment start -> goal without OMPL when it is valid."""
-    simplify_time: float = 0.2
-    """Seconds for ``PathSimplifier.simplify``."""
-    verbose: bool = False
-    """Keep OMPL's log level; otherwise it is raised to WARN for the duration of ``plan``."""
-
-    def __post_init__(self) -> None:
-        if self.planner not in _PLANNER_CLASSES:
-            raise ValueError(f"unknown planner {self.planner!r}; available: {', '.join(PLANNERS)}")
-        _check_positive("time_limit", self.time_limit)
-        _check_positive("resolution", self.resolution)
-        _check_positive("simplify_time", self.simplify_time)
-        for name in ("attempts", "repeats"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-        if not (isinstance(self.range, (int, float, np.integer, np.floating)) and math.isfinite(self.range)
-                and self.range >= 0):
-            raise ValueError(f"range must be a finite number >= 0, got {self.range!r}")
-        if self.seed is not None and (
-            isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer))
-            or not 1 <= self.seed <= _SEED_MAX
-        ):
-            raise ValueError(f"seed must be None or an integer in [1, 2**32-1], got {self.seed!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,34 +87,10 @@ class PlanResult:
 # --------------------------------------------------------------------------------------------------
 
 
-def _segment_points(a: np.ndarray, b: np.ndarray, resolution: float) -> np.ndarray:
-    """States strictly after ``a`` up to and including ``b`` with max |step| <= resolution."""
-    k = max(1, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / resolution))
-    t = np.arange(1, k + 1, dtype=np.float64) / k
-    pts = a + t[:, None] * (b - a)
-    pts[-1] = b
-    return pts
-
-
-def densify(path: np.ndarray, resolution: float) -> np.ndarray:
-    """(T, n) -> (T', n): linear interpolation with max |coordinate step| <= resolution.
-
-    Every waypoint is kept exactly; per segment the same states as the motion validator are made.
-    """
-    _check_positive("resolution", resolution)
-    p = np.asarray(path, dtype=np.float64)
-    if p.ndim != 2 or p.shape[0] < 1:
-        raise ValueError(f"path must have shape (T, n) with T >= 1, got {p.shape}")
-    parts = [p[:1]]
-    for i in range(p.shape[0] - 1):
-        parts.append(_segment_points(p[i], p[i + 1], resolution))
-    return np.concatenate(parts, axis=0)
-
-
 def _call_valid(is_valid: BatchValidity, states: np.ndarray) -> np.ndarray:
     out = np.asarray(is_valid(states))
     if out.shape != (states.shape[0],):
-        raise ValueError(f"is_valid returned shape {out.shape} for {states.shape[0]} states; expected ({states.shape[0]},)")
+        raise TypeError(f"is_valid returned shape {out.shape} for {states.shape[0]} states; expected ({states.shape[0]},)")
     return out.astype(bool, copy=False)
 
 
@@ -181,13 +98,6 @@ def path_valid(path: np.ndarray, is_valid: BatchValidity, resolution: float) -> 
     """Densify ``path`` at ``resolution`` and check all states with one batched call."""
     dense = densify(path, resolution)
     return bool(np.all(_call_valid(is_valid, dense)))
-
-
-def path_length(path: np.ndarray) -> float:
-    p = np.asarray(path, dtype=np.float64)
-    if p.shape[0] < 2:
-        return 0.0
-    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -241,7 +151,7 @@ class _BatchMotionValidator(ob.MotionValidator):
         n = self._guard.n
         a = np.array(s1[0:n], dtype=np.float64)
         b = np.array(s2[0:n], dtype=np.float64)
-        return self._guard.all_valid(_segment_points(a, b, self._resolution))
+        return self._guard.all_valid(segment_points(a, b, self._resolution))
 
 
 def _set_state(state: ob.State, values: np.ndarray) -> None:
@@ -294,10 +204,24 @@ def _build_problem(start, goal, lower, upper, is_valid, config: PlannerConfig) -
     return _Problem(space, ss, si, guard, mv, planner, s, g, n)
 
 
-def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
-    """One planner run from scratch; exact solutions only, endpoints snapped to start/goal."""
+def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.ndarray,
+                iterations: int | None = None) -> np.ndarray | None:
+    """One planner run from scratch; exact solutions only, endpoints snapped to start/goal.
+
+    With ``iterations``, the run also stops after that many planner iterations (OMPL polls the
+    termination condition once per iteration): a budget of work, not of seconds, so the result does not
+    depend on the machine's load as long as ``time_limit`` (then a safety cap) is not reached first."""
     prob.ss.clear()
     ptc = ob.timedPlannerTerminationCondition(float(time_limit))
+    if iterations is not None:
+        polls = [0]
+
+        def spent() -> bool:
+            polls[0] += 1
+            return polls[0] > iterations
+
+        budget = ob.PlannerTerminationCondition(spent)
+        ptc = ob.plannerOrTerminationCondition(ptc, budget)
     prob.guard.ptc = ptc
     try:
         status = prob.ss.solve(ptc)
@@ -314,14 +238,14 @@ def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.n
     return path
 
 
-def _simplify(prob: _Problem, path: np.ndarray, max_time: float) -> np.ndarray | None:
+def _simplify(prob: _Problem, path: np.ndarray) -> np.ndarray | None:
     pg = og.PathGeometric(prob.si)
     for row in path:
         st = prob.si.allocState()
         _set_state(st, row)
         pg.append(st)
     simplifier = og.PathSimplifier(prob.si)
-    simplifier.simplify(pg, float(max_time))
+    simplifier.simplifyMax(pg)  # deterministic: no time limit that the machine's load could cut short
     prob.guard.raise_pending()
     out = _path_to_numpy(pg, prob.n)
     if out.shape[0] < 2 or not (np.allclose(out[0], path[0], atol=1e-9) and np.allclose(out[-1], path[-1], atol=1e-9)):
@@ -365,13 +289,13 @@ def _as_vector(name: str, value, n: int | None) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name} must be a 1-D array of floats, got {value!r}") from e
+        raise InvalidInput(f"{name} must be a 1-D array of floats, got {value!r}") from e
     if arr.ndim != 1 or arr.shape[0] < 1:
-        raise ValueError(f"{name} must be a non-empty 1-D array, got shape {arr.shape}")
+        raise InvalidInput(f"{name} must be a non-empty 1-D array, got shape {arr.shape}")
     if n is not None and arr.shape[0] != n:
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({n},) like start")
+        raise InvalidInput(f"{name} has shape {arr.shape}, expected ({n},) like start")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} has non-finite values: {arr}")
+        raise InvalidInput(f"{name} has non-finite values: {arr}")
     return arr
 
 
@@ -407,7 +331,7 @@ def plan(
     """
     t0 = time.perf_counter()
     if not isinstance(config, PlannerConfig):
-        raise ValueError(f"config must be a PlannerConfig, got {type(config).__name__}")
+        raise TypeError(f"config must be a PlannerConfig, got {type(config).__name__}")
     start_a = _as_vector("start", start, None)
     n = start_a.shape[0]
     goal_a = _as_vector("goal", goal, n)
@@ -416,9 +340,9 @@ def plan(
     bad = np.nonzero(lower_a >= upper_a)[0]
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"lower must be < upper: coordinate {i} has lower={float(lower_a[i])!r} >= upper={float(upper_a[i])!r}")
+        raise InvalidInput(f"lower must be < upper: coordinate {i} has lower={float(lower_a[i])!r} >= upper={float(upper_a[i])!r}")
     if not callable(is_valid):
-        raise ValueError(f"is_valid must be callable, got {is_valid!r}")
+        raise TypeError(f"is_valid must be callable, got {is_valid!r}")
 
     for name, x in (("start", start_a), ("goal", goal_a)):
         msg = _out_of_bounds(name, x, lower_a, upper_a)
@@ -443,7 +367,7 @@ def plan(
         attempts_run = 0
         for _ in range(config.attempts):
             attempts_run += 1
-            first = _solve_once(prob, config.time_limit, start_a, goal_a)
+            first = _solve_once(prob, config.time_limit, start_a, goal_a, config.iterations)
             if first is not None:
                 break
         if first is None:
@@ -451,12 +375,12 @@ def plan(
 
         best = first
         for _ in range(config.repeats - 1):
-            cand = _solve_once(prob, config.time_limit, start_a, goal_a)
+            cand = _solve_once(prob, config.time_limit, start_a, goal_a, config.iterations)
             if cand is not None and path_length(cand) < path_length(best):
                 best = cand
 
         if config.simplify:
-            simplified = _simplify(prob, best, config.simplify_time)
+            simplified = _simplify(prob, best)
             if simplified is not None and path_valid(simplified, is_valid, config.resolution):
                 return _success(t0, attempts_run, simplified, "ok")
         if path_valid(best, is_valid, config.resolution):

@@ -1,0 +1,456 @@
+"""Loading robots: URDF (through pytorch-kinematics' parser) + ``robot.toml`` + ``spheres.toml`` → `Robot`.
+
+A robot directory holds the URDF and its meshes, ``spheres.toml`` (collision spheres per link) and
+``robot.toml`` (IK family, gripper-down initial/final configurations, joint restrictions, limits the URDF
+cannot express, self-collision pairs to skip). Every field is checked; a malformed description raises
+`RobotDescriptionError` naming the file, the field and the value. ``robots/README.md`` says, step by step,
+how to add a robot.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxplan._pytree import tree_fingerprint
+from jaxplan._toml import read_toml
+from jaxplan.errors import RobotDescriptionError, where
+from jaxplan.ik import IK_FAMILIES, IK_FRAMES, check_ik_fits, params_from_spec
+from jaxplan.robot import Robot
+from jaxplan.workspace import WorkspaceSpec
+
+ROBOT_KEYS = {"name", "urdf", "spheres", "base_link", "tool_link", "ik", "configurations", "restrictions", "limits",
+              "collision", "end_effector"}
+"""Top-level keys of ``robot.toml``."""
+
+
+def robots_dir() -> Path:
+    """Where the shipped robots live: ``$JAXPLAN_ROBOTS``, else the ``robots/`` directory of the package."""
+    env = os.environ.get("JAXPLAN_ROBOTS")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    for cand in (here / "robots", here.parent / "robots"):  # installed wheel / source checkout
+        if cand.is_dir():
+            return cand
+    return here.parent / "robots"
+
+
+def available_robots() -> list[str]:
+    """Names of the robots shipped in `robots_dir`."""
+    d = robots_dir()
+    if not d.is_dir():
+        return []
+    return sorted(p.name for p in d.iterdir() if (p / "robot.toml").is_file())
+
+
+def robot_file(name_or_path: str | os.PathLike) -> Path:
+    """The ``robot.toml`` of a shipped robot name, a robot directory or a ``robot.toml`` path."""
+    s = str(name_or_path)
+    path = Path(s)
+    if path.is_dir() and (path / "robot.toml").is_file():
+        return path / "robot.toml"
+    if path.is_file():
+        return path
+    cand = robots_dir() / s / "robot.toml"
+    if cand.is_file():
+        return cand
+    raise RobotDescriptionError(
+        f"unknown robot {s!r}: not a file or directory, and not one of {available_robots()}")
+
+
+def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None) -> Robot:
+    """Load a robot by name (``"ur10"``), by a directory or ``robot.toml`` path, or from a bare URDF.
+
+    A bare URDF gets no collision spheres, no restrictions and the numeric IK only; ``tool_link``
+    then names the tip link (default: the last link of the chain).
+    """
+    path = Path(str(name_or_path))
+    if path.suffix == ".urdf":
+        if not path.is_file():
+            raise RobotDescriptionError(f"URDF file not found: {str(path)!r}")
+        return _build(path, {}, None, None, tool_link)
+    path = robot_file(name_or_path)
+    spec = read_toml(path, "robot", RobotDescriptionError)
+    unknown = sorted(set(spec) - ROBOT_KEYS)
+    if unknown:
+        raise RobotDescriptionError(f"{where(path)}: unknown keys {unknown}; known {sorted(ROBOT_KEYS)}")
+    for key in ("name", "urdf"):
+        if key not in spec:
+            raise RobotDescriptionError(f"{where(path, key)}: missing (required)")
+    urdf = path.parent / str(spec["urdf"])
+    if not urdf.is_file():
+        raise RobotDescriptionError(f"{where(path, 'urdf')} = {spec['urdf']!r}: file not found ({urdf})")
+    spheres = path.parent / str(spec["spheres"]) if "spheres" in spec else None
+    if spheres is not None and not spheres.is_file():
+        raise RobotDescriptionError(f"{where(path, 'spheres')} = {spec['spheres']!r}: file not found ({spheres})")
+    return _build(urdf, spec, spheres, path, tool_link or spec.get("tool_link"))
+
+
+def default_workspace(name_or_path: str | os.PathLike) -> WorkspaceSpec:
+    """The robot's default pick workspace: ``workspace.toml`` beside its ``robot.toml``."""
+    p = robot_file(name_or_path).parent / "workspace.toml"
+    if not p.is_file():
+        raise RobotDescriptionError(f"robot {str(name_or_path)!r} has no default workspace ({p} not found)")
+    return WorkspaceSpec.from_toml(p)
+
+
+# --------------------------------------------------------------------------------------------------
+# URDF
+
+
+def _matrix(transform: Any) -> np.ndarray:
+    if transform is None:
+        return np.eye(4)
+    return transform.get_matrix()[0].detach().cpu().double().numpy()
+
+
+def _axis_frame(axis: np.ndarray) -> np.ndarray:
+    """A rotation A with A @ e_z = axis (exact permutation for ±x/±y/±z axes)."""
+    a = axis / np.linalg.norm(axis)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(ref, a)
+    x /= np.linalg.norm(x)
+    y = np.cross(a, x)
+    A = np.stack([x, y, a], axis=1)
+    return np.round(A, 15) if np.allclose(np.abs(A), np.round(np.abs(A)), atol=1e-12) else A
+
+
+def parse_urdf(urdf: Path) -> Any:
+    """The pytorch-kinematics chain of a URDF file (torch stays out of every hot path: only loaders use it)."""
+    import pytorch_kinematics as pk
+
+    try:
+        return pk.build_chain_from_urdf(urdf.read_bytes())
+    except Exception as e:  # the parser raises assorted XML / attribute errors
+        raise RobotDescriptionError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
+
+
+def _chain_path(root: Any, tool_link: str | None, origin: str) -> list[Any]:
+    """Frames from the root to ``tool_link`` (default: the deepest leaf)."""
+
+    def walk(frame: Any, trail: list[Any]) -> list[list[Any]]:
+        trail = trail + [frame]
+        if not frame.children:
+            return [trail]
+        out = []
+        for child in frame.children:
+            out += walk(child, trail)
+        return out
+
+    paths = walk(root, [])
+    if tool_link is None:
+        return max(paths, key=len)
+    for p in paths:
+        for i, f in enumerate(p):
+            if f.link.name == tool_link:
+                return p[: i + 1]
+    names = sorted({f.link.name for p in paths for f in p})
+    raise RobotDescriptionError(f"{origin} = {tool_link!r}: not a link of the URDF; links are {names}")
+
+
+def _vector(value: Any, n: int, what: str) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise RobotDescriptionError(f"{what} = {value!r}: expected {n} numbers") from None
+    if v.shape != (n,):
+        raise RobotDescriptionError(f"{what} = {value!r}: expected {n} numbers, got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise RobotDescriptionError(f"{what} = {value!r}: non-finite value")
+    return v
+
+
+def _table(spec: dict, key: str, path: Path | None, known: set[str] | None = None) -> dict:
+    t = spec.get(key, {})
+    if not isinstance(t, dict):
+        raise RobotDescriptionError(f"{where(path, key)} = {t!r}: expected a table")
+    if known is not None:
+        extra = sorted(set(t) - known)
+        if extra:
+            raise RobotDescriptionError(f"{where(path, key)}: unknown keys {extra}; known {sorted(known)}")
+    return t
+
+
+def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None, tool_link: str | None) -> Robot:
+    chain = parse_urdf(urdf)
+    path = _chain_path(chain._root, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link")
+    root = path[0].link.name
+    if "base_link" in spec and spec["base_link"] != root:
+        raise RobotDescriptionError(f"{where(toml, 'base_link')} = {spec['base_link']!r}: the URDF root link is "
+                                    f"{root!r}")
+
+    joint_names, C_R, C_p, lower, upper, velocity = [], [], [], [], [], []
+    link_names, link_frame, T_frame_link = [root], [0], [np.eye(4)]
+    A_prev = np.eye(3)
+    T_acc = np.eye(4)  # URDF frame of the current link relative to the last actuated URDF frame
+    for f in path[1:]:
+        j = f.joint
+        O = _matrix(j.offset)
+        if j.joint_type == "fixed":
+            T_acc = T_acc @ O
+        elif j.joint_type == "revolute":
+            axis = j.axis.detach().cpu().double().numpy()
+            A = _axis_frame(axis)
+            Tj = T_acc @ O
+            C_R.append(A_prev.T @ Tj[:3, :3] @ A)
+            C_p.append(A_prev.T @ Tj[:3, 3])
+            joint_names.append(j.name)
+            lim = j.limits if j.limits is not None else (-np.pi, np.pi)
+            lower.append(float(lim[0]))
+            upper.append(float(lim[1]))
+            vel = j.velocity_limits[1] if j.velocity_limits is not None else np.pi
+            velocity.append(float(vel))
+            A_prev, T_acc = A, np.eye(4)
+        else:
+            raise RobotDescriptionError(
+                f"URDF {str(urdf)!r}: joint {j.name!r} is {j.joint_type}; only revolute and fixed joints are supported")
+        link_names.append(f.link.name)
+        link_frame.append(len(joint_names))
+        T_int = np.eye(4)
+        T_int[:3, :3] = A_prev.T
+        T_frame_link.append(T_int @ T_acc)
+    if not joint_names:
+        raise RobotDescriptionError(f"URDF {str(urdf)!r} has no revolute joint between root and tool")
+    dof = len(joint_names)
+    lower_a, upper_a = np.array(lower), np.array(upper)
+    name = spec.get("name", chain._root.link.name)
+
+    # Task data: configurations, restrictions, limits.
+    cfg = _table(spec, "configurations", toml, {"initial", "final"})
+    q_init = _vector(cfg.get("initial", np.zeros(dof)), dof, where(toml, "configurations.initial"))
+    q_final = _vector(cfg.get("final", q_init), dof, where(toml, "configurations.final"))
+    r_lo, r_hi = lower_a.copy(), upper_a.copy()
+    for jn, rng in _table(spec, "restrictions", toml).items():
+        if jn not in joint_names:
+            raise RobotDescriptionError(f"{where(toml, 'restrictions')}: unknown joint {jn!r}; joints are {joint_names}")
+        lo, hi = _vector(rng, 2, where(toml, f"restrictions.{jn}"))
+        if not lo < hi:
+            raise RobotDescriptionError(f"{where(toml, f'restrictions.{jn}')} = {rng!r}: lower must be < upper")
+        i = joint_names.index(jn)
+        r_lo[i], r_hi[i] = max(lo, lower_a[i]), min(hi, upper_a[i])
+    lim = _table(spec, "limits", toml, {"acceleration", "jerk", "coupled"})
+    acc = (_vector(lim["acceleration"], dof, where(toml, "limits.acceleration")) if "acceleration" in lim
+           else 2.0 * np.array(velocity))
+    jerk = _vector(lim["jerk"], dof, where(toml, "limits.jerk")) if "jerk" in lim else np.full(dof, np.inf)
+    for what, v in (("acceleration", acc), ("jerk", jerk)):
+        if np.any(v <= 0):
+            raise RobotDescriptionError(f"{where(toml, 'limits.' + what)} = {v.tolist()}: limits must be > 0")
+    cA, cl, cu = _coupled(lim.get("coupled", []), dof, toml)
+    for label, q in (("initial", q_init), ("final", q_final)):
+        field = where(toml, f"configurations.{label}")
+        bad = np.nonzero((q < lower_a - 1e-9) | (q > upper_a + 1e-9))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise RobotDescriptionError(
+                f"{field} = {q.tolist()}: {joint_names[i]} = {q[i]:.6g} is outside its limits "
+                f"[{lower_a[i]:.6g}, {upper_a[i]:.6g}]")
+        bad = np.nonzero((q < r_lo - 1e-9) | (q > r_hi + 1e-9))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise RobotDescriptionError(
+                f"{field} = {q.tolist()}: {joint_names[i]} = {q[i]:.6g} is outside its restriction "
+                f"[{r_lo[i]:.6g}, {r_hi[i]:.6g}]")
+        s = cA @ q
+        bad = np.nonzero((s < cl - 1e-9) | (s > cu + 1e-9))[0]
+        if bad.size:
+            k = int(bad[0])
+            raise RobotDescriptionError(
+                f"{field} = {q.tolist()}: violates limits.coupled #{k} ({s[k]:.6g} not in [{cl[k]:.6g}, {cu[k]:.6g}])")
+
+    # Collision spheres and self-collision pairs.
+    centers, radii, s_link, bound = (_load_spheres(spheres_path, link_names) if spheres_path
+                                     else ([], [], [], 0.0))
+    s_frame = [link_frame[i] for i in s_link]
+    c_int = [(T_frame_link[li] @ np.append(c, 1.0))[:3] for c, li in zip(centers, s_link)]
+    coll = _table(spec, "collision", toml, {"disabled_pairs", "margin"})
+    disabled = set()
+    for k, p in enumerate(coll.get("disabled_pairs", [])):
+        if not (isinstance(p, list) and len(p) == 2):
+            raise RobotDescriptionError(f"{where(toml, f'collision.disabled_pairs[{k}]')} = {p!r}: expected 2 link names")
+        for ln in p:
+            if ln not in link_names:
+                raise RobotDescriptionError(
+                    f"{where(toml, f'collision.disabled_pairs[{k}]')} = {p!r}: unknown link {ln!r}; links are {link_names}")
+        disabled.add(frozenset(p))
+    pa, pb = [], []
+    for a in range(len(s_link)):
+        for b in range(a + 1, len(s_link)):
+            la, lb = s_link[a], s_link[b]
+            if abs(s_frame[a] - s_frame[b]) <= 1:  # same rigid body, or joined by one joint (adjacent)
+                continue
+            if frozenset((link_names[la], link_names[lb])) in disabled:
+                continue
+            pa.append(a)
+            pb.append(b)
+    # The clearance margin must exceed what the spheres may leave uncovered (spheres.toml coverage bound).
+    margin = float(coll.get("margin", 0.01))
+    if not (np.isfinite(margin) and margin > bound):
+        raise RobotDescriptionError(f"{where(toml, 'collision.margin')} = {margin!r}: must exceed the spheres' "
+                                    f"coverage bound {bound} m")
+
+    # IK frames.
+    ik = _table(spec, "ik", toml)
+    family = ik.get("family", "numeric")
+    if family not in IK_FAMILIES:
+        raise RobotDescriptionError(f"{where(toml, 'ik.family')} = {family!r}: unknown IK family; known {IK_FAMILIES}")
+    ik_params, T_world_ikbase, T_iktip_tool = None, np.eye(4), np.eye(4)
+    T_frame_tool = T_frame_link[-1]
+    if family != "numeric":
+        ik_params = params_from_spec(family, ik, where(toml, "ik"))
+        base_f = ik.get("base_frame") or IK_FRAMES[family][0]
+        tip_f = ik.get("tip_frame") or IK_FRAMES[family][1]
+        for key, ln in (("ik.base_frame", base_f), ("ik.tip_frame", tip_f)):
+            if ln not in link_names:
+                raise RobotDescriptionError(f"{where(toml, key)} = {ln!r}: not a link of the chain {link_names}")
+        bi, ti = link_names.index(base_f), link_names.index(tip_f)
+        if link_frame[bi] != 0:
+            raise RobotDescriptionError(f"{where(toml, 'ik.base_frame')} = {base_f!r}: must be fixed to the root")
+        if link_frame[ti] != dof:
+            raise RobotDescriptionError(f"{where(toml, 'ik.tip_frame')} = {tip_f!r}: must be after the last joint")
+        T_world_ikbase = T_frame_link[bi]
+        T_iktip_tool = np.linalg.inv(T_frame_link[ti]) @ T_frame_tool
+
+    C_R, C_p = np.asarray(C_R), np.asarray(C_p)
+    C_code = []
+    for i in range(dof):
+        code, snapped = _pattern(np.concatenate([C_R[i].ravel(), C_p[i]]))
+        C_R[i], C_p[i] = snapped[:9].reshape(3, 3), snapped[9:]
+        C_code.append(code)
+    L_code = []
+    for i, T in enumerate(T_frame_link):
+        code, snapped = _pattern(np.concatenate([T[:3, :3].ravel(), T[:3, 3]]))
+        T_frame_link[i] = np.block([[snapped[:9].reshape(3, 3), snapped[9:, None]], [np.array([[0, 0, 0, 1.0]])]])
+        L_code.append(code)
+    T_frame_tool = T_frame_link[-1]
+    S_code = []
+    for k, c in enumerate(c_int):
+        code, c_int[k] = _pattern(np.asarray(c), unit=False)
+        S_code.append(code)
+
+    f32 = lambda x: jnp.asarray(np.asarray(x, dtype=np.float64), dtype=jnp.float32)  # noqa: E731
+    robot = Robot(
+        name=name,
+        joint_names=tuple(joint_names),
+        link_names=tuple(link_names),
+        link_frame=tuple(link_frame),
+        sphere_frame=tuple(s_frame),
+        sphere_link=tuple(s_link),
+        self_pairs=(tuple(pa), tuple(pb)),
+        base_link=link_names[0],
+        tool_link=link_names[-1],
+        ik_family=family,
+        model_hash="",
+        C_pattern=tuple(C_code),
+        link_pattern=tuple(L_code),
+        sphere_pattern=tuple(S_code),
+        urdf_path=str(urdf.resolve()),
+        end_effector="",
+        C_R=f32(C_R),
+        C_p=f32(C_p),
+        T_frame_link=f32(T_frame_link),
+        T_frame_tool=f32(T_frame_tool),
+        sphere_center=f32(np.reshape(c_int, (-1, 3))),
+        sphere_radius=f32(np.reshape(radii, (-1,))),
+        lower=f32(lower_a),
+        upper=f32(upper_a),
+        coupled_A=f32(cA),
+        coupled_lower=f32(cl),
+        coupled_upper=f32(cu),
+        velocity=f32(velocity),
+        acceleration=f32(acc),
+        jerk=f32(jerk),
+        restrict_lower=f32(r_lo),
+        restrict_upper=f32(r_hi),
+        q_initial=f32(q_init),
+        q_final=f32(q_final),
+        sphere_bound=f32(bound),
+        margin=f32(margin),
+        ik_params=ik_params,
+        T_world_ikbase=f32(T_world_ikbase),
+        T_iktip_tool=f32(T_iktip_tool),
+    )
+    if family != "numeric":
+        check_ik_fits(robot, where(toml, "ik.family"))
+    return _with_hash(robot)
+
+
+def _with_hash(robot: Robot) -> Robot:
+    """The robot with ``model_hash`` = a digest of everything the planner uses (not of file bytes, so a
+    comment in a file does not invalidate grids, and not of paths, so a wheel and a checkout agree)."""
+    import dataclasses
+
+    h = hashlib.sha256(tree_fingerprint(dataclasses.replace(robot, urdf_path="", model_hash="")).encode())
+    return dataclasses.replace(robot, model_hash=h.hexdigest())
+
+
+def _coupled(rows: Any, dof: int, toml: Path | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``[[limits.coupled]]`` tables (``coefficients``, ``lower``, ``upper``) → ``A (K, dof)``, ``lo``, ``hi``."""
+    A, lo, hi = [], [], []
+    if not isinstance(rows, list):
+        raise RobotDescriptionError(f"{where(toml, 'limits.coupled')} = {rows!r}: expected [[limits.coupled]] tables")
+    for k, r in enumerate(rows):
+        field = where(toml, f"limits.coupled[{k}]")
+        if not isinstance(r, dict) or set(r) - {"coefficients", "lower", "upper", "note"} or \
+                not {"coefficients", "lower", "upper"} <= set(r):
+            raise RobotDescriptionError(f"{field} = {r!r}: needs coefficients, lower, upper (and an optional note)")
+        a = _vector(r["coefficients"], dof, f"{field}.coefficients")
+        lu = _vector([r["lower"], r["upper"]], 2, f"{field}.lower/upper")
+        if not lu[0] < lu[1]:
+            raise RobotDescriptionError(f"{field}: lower {lu[0]} must be < upper {lu[1]}")
+        A.append(a)
+        lo.append(lu[0])
+        hi.append(lu[1])
+    return np.reshape(A, (-1, dof)), np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+
+
+def _pattern(v: np.ndarray, unit: bool = True, tol: float = 1e-9) -> tuple[tuple[int, ...], np.ndarray]:
+    """Codes 0 / ±1 / 2 for the entries of ``v`` (zero, exactly ±1, general) and ``v`` snapped to them."""
+    codes, out = [], v.astype(np.float64).copy()
+    for i, x in enumerate(v):
+        if abs(x) < tol:
+            codes.append(0)
+            out[i] = 0.0
+        elif unit and abs(abs(x) - 1.0) < tol:
+            codes.append(1 if x > 0 else -1)
+            out[i] = float(np.sign(x))
+        else:
+            codes.append(2)
+    return tuple(codes), out
+
+
+def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], list[float], list[int], float]:
+    """Typed loader for ``spheres.toml``: ``[[sphere]]`` tables with link, center, radius, and an optional
+    top-level ``coverage_bound_m`` (how far a mesh surface point may lie outside the union; default 0)."""
+    data = read_toml(path, "sphere", RobotDescriptionError)
+    extra = set(data) - {"sphere", "coverage_bound_m"}
+    if extra:
+        raise RobotDescriptionError(f"sphere file {str(path)!r}: unknown top-level keys {sorted(extra)}")
+    bound = data.get("coverage_bound_m", 0.0)
+    if not (isinstance(bound, (int, float)) and np.isfinite(bound) and bound >= 0):
+        raise RobotDescriptionError(f"{where(path, 'coverage_bound_m')} = {bound!r}: must be a number >= 0")
+    centers, radii, links = [], [], []
+    for i, s in enumerate(data.get("sphere", [])):
+        at = f"sphere file {str(path)!r}, sphere #{i}"
+        if set(s) != {"link", "center", "radius"}:
+            raise RobotDescriptionError(f"{at}: keys must be link, center, radius; got {sorted(s)}")
+        if s["link"] not in link_names:
+            raise RobotDescriptionError(f"{at}: link = {s['link']!r}: unknown link; links are {link_names}")
+        c = _vector(s["center"], 3, f"{at} center")
+        r = s["radius"]
+        if not (isinstance(r, (int, float)) and np.isfinite(r) and r > 0):
+            raise RobotDescriptionError(f"{at}: radius = {r!r}: radius must be positive")
+        centers.append(c)
+        radii.append(float(r))
+        links.append(link_names.index(s["link"]))
+    if not centers:
+        raise RobotDescriptionError(f"sphere file {str(path)!r} defines no [[sphere]]")
+    return centers, radii, links, float(bound)
+
+
+__all__ = ["available_robots", "default_workspace", "load_robot", "parse_urdf", "robot_file", "robots_dir"]

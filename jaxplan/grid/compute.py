@@ -1,0 +1,299 @@
+"""Computing a cell grid (thesis §4.2): reachability, batch candidates, OMPL fill-in, verification.
+
+Pipeline, batch first: every grid pose is solved by the analytic IK at once; the branch on the initial
+configuration's tool-vertical chart nearest the initial configuration is kept; cheap candidate paths
+(straight, and via a lift waypoint above the cell) are checked for all cells in one batched call; only
+the cells left over go to OMPL (`jaxplan.grid.fill`), planning in the chart's 4 coordinates in a process
+pool. Every stored trajectory is then verified densely (§4.2.5, `jaxplan.grid.verify`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from jaxplan.errors import GridFileError, WorkspaceError
+from jaxplan.grid.fill import Executor, ResumeStore, fill_in
+from jaxplan.grid.params import GridParams
+from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, UNREACHABLE, VERIFY_FAILED, CellGrid
+from jaxplan.grid.verify import verify
+from jaxplan.ik import solve_ik
+from jaxplan.paths import pad_paths, path_lengths
+from jaxplan.planning.chart import VerticalChart, align_to_chart, chart_branch, chart_for, chart_ik, realize
+from jaxplan.planning.checker import paths_valid, swept_aabbs
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene
+from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down
+
+Progress = Callable[[str, int, int, dict], None]
+
+
+def _log(progress: Progress | None, phase: str, done: int, total: int, **info) -> None:
+    if progress is not None:
+        progress(phase, done, total, info)
+
+
+def reachability(robot: Robot, grid: PoseGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IK for every pose at once. Returns ``q (M, dof)`` on the initial configuration's chart nearest
+    it, ``found (M,)`` and ``ik_reachable (M,)`` (any IK branch inside the joint limits at all)."""
+    chart = chart_for(robot, robot.q_initial)
+    qs, valid = solve_ik(robot, grid.poses, robot.q_initial)
+    q, found = chart_branch(robot, chart, qs, valid, np.broadcast_to(robot.q_initial, (len(grid), robot.dof)))
+    return np.asarray(q), np.asarray(found), np.asarray(valid).any(-1)
+
+
+def lift_configs(robot: Robot, grid: PoseGrid, q_cell: np.ndarray, lift: float) -> tuple[np.ndarray, np.ndarray]:
+    """The chart configuration ``lift`` metres above each cell, nearest the cell's own."""
+    T = gripper_down(grid.positions + np.array([0.0, 0.0, lift]), grid.yaws)
+    return chart_ik(robot, chart_for(robot, robot.q_initial), T, q_cell)
+
+
+@dataclasses.dataclass
+class _Motions:
+    """Work arrays of one motion kind (approach or retract) for all cells."""
+
+    paths: list
+    source: np.ndarray
+    time: np.ndarray
+
+    @staticmethod
+    def empty(M: int) -> "_Motions":
+        return _Motions([None] * M, np.zeros(M, np.int8), np.zeros(M, np.float32))
+
+
+def batch_candidates(
+    robot: Robot,
+    scene: Scene,
+    params: GridParams,
+    chart: VerticalChart,
+    q_from: np.ndarray,
+    q_to: np.ndarray,
+    q_lift: np.ndarray,
+    lift_ok: np.ndarray,
+    cells: np.ndarray,
+    boxes: np.ndarray,
+    attached: np.ndarray | None = None,
+    boxes_attached: np.ndarray | None = None,
+) -> tuple[np.ndarray, list[np.ndarray | None]]:
+    """Try the straight and the lift-waypoint candidate for ``cells`` in one batched check each.
+
+    ``q_from``/``q_to`` are ``(dof,)`` (shared) or ``(M, dof)`` (per cell); ``q_lift (M, dof)``.
+    Returns ``source (len(cells),)`` (0 none, 1 direct, 2 lift) and the chosen joint paths.
+    """
+    n = len(cells)
+    src = np.zeros(n, np.int8)
+    chosen: list[np.ndarray | None] = [None] * n
+    res = math.radians(params.check.resolution_deg)
+    per_cell = lambda q: np.asarray(q)[cells] if np.ndim(q) == 2 else np.broadcast_to(q, (n, robot.dof))  # noqa: E731
+    qf, qt = per_cell(q_from), per_cell(q_to)
+    todo = np.arange(n)
+    for kind in (1, 2):
+        if kind == 2:
+            todo = todo[lift_ok[cells[todo]]]
+        if len(todo) == 0:
+            break
+        if kind == 1:
+            corners = np.stack([qf[todo], qt[todo]], 1)
+        else:
+            corners = np.stack([qf[todo], q_lift[cells[todo]], qt[todo]], 1)
+        paths = realize(robot, chart, corners, res)
+        lengths = np.full(len(todo), paths.shape[1])
+        ok = paths_valid(
+            robot, scene, paths, lengths, params.check, boxes[cells[todo]], attached,
+            None if boxes_attached is None else boxes_attached[cells[todo]],
+        )
+        for i in np.nonzero(ok)[0]:
+            src[todo[i]] = kind
+            chosen[todo[i]] = paths[i]
+        todo = todo[~ok]
+    return src, chosen
+
+
+def compute_grid(
+    robot: Robot,
+    spec: WorkspaceSpec,
+    params: GridParams = GridParams(),
+    scene: Scene | None = None,
+    *,
+    workers: int = 1,
+    checkpoint_dir: str | os.PathLike | None = None,
+    progress: Progress | None = None,
+    executor: Executor | None = None,
+) -> CellGrid:
+    """Compute the cell grid of ``spec`` for ``robot`` (see the module docstring for the pipeline).
+
+    ``checkpoint_dir`` keeps the OMPL results of finished cells so that an interrupted run, started
+    again with the same arguments, continues where it stopped. ``executor`` runs the OMPL fill-in
+    shards (`jaxplan.grid.executors.Executor`; default: a local process pool of ``workers``).
+    """
+    scene = scene if scene is not None else Scene.build()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    grid = PoseGrid.from_spec(spec)
+    M = len(grid)
+    chart = chart_for(robot, robot.q_initial)
+    _, final_on = align_to_chart(robot, chart, np.asarray(robot.q_final)[None])
+    if not bool(np.asarray(final_on)[0]):
+        raise WorkspaceError(f"{robot.name}: the final configuration {np.asarray(robot.q_final).tolist()} is not on "
+                             "the initial configuration's tool-vertical chart")
+
+    # 1. Reachability.
+    q_cell, found, ik_any = reachability(robot, grid)
+    q_lift, lift_ok = lift_configs(robot, grid, q_cell, params.lift)
+    timings["ik_s"] = time.perf_counter() - t0
+    _log(progress, "ik", M, M, reachable=int(found.sum()), ik_reachable=int(ik_any.sum()))
+    if not found.any():
+        raise WorkspaceError(
+            f"no pose of workspace {spec.name!r} is reachable by {robot.name} within its joint restrictions "
+            f"({int(ik_any.sum())} of {M} have any IK solution)"
+        )
+
+    # 2. Batch candidates for every reachable cell.
+    t1 = time.perf_counter()
+    boxes = params.geometry.virtual_boxes(grid.positions)
+    obj = params.geometry.object_spheres()
+    cells = np.nonzero(found)[0]
+    app, ret = _Motions.empty(M), _Motions.empty(M)
+    src, paths = batch_candidates(
+        robot, scene, params, chart, np.asarray(robot.q_initial), q_cell, q_lift, lift_ok, cells, boxes["storage"]
+    )
+    for c, s, p in zip(cells, src, paths):
+        app.source[c], app.paths[c] = s, p
+    src, paths = batch_candidates(
+        robot, scene, params, chart, q_cell, np.asarray(robot.q_final), q_lift, lift_ok, cells, boxes["storage"],
+        obj, boxes["storage_attached"],
+    )
+    for c, s, p in zip(cells, src, paths):
+        ret.source[c], ret.paths[c] = s, p
+    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
+    timings["batch_s"] = time.perf_counter() - t1
+    n_batch = int(sum(1 for c in cells if app.paths[c] is not None and ret.paths[c] is not None))
+    _log(progress, "batch", len(cells), len(cells), both=n_batch)
+
+    # 3. OMPL fill-in for the motions the batch could not serve.
+    t2 = time.perf_counter()
+    jobs = []
+    for c in cells:
+        if app.paths[c] is None:
+            jobs.append((int(c), "approach"))
+        elif ret.paths[c] is None:
+            jobs.append((int(c), "retract"))
+    store = ResumeStore(checkpoint_dir, fingerprint(robot, spec, params, scene)) if checkpoint_dir else None
+    results = fill_in(robot, scene, params, chart, q_cell, boxes, jobs, workers=workers, store=store, progress=progress,
+                      executor=executor)
+    for (c, kind), (path, dt) in results.items():
+        m = app if kind == "approach" else ret
+        m.time[c] += dt
+        if path is not None:
+            m.paths[c], m.source[c] = path, 3
+    # A cell whose approach needed OMPL may still lack its retract: try its reverse, then OMPL again.
+    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
+    jobs2 = [(int(c), "retract") for c in cells if app.paths[c] is not None and ret.paths[c] is None
+             and (int(c), "retract") not in results]
+    if jobs2:
+        res2 = fill_in(robot, scene, params, chart, q_cell, boxes, jobs2, workers=workers, store=store,
+                       progress=progress, executor=executor)
+        for (c, kind), (path, dt) in res2.items():
+            ret.time[c] += dt
+            if path is not None:
+                ret.paths[c], ret.source[c] = path, 3
+    timings["ompl_s"] = time.perf_counter() - t2
+    timings["ompl_jobs"] = len(jobs) + len(jobs2)
+
+    # 4. Assemble and verify (§4.2.5).
+    t3 = time.perf_counter()
+    status = np.full(M, UNREACHABLE, np.int8)
+    for c in cells:
+        status[c] = OK if (app.paths[c] is not None and ret.paths[c] is not None) else (
+            APPROACH_FAILED if app.paths[c] is None else RETRACT_FAILED)
+    A, A_len = pad_paths([app.paths[c] if status[c] == OK else None for c in range(M)], robot.dof)
+    R, R_len = pad_paths([ret.paths[c] if status[c] == OK else None for c in range(M)], robot.dof)
+    g = CellGrid(
+        name=spec.name, spec=spec, robot_name=robot.name, robot_hash=robot.model_hash,
+        params={"grid": params.to_dict()},
+        poses=grid.poses.astype(np.float32), q=np.where(found[:, None], q_cell, 0.0).astype(np.float32),
+        status=status, approach=A, approach_len=A_len, retract=R, retract_len=R_len,
+        plan_time=np.stack([app.time, ret.time], -1),
+        path_length=np.stack([path_lengths(A, A_len), path_lengths(R, R_len)], -1).astype(np.float32),
+        source=np.stack([app.source, ret.source], -1) * (status == OK)[:, None],
+        aabb=np.stack([swept_aabbs(robot, A, A_len, params.check.resolution_deg),
+                       swept_aabbs(robot, R, R_len, params.check.resolution_deg, obj)], 1),
+    )
+    bad = ~verify(robot, g, scene, params)
+    g = dataclasses.replace(g, status=np.where(bad, VERIFY_FAILED, g.status).astype(np.int8))
+    timings["verify_s"] = time.perf_counter() - t3
+    timings["total_s"] = time.perf_counter() - t0
+    g.params["timings"] = timings
+    g.params["ik_reachable"] = int(ik_any.sum())
+    g.params["reachable_on_chart"] = int(found.sum())
+    _log(progress, "verify", M, M, **g.counts())
+    return g
+
+
+def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok) -> None:
+    """More batch candidates for retracts, each one batched call for all cells still lacking one,
+    checked with the object attached: (a) the cell's own approach reversed, then initial → final;
+    (b) straight up to the lift waypoint, then to the initial and the final configuration."""
+    res = math.radians(params.check.resolution_deg)
+    ends = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)])[None]
+    tail = realize(robot, chart, ends, res)[0]
+    for variant in ("reverse", "lift"):
+        need = [c for c in cells if ret.paths[c] is None and app.paths[c] is not None]
+        if variant == "lift":
+            need = [c for c in need if lift_ok[c]]
+        need = np.asarray(need, int)
+        if len(need) == 0:
+            continue
+        if variant == "reverse":
+            heads = [app.paths[c][::-1] for c in need]
+        else:
+            corners = np.stack([q_cell[need], q_lift[need], np.broadcast_to(ends[0, 0], (len(need), robot.dof))], 1)
+            heads = list(realize(robot, chart, corners, res))
+        P, L = pad_paths([np.concatenate([h, tail[1:]]) for h in heads], robot.dof)
+        ok = paths_valid(robot, scene, P, L, params.check, boxes["storage"][need], obj, boxes["storage_attached"][need])
+        for i in np.nonzero(ok)[0]:
+            c = need[i]
+            ret.paths[c], ret.source[c] = P[i, : L[i]], 4
+
+
+def fingerprint(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene) -> str:
+    """What a grid's motions depend on (robot model, workspace, parameters, fixed scene): the key of its
+    resume checkpoints."""
+    h = hashlib.sha256()
+    h.update(robot.model_hash.encode())
+    h.update(json.dumps(spec.to_dict(), sort_keys=True).encode())
+    h.update(json.dumps(params.to_dict(), sort_keys=True).encode())
+    for leaf in (scene.box_center, scene.box_half, scene.box_R, scene.plane_n, scene.plane_d, scene.sphere_center,
+                 scene.sphere_radius, scene.capsule_p0, scene.capsule_p1, scene.capsule_radius, scene.box_mask):
+        h.update(np.asarray(leaf).tobytes())
+    return h.hexdigest()[:16]
+
+
+
+
+def load_or_compute(robot: Robot, spec: WorkspaceSpec, path: str | os.PathLike, params: GridParams = GridParams(),
+                    *, workers: int = 1, progress: Progress | None = None) -> CellGrid:
+    """The grid stored at ``path`` if it is one for ``robot`` with these ``spec`` and ``params``; otherwise
+    it is computed (resumable from ``<path>.work``) and saved there."""
+    path = Path(path)
+    try:
+        g = CellGrid.load(path, robot)
+        if g.spec == spec and g.params.get("grid") == params.to_dict():
+            return g
+    except GridFileError:
+        pass
+    g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=path.with_name(path.name + ".work"),
+                     progress=progress)
+    g.save(path)
+    return g
+
+
+__all__ = ["batch_candidates", "compute_grid", "fingerprint", "lift_configs", "load_or_compute", "reachability"]

@@ -1,0 +1,84 @@
+"""Where the OMPL fill-in shards run: the `Executor` protocol, this machine's process pool, the factory."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+from typing import Iterator, Protocol
+
+from jaxplan.errors import InvalidInput
+from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk
+
+EXECUTORS = ("local", "ray")
+
+
+class Executor(Protocol):
+    """Runs fill-in shards. ``map_chunks`` yields each shard's results as it finishes (any order); the
+    driver (`jaxplan.grid.fill.fill_in`) checkpoints them on arrival. Closing the iterator early (an
+    error or Ctrl-C in the driver) cancels the shards still running."""
+
+    chunk_jobs: int
+    """Jobs per shard (and per checkpoint file)."""
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]: ...
+
+
+class LocalExecutor:
+    """The fill-in on this machine: inline for ``workers <= 1``, else a spawn process pool whose
+    processes load the grid inputs once (pool initializer) and run single-threaded XLA."""
+
+    def __init__(self, workers: int = 1, chunk_jobs: int = CHUNK_JOBS):
+        if workers < 1 or chunk_jobs < 1:
+            raise InvalidInput(f"LocalExecutor needs workers >= 1 and chunk_jobs >= 1, got {workers}, {chunk_jobs}")
+        self.workers, self.chunk_jobs = workers, chunk_jobs
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
+        if not chunks:
+            return
+        if self.workers <= 1:
+            init_worker(*init)
+            for ch in chunks:
+                yield run_chunk(ch)
+            return
+        ctx = mp.get_context("spawn")  # JAX is not fork-safe
+        env_flags = os.environ.get("XLA_FLAGS", "")
+        os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
+        try:
+            with cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=init_worker,
+                                        initargs=init) as ex:
+                futs = [ex.submit(run_chunk, ch) for ch in chunks]
+                try:
+                    for f in cf.as_completed(futs):
+                        yield f.result()
+                except BaseException:  # includes GeneratorExit: the driver stopped listening
+                    for f in futs:
+                        f.cancel()
+                    raise
+        finally:
+            os.environ["XLA_FLAGS"] = env_flags
+
+
+def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:
+    """``"local"`` (process pool of ``workers``) or ``"ray"`` (``workers`` concurrent shards, 0 = every
+    CPU of the cluster; ``address`` of a running cluster, None = ``RAY_ADDRESS`` or a local instance)."""
+    if name == "local":
+        if address is not None:
+            raise InvalidInput("--ray-address needs --executor ray")
+        if workers < 1:
+            raise InvalidInput(f"--workers must be >= 1 for the local executor, got {workers}")
+        return LocalExecutor(workers)
+    if name == "ray":
+        if workers < 0:
+            raise InvalidInput(f"--workers must be >= 0 for the ray executor, got {workers}")
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise InvalidInput("executor 'ray' needs Ray, which is not installed: pip install 'jaxplan[ray]'") from None
+        from jaxplan.grid.ray_executor import RayExecutor
+
+        return RayExecutor(address=address, workers=workers or None)
+    raise InvalidInput(f"unknown executor {name!r}; choose one of {list(EXECUTORS)}")
+
+
+__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor"]

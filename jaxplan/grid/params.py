@@ -1,0 +1,49 @@
+"""How the motions of a cell grid are computed (thesis defaults where the thesis gives one)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from jaxplan.errors import InvalidInput
+from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.task import TaskGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class GridParams:
+    """Parameters of `jaxplan.grid.compute_grid`; stored with every grid (nested, as JSON)."""
+
+    check: CheckParams = CheckParams()
+    """Tolerances every stored state is checked with (margin, tilt, dense resolution)."""
+    planner: PlannerConfig = PlannerConfig()
+    """OMPL for the cells the batch candidates could not serve (thesis: RRTConnect, 2 s × up to 5
+    attempts, best of 2, simplified)."""
+    geometry: TaskGeometry = TaskGeometry()
+    """Pick object, approach gap and virtual storage boxes."""
+    lift: float = 0.25
+    """Height of the lift waypoint above a cell for the second batch candidate [m]."""
+    seed: int = 0
+    """Seed of the OMPL fill-in (per job: seed + 2 · cell + is_retract)."""
+
+    def __post_init__(self) -> None:
+        for name, cls in (("check", CheckParams), ("planner", PlannerConfig), ("geometry", TaskGeometry)):
+            if not isinstance(getattr(self, name), cls):
+                raise InvalidInput(f"GridParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+        if not (isinstance(self.lift, (int, float)) and math.isfinite(self.lift) and self.lift >= 0):
+            raise InvalidInput(f"GridParams.lift = {self.lift!r}: must be >= 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InvalidInput(f"GridParams.seed = {self.seed!r}: must be an integer >= 0")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "GridParams":
+        """Inverse of `to_dict` (the parameters stored in a grid's manifest)."""
+        d = dict(d)
+        return GridParams(check=CheckParams(**d.pop("check")), planner=PlannerConfig(**d.pop("planner")),
+                          geometry=TaskGeometry(**d.pop("geometry")), **d)
+
+
+__all__ = ["GridParams"]

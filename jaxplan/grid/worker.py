@@ -1,0 +1,66 @@
+"""The body of a fill-in worker process: the inputs of one grid loaded once, then jobs planned one by one.
+
+Used by every executor (`jaxplan.grid.executors.LocalExecutor`'s process pool, and Ray tasks in
+`jaxplan.grid.ray_executor`). A job plans one motion (approach: initial → cell, or retract: cell → final
+with the object attached) on the tool-vertical chart with `jaxplan.planning.motion.plan_motion`, seeded
+by its cell and kind alone, so the result does not depend on the worker that ran it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from jaxplan.grid.params import GridParams
+from jaxplan.planning.chart import VerticalChart
+from jaxplan.planning.motion import plan_motion, warm_up_motion_checks
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene
+
+Job = tuple[int, str]
+"""One fill-in job: ``(cell index, "approach" | "retract")``."""
+JobResult = tuple[np.ndarray | None, float]
+"""Its joint path ``(T, dof)`` (None if OMPL failed) and the planning time [s]."""
+
+CHUNK_JOBS = 8
+"""Default jobs per shard (and per checkpoint file)."""
+
+SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+"""XLA flags of a worker process: the pool supplies the parallelism, each worker runs one thread."""
+
+_STATE: dict[str, Any] = {}
+"""This process's loaded inputs (set by `init_worker`)."""
+
+
+def worker_inputs(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart, q_cell: np.ndarray,
+                  boxes: dict[str, np.ndarray]) -> tuple:
+    """The picklable tuple every worker is initialised with (`init_worker`)."""
+    return (robot, scene, params, chart, np.asarray(q_cell), boxes)
+
+
+def init_worker(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart, q_cell: np.ndarray,
+                boxes: dict[str, np.ndarray]) -> None:
+    """Load one grid's inputs into this process and compile the checker shapes OMPL's callbacks use."""
+    obj = params.geometry.object_spheres()
+    _STATE.update(robot=robot, scene=scene, params=params, chart=chart, q_cell=q_cell, boxes=boxes, obj=obj)
+    warm_up_motion_checks(robot, scene, params.check, chart, boxes["storage"][0], obj, boxes["storage_attached"][0])
+
+
+def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
+    """Plan the jobs of one shard with the inputs `init_worker` loaded."""
+    w = _STATE
+    robot, params, chart, boxes = w["robot"], w["params"], w["chart"], w["boxes"]
+    out = {}
+    for c, kind in jobs:
+        if kind == "approach":
+            q0, q1, vb, att, vba = robot.q_initial, w["q_cell"][c], boxes["storage"][c], None, None
+        else:
+            q0, q1, vb, att, vba = w["q_cell"][c], robot.q_final, boxes["storage"][c], w["obj"], boxes["storage_attached"][c]
+        seed = params.seed + 2 * c + (kind == "retract")
+        out[(c, kind)] = plan_motion(robot, w["scene"], params.check, params.planner, chart, np.asarray(q0),
+                                     np.asarray(q1), vb, att, vba, seed=seed if seed >= 1 else None)
+    return out
+
+
+__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "worker_inputs"]

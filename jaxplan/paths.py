@@ -1,0 +1,92 @@
+"""Joint-space (or chart-space) polylines: dense sampling, lengths and padding to one array.
+
+A path is a polyline of waypoints ``(T, n)``; a batch of paths is padded to ``(C, T, n)`` with the last
+waypoint repeated and a length per path. Every planner and checker in jaxplan samples paths with these
+functions, so "the states that were checked" means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from jaxplan.errors import InvalidInput
+
+
+def _steps(d: np.ndarray, resolution: float) -> np.ndarray:
+    """Pieces per segment so that no coordinate moves more than ``resolution`` (at least one)."""
+    return np.maximum(1, np.ceil(d / resolution - 1e-9)).astype(np.int64)
+
+
+def segment_points(a: np.ndarray, b: np.ndarray, resolution: float) -> np.ndarray:
+    """States strictly after ``a`` up to and including ``b`` (exactly) with max |step| <= resolution."""
+    k = int(_steps(np.asarray(float(np.max(np.abs(b - a), initial=0.0))), resolution))
+    t = np.arange(1, k + 1, dtype=np.float64) / k
+    pts = a + t[:, None] * (b - a)
+    pts[-1] = b
+    return pts
+
+
+def densify(path: np.ndarray, resolution: float) -> np.ndarray:
+    """Waypoints ``(T, n)`` → samples ``(T', n)`` with max coordinate step ≤ ``resolution``, every waypoint kept."""
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise InvalidInput(f"resolution must be a finite number > 0, got {resolution!r}")
+    p = np.asarray(path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[0] < 1:
+        raise InvalidInput(f"path must have shape (T, n) with T >= 1, got {p.shape}")
+    parts = [p[:1]] + [segment_points(p[i], p[i + 1], resolution) for i in range(len(p) - 1)]
+    return np.concatenate(parts, axis=0)
+
+
+def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Padded paths ``(C, T, n)`` with ``lengths (C,)`` → dense samples ``(N, n)`` and owner ``(N,)``,
+    the same samples `densify` gives for each path."""
+    paths = np.asarray(paths, np.float64)
+    C, T, _ = paths.shape
+    seg_ok = np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)
+    d = np.abs(np.diff(paths, axis=1)).max(-1)
+    n = np.where(seg_ok, _steps(d, resolution), 0)
+    owners, samples = [np.arange(C)], [paths[:, 0]]
+    cnt = n.ravel()
+    if cnt.sum():
+        seg = np.repeat(np.arange(cnt.size), cnt)
+        k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
+        c, t = np.divmod(seg, T - 1)
+        frac = (k / cnt[seg])[:, None]
+        samples.append(paths[c, t] + (paths[c, t + 1] - paths[c, t]) * frac)
+        owners.append(c)
+    return np.concatenate(samples), np.concatenate(owners)
+
+
+def path_length(path: np.ndarray) -> float:
+    """Euclidean length of one polyline ``(T, n)``."""
+    p = np.asarray(path, dtype=np.float64)
+    if p.shape[0] < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+
+
+def path_lengths(paths: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Euclidean length of padded paths ``(C, T, n)`` → ``(C,)``."""
+    seg = np.linalg.norm(np.diff(np.asarray(paths, np.float64), axis=1), axis=-1)
+    mask = np.arange(paths.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)
+    return (seg * mask).sum(-1)
+
+
+def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """A list of polylines (None for "no path") → padded ``(C, T, n)`` (last waypoint repeated; zeros for None)
+    and lengths ``(C,)`` (0 for None)."""
+    T = max([len(p) for p in paths if p is not None], default=1)
+    out = np.zeros((len(paths), T, n), dtype)
+    lengths = np.zeros(len(paths), np.int32)
+    for i, p in enumerate(paths):
+        if p is not None:
+            out[i, : len(p)] = p
+            out[i, len(p) :] = p[-1]
+            lengths[i] = len(p)
+    return out, lengths
+
+
+__all__ = ["densify", "densify_batch", "pad_paths", "path_length", "path_lengths", "segment_points"]

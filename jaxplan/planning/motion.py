@@ -1,0 +1,76 @@
+"""One motion on the tool-vertical chart with OMPL: the planner the grid fill-in and the online picks share.
+
+OMPL samples the chart's 4 coordinates, so the tilt constraint holds by construction; every edge is
+checked by one batched call of the dense state checker on the joint states the chart maps it to.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import numpy as np
+
+from jaxplan.planning.chart import VerticalChart, chart_bounds, from_joints, realize, to_joints
+from jaxplan.planning.checker import states_valid
+from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene
+
+to_joints_core = jax.jit(to_joints)
+from_joints_core = jax.jit(from_joints)
+
+
+def plan_motion(
+    robot: Robot,
+    scene: Scene,
+    check: CheckParams,
+    planner: PlannerConfig,
+    chart: VerticalChart,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    vboxes: np.ndarray | None = None,
+    attached: np.ndarray | None = None,
+    vboxes_attached: np.ndarray | None = None,
+    seed: int | None = None,
+    try_direct: bool = True,
+) -> tuple[np.ndarray | None, float]:
+    """Plan ``q_start → q_goal`` (both ``(dof,)`` on ``chart``); returns joint waypoints ``(T, dof)`` (or None)
+    and the seconds spent. ``vboxes (V, 6)`` / ``attached (A, 4)`` / ``vboxes_attached`` as in `states_valid`."""
+    from jaxplan.planning.ompl import plan  # OMPL is loaded only when something is planned
+
+    def is_valid(U: np.ndarray) -> np.ndarray:
+        q = np.asarray(to_joints_core(robot, chart, np.asarray(U, np.float32)))
+        return states_valid(robot, scene, q, check, vboxes, attached, vboxes_attached)
+
+    u0 = np.asarray(from_joints_core(robot, chart, np.asarray(q_start, np.float32)), np.float64)
+    u1 = np.asarray(from_joints_core(robot, chart, np.asarray(q_goal, np.float32)), np.float64)
+    lo, hi = chart_bounds(robot, chart, u0, u1)
+    cfg = dataclasses.replace(planner, resolution=math.radians(check.resolution_deg) / 2, seed=seed,
+                              try_direct=try_direct)
+    res = plan(u0, u1, lo, hi, is_valid, cfg)
+    if not res.success:
+        return None, res.planning_time
+    corners = np.array(to_joints_core(robot, chart, res.path.astype(np.float32)))
+    corners[0], corners[-1] = q_start, q_goal
+    path = realize(robot, chart, corners[None], math.radians(check.resolution_deg))[0]
+    return path, res.planning_time
+
+
+def warm_up_motion_checks(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChart,
+                          vboxes: np.ndarray | None = None, attached: np.ndarray | None = None,
+                          vboxes_attached: np.ndarray | None = None, sizes: tuple[int, ...] = (1, 100, 200)) -> None:
+    """Compile the checker shapes OMPL's callbacks use (single states, edges) before any timed planning:
+    compilation inside a planner's time limit would make results depend on which process ran a job."""
+    q = np.asarray(robot.q_initial, np.float32)[None]
+    u = np.asarray(from_joints_core(robot, chart, q))
+    to_joints_core(robot, chart, u)
+    for n in sizes:
+        qs = np.repeat(q, n, 0)
+        states_valid(robot, scene, qs, check, vboxes)
+        if attached is not None:
+            states_valid(robot, scene, qs, check, vboxes, attached, vboxes_attached)
+
+
+__all__ = ["from_joints_core", "plan_motion", "to_joints_core", "warm_up_motion_checks"]
