@@ -124,7 +124,7 @@ def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None)
     if path.suffix == ".urdf":
         if not path.is_file():
             raise ValueError(f"URDF file not found: {s!r}")
-        return _build(path, {}, None, tool_link)
+        return _build(path, {}, None, tool_link, f"URDF {str(path)!r}")
     if path.is_dir() and (path / "robot.toml").is_file():
         path = path / "robot.toml"
     elif not path.is_file():
@@ -135,12 +135,13 @@ def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None)
                 f"unknown robot {s!r}: not a file or directory, and not one of {available_robots()}"
             )
     spec = read_toml(path, "robot")
+    where = f"robot file {str(path)!r}"
     for key in ("name", "urdf"):
         if key not in spec:
-            raise ValueError(f"robot file {str(path)!r} lacks the key {key!r}")
+            raise ValueError(f"{where} lacks the key {key!r}")
     urdf = path.parent / spec["urdf"]
     spheres = path.parent / spec["spheres"] if "spheres" in spec else None
-    return _build(urdf, spec, spheres, tool_link or spec.get("tool_link"))
+    return _build(urdf, spec, spheres, tool_link or spec.get("tool_link"), where)
 
 
 def _matrix(transform: Any) -> np.ndarray:
@@ -170,7 +171,7 @@ def _parse_urdf(urdf: Path) -> Any:
         raise ValueError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
 
 
-def _chain_path(root: Any, tool_link: str | None) -> list[Any]:
+def _chain_path(root: Any, tool_link: str | None, where: str, urdf: Path) -> list[Any]:
     """Frames from the root to ``tool_link`` (default: the deepest leaf)."""
 
     def walk(frame: Any, trail: list[Any]) -> list[list[Any]]:
@@ -190,12 +191,13 @@ def _chain_path(root: Any, tool_link: str | None) -> list[Any]:
             if f.link.name == tool_link:
                 return p[: i + 1]
     names = sorted({f.link.name for p in paths for f in p})
-    raise ValueError(f"tool link {tool_link!r} is not in the URDF; links are {names}")
+    raise ValueError(f"{where}, tool_link: tool link {tool_link!r} is not in the URDF {str(urdf)!r}; links are {names}")
 
 
-def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | None) -> Robot:
+def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | None, where: str) -> Robot:
+    """``where`` names the description file in error messages (``robot file '.../robot.toml'``)."""
     chain = _parse_urdf(urdf)
-    path = _chain_path(chain._root, tool_link)
+    path = _chain_path(chain._root, tool_link, where, urdf)
 
     joint_names, C_R, C_p, lower, upper, velocity = [], [], [], [], [], []
     link_names, link_frame, T_frame_link = [path[0].link.name], [0], [np.eye(4)]
@@ -241,33 +243,44 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | N
     # Task data from robot.toml.
     name = spec.get("name", chain._root.link.name)
     cfg = spec.get("configurations", {})
-    q_init = _vector(cfg.get("initial", np.zeros(dof)), dof, f"{name}: configurations.initial")
-    q_final = _vector(cfg.get("final", q_init), dof, f"{name}: configurations.final")
+    q_init = _vector(cfg.get("initial", np.zeros(dof)), dof, f"{where}, configurations.initial")
+    q_final = _vector(cfg.get("final", q_init), dof, f"{where}, configurations.final")
     r_lo, r_hi = lower_a.copy(), upper_a.copy()
     for jn, rng in spec.get("restrictions", {}).items():
         if jn not in joint_names:
-            raise ValueError(f"{name}: restriction for unknown joint {jn!r}; joints are {joint_names}")
-        lo, hi = _vector(rng, 2, f"{name}: restrictions.{jn}")
+            raise ValueError(f"{where}, restrictions.{jn}: unknown joint {jn!r}; joints are {joint_names}")
+        lo, hi = _vector(rng, 2, f"{where}, restrictions.{jn}")
         if not lo < hi:
-            raise ValueError(f"{name}: restrictions.{jn} has lower {lo} >= upper {hi}")
+            raise ValueError(f"{where}, restrictions.{jn}: lower {lo} >= upper {hi}")
         i = joint_names.index(jn)
         r_lo[i], r_hi[i] = max(lo, lower_a[i]), min(hi, upper_a[i])
     acc = spec.get("limits", {}).get("acceleration")
-    acc = _vector(acc, dof, f"{name}: limits.acceleration") if acc is not None else 2.0 * np.array(velocity)
+    acc = _vector(acc, dof, f"{where}, limits.acceleration") if acc is not None else 2.0 * np.array(velocity)
+    if not np.all(acc > 0):
+        raise ValueError(f"{where}, limits.acceleration: every value must be > 0, got {acc.tolist()}")
     for label, q in (("initial", q_init), ("final", q_final)):
         bad = np.nonzero((q < lower_a - 1e-9) | (q > upper_a + 1e-9))[0]
         if bad.size:
-            raise ValueError(f"{name}: configurations.{label} violates the limit of {joint_names[bad[0]]}")
+            i = int(bad[0])
+            raise ValueError(
+                f"{where}, configurations.{label}: {joint_names[i]} = {q[i]:.9g} is outside its limits"
+                f" [{lower_a[i]:.9g}, {upper_a[i]:.9g}] (URDF {str(urdf)!r})"
+            )
 
     # Collision spheres and self-collision pairs.
     centers, radii, s_link = _load_spheres(spheres_path, link_names) if spheres_path else ([], [], [])
     s_frame = [link_frame[i] for i in s_link]
     c_int = [(T_frame_link[li] @ np.append(c, 1.0))[:3] for c, li in zip(centers, s_link)]
-    disabled = {frozenset(p) for p in spec.get("collision", {}).get("disabled_pairs", [])}
-    for p in disabled:
+    pairs = spec.get("collision", {}).get("disabled_pairs", [])
+    for p in pairs:
+        if not (isinstance(p, list) and len(p) == 2):
+            raise ValueError(f"{where}, collision.disabled_pairs: each entry must be 2 link names, got {p!r}")
         for ln in p:
             if ln not in link_names:
-                raise ValueError(f"{name}: collision.disabled_pairs names unknown link {ln!r}")
+                raise ValueError(
+                    f"{where}, collision.disabled_pairs: unknown link {ln!r}; links are {link_names}"
+                )
+    disabled = {frozenset(p) for p in pairs}
     pa, pb = [], []
     for a in range(len(s_link)):
         for b in range(a + 1, len(s_link)):
@@ -283,23 +296,31 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | N
     # IK frames.
     family = spec.get("ik", {}).get("family", "numeric")
     ik_params, T_world_ikbase, T_iktip_tool = None, np.eye(4), np.eye(4)
+    if family not in ("ur", "opw", "numeric"):
+        raise ValueError(f"{where}, ik.family: unknown IK family {family!r}; known: 'ur', 'opw', 'numeric'")
     if family != "numeric":
         from jaxplan.ik import params_from_spec
 
-        ik_params = params_from_spec(family, spec["ik"], name)
-        base_f, tip_f = spec["ik"].get("base_frame"), spec["ik"].get("tip_frame")
-        base_f = base_f or IK_FRAMES[family][0]
-        tip_f = tip_f or IK_FRAMES[family][1]
-        for ln in (base_f, tip_f):
+        ik_params = params_from_spec(family, spec["ik"], where)
+        frames = {}
+        for key, default in zip(("base_frame", "tip_frame"), IK_FRAMES[family]):
+            ln = spec["ik"].get(key) or default
             if ln not in link_names:
-                raise ValueError(f"{name}: IK frame {ln!r} is not a link of the chain")
+                given = "" if key in spec["ik"] else f" (the default of family {family!r})"
+                raise ValueError(
+                    f"{where}, ik.{key}: IK frame {ln!r}{given} is not a link of the chain; links are {link_names}"
+                )
+            frames[key] = ln
+        base_f, tip_f = frames["base_frame"], frames["tip_frame"]
         bi, ti = link_names.index(base_f), link_names.index(tip_f)
         if link_frame[bi] != 0:
-            raise ValueError(f"{name}: IK base frame {base_f!r} must be fixed to the root")
+            raise ValueError(f"{where}, ik.base_frame: IK base frame {base_f!r} must be fixed to the root")
         T_world_ikbase = T_frame_link[bi]
         if link_frame[ti] != dof:
-            raise ValueError(f"{name}: IK tip frame {tip_f!r} must be after the last joint")
+            raise ValueError(f"{where}, ik.tip_frame: IK tip frame {tip_f!r} must be after the last joint")
         T_iktip_tool = np.linalg.inv(T_frame_link[ti]) @ T_frame_tool
+        _check_ik_fits(family, ik_params, np.asarray(C_R), np.asarray(C_p), T_frame_tool, T_world_ikbase,
+                       T_iktip_tool, lower_a, upper_a, f"{where}, ik.family", urdf, (base_f, tip_f))
 
     C_R, C_p = np.asarray(C_R), np.asarray(C_p)
     C_code = []
@@ -357,6 +378,64 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | N
     )
 
 
+def _check_ik_fits(
+    family: str,
+    params: Any,
+    C_R: np.ndarray,
+    C_p: np.ndarray,
+    T_frame_tool: np.ndarray,
+    T_world_ikbase: np.ndarray,
+    T_iktip_tool: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    where: str,
+    urdf: Path,
+    frames: tuple[str, str],
+    samples: int = 16,
+    tol: float = 1e-4,
+) -> None:
+    """Raise unless the analytic family's model reproduces the URDF chain.
+
+    The closed forms invert their own forward kinematics (``ur_fk_dh``, ``opw_fk``; tested in
+    ``tests/test_ik_solvers.py``), so the IK fits the robot iff that FK equals the URDF FK between the IK
+    frames: checked at ``samples`` fixed pseudo-random ``q`` inside the limits, to ``tol`` m and rad.
+    Runs eagerly (nothing to compile), in milliseconds.
+    """
+    import jax
+
+    rng = np.random.default_rng(0)
+    q = rng.uniform(np.maximum(lower, -np.pi), np.minimum(upper, np.pi), size=(samples, len(lower)))
+    T_urdf = np.tile(np.eye(4), (samples, 1, 1))
+    for i in range(len(lower)):  # F_i = F_{i-1} · C_i · Rz(q_i), as in jaxplan.kinematics
+        C = np.eye(4)
+        C[:3, :3], C[:3, 3] = C_R[i], C_p[i]
+        c, s = np.cos(q[:, i]), np.sin(q[:, i])
+        Rz = np.tile(np.eye(4), (samples, 1, 1))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        T_urdf = T_urdf @ C @ Rz
+    T_urdf = T_urdf @ T_frame_tool
+    with jax.disable_jit():
+        if family == "ur":
+            from jaxplan.ik.ur import ur_fk_dh as fk
+        else:
+            from jaxplan.ik.opw import opw_fk as fk
+        R, p = fk(params, jax.numpy.asarray(q, jax.numpy.float32))
+    T_ik = np.tile(np.eye(4), (samples, 1, 1))
+    T_ik[:, :3, :3], T_ik[:, :3, 3] = np.asarray(R, np.float64), np.asarray(p, np.float64)
+    T_fam = T_world_ikbase @ T_ik @ T_iktip_tool
+    dp = np.linalg.norm(T_fam[:, :3, 3] - T_urdf[:, :3, 3], axis=-1)
+    # |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2): precise for small angles, unlike arccos of the trace
+    dr = 2.0 * np.arcsin(np.clip(np.linalg.norm(T_fam[:, :3, :3] - T_urdf[:, :3, :3], axis=(-2, -1)) / 8**0.5, 0, 1))
+    k = int(np.argmax(np.maximum(dp, dr)))
+    if dp[k] > tol or dr[k] > tol:
+        raise ValueError(
+            f"{where}: family {family!r} does not fit the kinematics of the URDF {str(urdf)!r}: at q ="
+            f" {np.round(q[k], 4).tolist()} its forward kinematics ({frames[0]} -> {frames[1]}) is"
+            f" {dp[k]:.3g} m / {dr[k]:.3g} rad away from the URDF chain; fix the [ik] parameters or use"
+            f' family = "numeric"'
+        )
+
+
 def _pattern(v: np.ndarray, unit: bool = True, tol: float = 1e-9) -> tuple[tuple[int, ...], np.ndarray]:
     """Codes 0 / ±1 / 2 for the entries of ``v`` (zero, exactly ±1, general) and ``v`` snapped to them."""
     codes, out = [], v.astype(np.float64).copy()
@@ -392,15 +471,18 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
         raise ValueError(f"sphere file {str(path)!r}: unknown top-level keys {sorted(extra)}")
     centers, radii, links = [], [], []
     for i, s in enumerate(data.get("sphere", [])):
-        where = f"sphere file {str(path)!r}, sphere #{i}"
+        where = f"sphere file {str(path)!r}, sphere[{i}]"
         if set(s) != {"link", "center", "radius"}:
             raise ValueError(f"{where}: keys must be link, center, radius; got {sorted(s)}")
         if s["link"] not in link_names:
-            raise ValueError(f"{where}: unknown link {s['link']!r}; links are {link_names}")
-        c = _vector(s["center"], 3, f"{where} center")
-        r = float(s["radius"])
+            raise ValueError(f"{where}.link: unknown link {s['link']!r}; links of the chain are {link_names}")
+        c = _vector(s["center"], 3, f"{where}.center")
+        try:
+            r = float(s["radius"])
+        except (TypeError, ValueError):
+            r = float("nan")
         if not (np.isfinite(r) and r > 0):
-            raise ValueError(f"{where}: radius must be positive, got {s['radius']!r}")
+            raise ValueError(f"{where}.radius: radius must be positive, got {s['radius']!r}")
         centers.append(c)
         radii.append(r)
         links.append(link_names.index(s["link"]))

@@ -204,7 +204,8 @@ def test_configuration_gripper_down_inside_limits(which):
     r = robot()
     assert q.shape == (6,)
     assert np.all(q >= np.asarray(r.restrict_lower) - 1e-7) and np.all(q <= np.asarray(r.restrict_upper) + 1e-7)
-    assert np.all(q >= [v[0] for v in EXPECTED_LIMITS.values()]) and np.all(q <= [v[1] for v in EXPECTED_LIMITS.values()])
+    lim = np.array(list(EXPECTED_LIMITS.values()))
+    assert np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])
     assert tilt(fk(q)["tool0"][0]) < 1e-6
     assert float(jaxplan.tool_tilt(r, q)) < 1e-3  # float32 arccos resolution
     np.testing.assert_allclose(np.asarray(getattr(r, f"q_{which}")), q, atol=1e-6)
