@@ -131,7 +131,7 @@ def parse_urdf(urdf: Path) -> Any:
         raise RobotDescriptionError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
 
 
-def _chain_path(root: Any, tool_link: str | None, origin: str) -> list[Any]:
+def _chain_path(root: Any, tool_link: str | None, origin: str, urdf: Path) -> list[Any]:
     """Frames from the root to ``tool_link`` (default: the deepest leaf)."""
 
     def walk(frame: Any, trail: list[Any]) -> list[list[Any]]:
@@ -151,7 +151,7 @@ def _chain_path(root: Any, tool_link: str | None, origin: str) -> list[Any]:
             if f.link.name == tool_link:
                 return p[: i + 1]
     names = sorted({f.link.name for p in paths for f in p})
-    raise RobotDescriptionError(f"{origin} = {tool_link!r}: not a link of the URDF; links are {names}")
+    raise RobotDescriptionError(f"{origin} = {tool_link!r}: not a link of the URDF {str(urdf)!r}; links are {names}")
 
 
 def _vector(value: Any, n: int, what: str) -> np.ndarray:
@@ -179,7 +179,7 @@ def _table(spec: dict, key: str, path: Path | None, known: set[str] | None = Non
 
 def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None, tool_link: str | None) -> Robot:
     chain = parse_urdf(urdf)
-    path = _chain_path(chain._root, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link")
+    path = _chain_path(chain._root, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link", urdf)
     root = path[0].link.name
     if "base_link" in spec and spec["base_link"] != root:
         raise RobotDescriptionError(f"{where(toml, 'base_link')} = {spec['base_link']!r}: the URDF root link is "
@@ -305,9 +305,11 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         ik_params = params_from_spec(family, ik, where(toml, "ik"))
         base_f = ik.get("base_frame") or IK_FRAMES[family][0]
         tip_f = ik.get("tip_frame") or IK_FRAMES[family][1]
-        for key, ln in (("ik.base_frame", base_f), ("ik.tip_frame", tip_f)):
+        for key, ln in (("base_frame", base_f), ("tip_frame", tip_f)):
             if ln not in link_names:
-                raise RobotDescriptionError(f"{where(toml, key)} = {ln!r}: not a link of the chain {link_names}")
+                note = "" if key in ik else f" (the default of family {family!r})"
+                raise RobotDescriptionError(f"{where(toml, 'ik.' + key)} = {ln!r}{note}: not a link of the chain "
+                                            f"{link_names}")
         bi, ti = link_names.index(base_f), link_names.index(tip_f)
         if link_frame[bi] != 0:
             raise RobotDescriptionError(f"{where(toml, 'ik.base_frame')} = {base_f!r}: must be fixed to the root")

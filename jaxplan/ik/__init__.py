@@ -77,9 +77,11 @@ def _urdf_fk(robot: Robot, q: np.ndarray, link: int) -> np.ndarray:
     return T @ np.asarray(robot.T_frame_link[link], np.float64)
 
 
-def check_ik_fits(robot: Robot, where: str, samples: int = 16) -> None:
+def check_ik_fits(robot: Robot, where: str, samples: int = 16, tol: float = 1e-4) -> None:
     """Raise `RobotDescriptionError` unless the analytic family's forward kinematics reproduces the URDF's
-    solver-tip pose (in the solver base) at random configurations: the IK would otherwise be wrong."""
+    solver-tip pose (in the solver base) at ``samples`` fixed random configurations to ``tol`` m and rad.
+    The closed forms invert exactly that forward kinematics (tests/test_ik_solvers.py), so this is the
+    check that the IK fits the robot."""
     rng = np.random.default_rng(0)
     lo, hi = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
     q = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (samples, robot.dof))
@@ -87,13 +89,18 @@ def check_ik_fits(robot: Robot, where: str, samples: int = 16) -> None:
     T_base = np.asarray(robot.T_world_ikbase, np.float64)
     T_tip = np.linalg.inv(T_base) @ T_tool @ np.linalg.inv(np.asarray(robot.T_iktip_tool, np.float64))
     fk = ur_fk_dh if robot.ik_family == "ur" else opw_fk
-    R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
-    err = max(float(np.abs(np.asarray(R) - T_tip[:, :3, :3]).max()), float(np.abs(np.asarray(p) - T_tip[:, :3, 3]).max()))
-    if not err < 1e-3:
+    with jax.disable_jit():  # a few eager operations: nothing to compile at load time
+        R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
+    dp = np.linalg.norm(np.asarray(p, np.float64) - T_tip[:, :3, 3], axis=-1)
+    # |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2): precise for small angles, unlike arccos of the trace
+    dR = np.linalg.norm(np.asarray(R, np.float64) - T_tip[:, :3, :3], axis=(-2, -1))
+    dr = 2.0 * np.arcsin(np.clip(dR / 8**0.5, 0.0, 1.0))
+    k = int(np.argmax(np.maximum(dp, dr)))
+    if not (dp[k] <= tol and dr[k] <= tol):
         raise RobotDescriptionError(
-            f"{where} = {robot.ik_family!r}: the family's closed form does not fit this robot's kinematics "
-            f"(its forward kinematics is {err:.3g} off the URDF at random configurations); use family = 'numeric' "
-            "or fix the [ik] parameters and frames")
+            f"{where} = {robot.ik_family!r}: the family's closed form does not fit this robot's kinematics: at q = "
+            f"{np.round(q[k], 4).tolist()} its forward kinematics is {dp[k]:.3g} m / {dr[k]:.3g} rad away from the "
+            f"URDF {robot.urdf_path!r}; fix the [ik] parameters and frames, or use family = \"numeric\"")
 
 
 def check_poses(T: object) -> jax.Array:
