@@ -122,8 +122,8 @@ class PickPlanner:
 
     def target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
         """The IK branch on the chart, within the restrictions, nearest ``q_ref`` (one compiled call)."""
-        q, found = chart_ik_core(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
-                                 jnp.asarray(q_ref[None], jnp.float32))
+        q, found, _ = chart_ik_core(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
+                                    jnp.asarray(q_ref[None], jnp.float32))
         return np.asarray(q)[0].astype(np.float64) if bool(found[0]) else None
 
     def _stored_valid(self, cells: np.ndarray, kind: int) -> np.ndarray:

@@ -58,10 +58,10 @@ def run(args) -> dict:
     import ray
 
     import jaxplan
+    from jaxplan.description import default_workspace as default_spec
     from jaxplan.grid import GridParams
     from jaxplan.grid.executors import LocalExecutor
     from jaxplan.grid.ray_executor import RayExecutor
-    from jaxplan.description import default_workspace as default_spec
 
     workers = max(2, int(args.workers))
     robot = jaxplan.load_robot("ur10")

@@ -101,8 +101,8 @@ def _goal(robot, scene, T, q_ref, lo, hi, check, chart=None) -> np.ndarray | Non
     """The IK branch nearest ``q_ref`` (max-norm) inside ``[lo, hi]`` that ``check`` accepts; on ``chart``
     (aligned to its 2π-branch, as `PickPlanner.target_config`) when one is given."""
     from jaxplan.ik import select_branch, solve_ik
-    from jaxplan.planning.checker import states_valid
     from jaxplan.planning.chart import align_to_chart
+    from jaxplan.planning.checker import states_valid
 
     qs, valid = solve_ik(robot, T[None], q_ref)
     valid = np.asarray(valid)
@@ -374,8 +374,8 @@ def compare(robot, grid, cases: list[Case], *, seed: int = 0, time_limit: float 
             warm_up: bool = True, progress=print) -> dict:
     """Run every configuration on every case (``trials`` = len(cases); a case may repeat) and return
     ``{"configs": {NAME: stats}}``."""
-    from jaxplan.planning.params import CheckParams
     from jaxplan.planning.chart import chart_for
+    from jaxplan.planning.params import CheckParams
 
     q0 = np.asarray(robot.q_initial, np.float64)
     chart = chart_for(robot, robot.q_initial)
@@ -499,8 +499,9 @@ def _command(args, multi: bool) -> str:
 def run(args, *, grid=None, time_limit: float = 2.0, target: np.ndarray | None = None, warm_up: bool = True) -> dict:
     """The dispatcher's entry point. Keyword overrides (for tests): ``grid`` (a `CellGrid`, default the
     stored default UR10 grid), ``time_limit`` [s], ``target`` (4, 4) for the single case, ``warm_up``."""
-    import jaxplan
     from bench_online import default_grid
+
+    import jaxplan
 
     robot_name = getattr(args, "robot", "ur10")
     robot, spec = jaxplan.load_robot(robot_name), jaxplan.default_workspace(robot_name)

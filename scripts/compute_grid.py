@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 from typing import Literal
 
-
 ROOT = Path(__file__).resolve().parent.parent
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".jax_cache"))
 

@@ -25,11 +25,11 @@ class Args:
 
 
 def main(args: Args) -> int:
+    import json
+
     import jaxplan
     from jaxplan.grid import CellGrid
     from jaxplan.viz import record_grid
-
-    import json
 
     man = json.loads((args.grid / "manifest.json").read_text()) if (args.grid / "manifest.json").is_file() else None
     if man is None:

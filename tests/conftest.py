@@ -4,11 +4,18 @@ import os
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
+from pathlib import Path  # noqa: E402
+
 import pytest  # noqa: E402
 
 import jaxplan  # noqa: E402
+from jaxplan.cache import enable_compilation_cache  # noqa: E402
 
-ROBOTS = ("ur10", "fanuc_m20ia20m")
+# Compiled code is reused across test processes (the scripts the tests run use the same directory).
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".jax_cache"))
+enable_compilation_cache()
+
+ROBOTS = tuple(jaxplan.available_robots())  # every robot in robots/ (ur10, fanuc_m20ia20m, xarm6)
 
 
 @pytest.fixture(scope="session")

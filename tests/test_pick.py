@@ -8,11 +8,11 @@ import pytest
 import jaxplan
 from jaxplan import collision as C
 from jaxplan.clutter import random_box_scene
-from jaxplan.planning.params import PlannerConfig
-from jaxplan.pick import PickParams, PickPlanner, dense_recheck
-from jaxplan.scene import voxel_spheres
-from jaxplan.planning import checker
 from jaxplan.paths import densify
+from jaxplan.pick import PickParams, PickPlanner, dense_recheck
+from jaxplan.planning import checker
+from jaxplan.planning.params import PlannerConfig
+from jaxplan.scene import voxel_spheres
 from jaxplan.workspace import gripper_down
 
 FAST = PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1), short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))

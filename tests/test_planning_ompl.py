@@ -9,9 +9,9 @@ import pytest
 
 from jaxplan.errors import JaxplanError
 from jaxplan.paths import densify, path_length
+from jaxplan.planning import ompl as ompl_adapter
 from jaxplan.planning.ompl import path_valid, plan
 from jaxplan.planning.params import PLANNERS, PlannerConfig
-from jaxplan.planning import ompl as ompl_adapter
 
 RES = PlannerConfig().resolution
 

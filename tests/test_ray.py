@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from jaxplan.grid import GridParams, compute_grid
-from jaxplan.planning.params import PlannerConfig
 from jaxplan.grid.executors import make_executor
+from jaxplan.planning.params import PlannerConfig
 from jaxplan.workspace import WorkspaceSpec
 
 # High cells on the far side whose retract needs OMPL (straight, lift and via-initial candidates fail).

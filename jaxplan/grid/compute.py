@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+import jax.numpy as jnp
 import numpy as np
 
 from jaxplan.errors import GridFileError, WorkspaceError
@@ -25,9 +26,9 @@ from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, UNREACHABLE, VERIFY_FAILED, CellGrid
 from jaxplan.grid.verify import verify
-from jaxplan.ik import solve_ik
+from jaxplan.ik import check_poses
 from jaxplan.paths import pad_paths, path_lengths
-from jaxplan.planning.chart import VerticalChart, align_to_chart, chart_branch, chart_for, chart_ik, realize
+from jaxplan.planning.chart import VerticalChart, align_to_chart, chart_for, chart_ik, chart_ik_core, realize
 from jaxplan.planning.checker import paths_valid, swept_aabbs
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -45,9 +46,10 @@ def reachability(robot: Robot, grid: PoseGrid) -> tuple[np.ndarray, np.ndarray, 
     """IK for every pose at once. Returns ``q (M, dof)`` on the initial configuration's chart nearest
     it, ``found (M,)`` and ``ik_reachable (M,)`` (any IK branch inside the joint limits at all)."""
     chart = chart_for(robot, robot.q_initial)
-    qs, valid = solve_ik(robot, grid.poses, robot.q_initial)
-    q, found = chart_branch(robot, chart, qs, valid, np.broadcast_to(robot.q_initial, (len(grid), robot.dof)))
-    return np.asarray(q), np.asarray(found), np.asarray(valid).any(-1)
+    T = jnp.asarray(check_poses(grid.poses))
+    ref = jnp.broadcast_to(robot.q_initial, (len(grid), robot.dof))
+    q, found, any_ik = chart_ik_core(robot, chart, T, ref)
+    return np.asarray(q), np.asarray(found), np.asarray(any_ik)
 
 
 def lift_configs(robot: Robot, grid: PoseGrid, q_cell: np.ndarray, lift: float) -> tuple[np.ndarray, np.ndarray]:

@@ -10,6 +10,12 @@ closed-form parameterisation of the gripper-down submanifold instead, so we plan
 * OPW family (FANUC): the spherical wrist ``q4..q6`` follows in closed form from ``q1..q3`` and the
   desired tool orientation ``Rz(yaw) · R_down``; ``u = (q1, q2, q3, yaw)``, one fixed wrist branch. The
   map is non-linear, so stored paths are sampled densely in ``u``.
+* Generic (any other 6R arm, e.g. the xArm6, IK family ``numeric``): the same coordinates, with the wrist
+  solved from the robot's own constant transforms by the Paden–Kahan subproblems (`jaxplan.ik.subproblems`):
+  the tool orientation is ``R_0..3(q1, q2, q3) · C4 Rz(q4) C5 Rz(q5) C6 Rz(q6) · R_tool``, i.e. three
+  rotations about known axes. Where ``u`` asks for an orientation the wrist cannot reach, `to_joints`
+  returns NaN, which every check rejects. Tool poses are mapped to the chart by a 3-D Newton solve on
+  ``(q1, q2, q3)`` for the tool position (`chart_newton`) from several seeds.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from jaxplan._pytree import pytree_dataclass, static
 from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik import select_branch, solve_ik_core, within_limits
 from jaxplan.ik.opw import opw_wrist
+from jaxplan.ik.subproblems import rotation_matrix, subproblem1, subproblem2
 from jaxplan.kinematics import tool_pose, tool_soa
 from jaxplan.robot import Robot
 from jaxplan.workspace import R_DOWN
@@ -32,15 +39,15 @@ class VerticalChart:
     """A tool-vertical parameterisation fixed by a reference configuration."""
 
     family: str = static()
-    """``ur`` or ``opw``."""
+    """``ur``, ``opw`` or ``generic``."""
     wrist_branch: int = static()
-    """OPW: which of the two wrist solutions (0: raw θ5 ≥ 0)."""
+    """OPW / generic: which of the two wrist solutions (OPW 0: raw θ5 ≥ 0; generic 0: subproblem 2's + root)."""
     q5: jax.Array
     """UR: the wrist-2 value (±π/2 + 2πk) of the chart."""
     c234: jax.Array
     """UR: q2 + q3 + q4 on the chart."""
     wrist_ref: jax.Array
-    """OPW: (3,) reference wrist angles used to pick the 2π-equivalents of q4..q6."""
+    """OPW / generic: (3,) reference wrist angles used to pick the 2π-equivalents of q4..q6."""
 
     @property
     def linear(self) -> bool:
@@ -66,11 +73,53 @@ def chart_for(robot: Robot, q_ref: object) -> VerticalChart:
             if np.abs(np.asarray(to_joints(robot, ch, u)) - q).max() < 1e-3:
                 return ch
         raise InvalidInput("could not find the wrist branch of the reference configuration")
-    raise RobotDescriptionError(f"robot {robot.name!r} (IK family {robot.ik_family!r}) has no tool-vertical chart")
+    if robot.dof != 6 or robot.link_frame[-1] != robot.dof:
+        raise RobotDescriptionError(f"robot {robot.name!r}: a tool-vertical chart needs 6 joints and the tool after "
+                                    "the last one")
+    u = np.asarray(from_joints(robot, VerticalChart("generic", 0, jnp.float32(0), jnp.float32(0), jnp.zeros(3)), q))
+    for branch in (0, 1):
+        ch = VerticalChart("generic", branch, jnp.float32(0), jnp.float32(0), jnp.asarray(q[3:], jnp.float32))
+        back = np.asarray(to_joints(robot, ch, u))
+        if np.all(np.isfinite(back)) and np.abs(back - q).max() < 1e-3:
+            return ch
+    raise InvalidInput(f"robot {robot.name!r}: the reference configuration {q.tolist()} is on neither wrist branch "
+                       "of the generic chart (wrist at a singularity?)")
 
 
 def _wrap(x: jax.Array) -> jax.Array:
     return (x + jnp.pi) % (2 * jnp.pi) - jnp.pi
+
+
+def _rz(theta: jax.Array) -> jax.Array:
+    """``Rz(theta)`` as ``(*B, 3, 3)``."""
+    c, s = jnp.cos(theta), jnp.sin(theta)
+    zero, one = jnp.zeros_like(c), jnp.ones_like(c)
+    return jnp.stack([jnp.stack([c, -s, zero], -1), jnp.stack([s, c, zero], -1), jnp.stack([zero, zero, one], -1)], -2)
+
+
+def generic_wrist(robot: Robot, branch: int, q123: jax.Array, R_tool: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Joints 4–6 ``(*B, 3)`` that give the tool orientation ``R_tool (*B, 3, 3)`` after joints 1–3 ``q123 (*B, 3)``,
+    from the robot's constant transforms alone; ``valid (*B,)`` False where the wrist cannot reach it.
+
+    ``R_0..3 · C4 Rz(q4) C5 Rz(q5) C6 Rz(q6) · R_ft = R_tool``. With ``A = C4ᵀ R_0..3ᵀ R_tool R_ftᵀ`` and
+    ``BC = C5 C6``: ``Rz(q4) Rot(b, q5) Rot(c, q6) = A BCᵀ =: N`` with ``b = C5 e_z``, ``c = BC e_z``; applied to
+    ``c`` that is subproblem 2 for ``(q4, q5)``, then ``Rot(c, q6) = Rot(b, q5)ᵀ Rz(q4)ᵀ N`` is subproblem 1."""
+    R0 = jnp.broadcast_to(jnp.eye(3, dtype=jnp.float32), q123.shape[:-1] + (3, 3))
+    for i in range(3):
+        R0 = R0 @ robot.C_R[i] @ _rz(q123[..., i])
+    R_ft = robot.T_frame_tool[:3, :3]
+    A = robot.C_R[3].T @ jnp.swapaxes(R0, -1, -2) @ R_tool @ R_ft.T
+    B5, BC = robot.C_R[4], robot.C_R[4] @ robot.C_R[5]
+    N = A @ BC.T
+    ez = jnp.broadcast_to(jnp.array([0.0, 0.0, 1.0], jnp.float32), q123.shape)
+    b = jnp.broadcast_to(B5[:, 2], q123.shape)
+    c = jnp.broadcast_to(BC[:, 2], q123.shape)
+    d = jnp.einsum("...ij,...j->...i", N, c)
+    q4, q5, ok = subproblem2(ez, b, c, d, 1.0 if branch == 0 else -1.0)
+    K = jnp.swapaxes(rotation_matrix(b, q5), -1, -2) @ jnp.swapaxes(_rz(q4), -1, -2) @ N
+    v = jnp.broadcast_to(BC[:, 0], q123.shape)  # a unit vector normal to c
+    q6 = subproblem1(c, v, jnp.einsum("...ij,...j->...i", K, v))
+    return jnp.stack([q4, q5, q6], -1), ok & jnp.isfinite(q6)
 
 
 def to_joints(robot: Robot, chart: VerticalChart, u: jax.Array) -> jax.Array:
@@ -80,10 +129,11 @@ def to_joints(robot: Robot, chart: VerticalChart, u: jax.Array) -> jax.Array:
         q4 = chart.c234 - u[..., 1] - u[..., 2]
         q5 = jnp.broadcast_to(chart.q5, q4.shape)
         return jnp.stack([u[..., 0], u[..., 1], u[..., 2], q4, q5, u[..., 3]], -1)
-    c, s = jnp.cos(u[..., 3]), jnp.sin(u[..., 3])
-    zero, one = jnp.zeros_like(c), jnp.ones_like(c)
-    Rz = jnp.stack([jnp.stack([c, -s, zero], -1), jnp.stack([s, c, zero], -1), jnp.stack([zero, zero, one], -1)], -2)
-    R_tool = Rz @ jnp.asarray(R_DOWN, jnp.float32)
+    R_tool = _rz(u[..., 3]) @ jnp.asarray(R_DOWN, jnp.float32)
+    if chart.family == "generic":
+        w, ok = generic_wrist(robot, chart.wrist_branch, u[..., :3], R_tool)
+        w = chart.wrist_ref + _wrap(w - chart.wrist_ref)
+        return jnp.where(ok[..., None], jnp.concatenate([u[..., :3], w], -1), jnp.nan)
     # Flange (IK tip) orientation: R_world_ikbase · R_tip · R_tip_tool = R_tool.
     Rb = robot.T_world_ikbase[:3, :3]
     Rt = robot.T_iktip_tool[:3, :3]
@@ -127,6 +177,38 @@ def align_to_chart(robot: Robot, chart: VerticalChart, q: jax.Array) -> tuple[ja
 
 
 # --------------------------------------------------------------------------------------------------
+# Padded, compiled maps (an OMPL edge or a batch of any length reuses the compiled code)
+
+to_joints_core = jax.jit(to_joints)
+from_joints_core = jax.jit(from_joints)
+
+
+def padded_size(n: int) -> int:
+    """The batch size ``n`` states are padded to (64, 128, 256, …): a few shapes, so a few compilations."""
+    return max(64, 1 << max(0, (n - 1).bit_length()))
+
+
+def _padded(core, robot: Robot, chart: VerticalChart, X: np.ndarray, width: int, out: int) -> np.ndarray:
+    X = np.asarray(X, np.float32).reshape(-1, width)
+    n = len(X)
+    if n == 0:
+        return np.zeros((0, out), np.float32)
+    P = np.empty((padded_size(n), width), np.float32)
+    P[:n], P[n:] = X, X[-1]
+    return np.array(core(robot, chart, P))[:n]
+
+
+def chart_to_joints(robot: Robot, chart: VerticalChart, U: np.ndarray) -> np.ndarray:
+    """`to_joints` of ``U (K, 4)`` → ``(K, 6)`` (a writable array), compiled for padded sizes."""
+    return _padded(to_joints_core, robot, chart, U, 4, robot.dof)
+
+
+def chart_from_joints(robot: Robot, chart: VerticalChart, Q: np.ndarray) -> np.ndarray:
+    """`from_joints` of ``Q (K, 6)`` → ``(K, 4)``, compiled for padded sizes."""
+    return _padded(from_joints_core, robot, chart, Q, robot.dof, 4)
+
+
+# --------------------------------------------------------------------------------------------------
 # Paths and targets on the chart
 
 
@@ -140,8 +222,8 @@ def realize(robot: Robot, chart: VerticalChart, corners: np.ndarray, resolution:
     corners = np.asarray(corners, np.float32)
     if chart.linear:
         return corners.copy()
-    C, K, _ = corners.shape
-    u = np.asarray(from_joints(robot, chart, corners), np.float64)
+    C, K, dof = corners.shape
+    u = chart_from_joints(robot, chart, corners.reshape(-1, dof)).reshape(C, K, 4).astype(np.float64)
     # The same number of samples per segment for every path (the largest step over the batch).
     d = np.abs(np.diff(u, axis=1)).max(axis=(0, 2)) if K > 1 else np.zeros(0)
     n = np.maximum(1, np.ceil(d / resolution - 1e-9)).astype(int)
@@ -149,7 +231,8 @@ def realize(robot: Robot, chart: VerticalChart, corners: np.ndarray, resolution:
     for k, nk in enumerate(n):
         t = (np.arange(1, nk + 1) / nk)[None, :, None]
         parts.append(u[:, k : k + 1] + (u[:, k + 1 : k + 2] - u[:, k : k + 1]) * t)
-    q = np.array(to_joints(robot, chart, np.concatenate(parts, axis=1)), np.float32)  # a writable copy
+    dense = np.concatenate(parts, axis=1)
+    q = chart_to_joints(robot, chart, dense.reshape(-1, 4)).reshape(C, dense.shape[1], dof)
     q[:, 0], q[:, -1] = corners[:, 0], corners[:, -1]
     return q
 
@@ -162,19 +245,79 @@ def chart_branch(robot: Robot, chart: VerticalChart, qs: jax.Array, valid: jax.A
     return select_branch(qa, valid & on & within_limits(robot, qa), q_ref, robot.restrict_lower, robot.restrict_upper)
 
 
+NEWTON_SEEDS = ((0.0, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.0, 0.6), (0.0, -0.6), (0.4, -0.8), (-0.4, 0.8), (0.8, -1.2))
+"""(Δq2, Δq3) offsets of the seeds of `chart_newton` from the reference (q1 turned towards the target)."""
+
+
+def chart_newton(robot: Robot, chart: VerticalChart, T: jax.Array, q_ref: jax.Array, iterations: int = 30,
+                 tol: float = 1e-4) -> tuple[jax.Array, jax.Array]:
+    """Tool poses ``T (*B, 4, 4)`` (gripper down) on a generic chart: ``(q1, q2, q3)`` with the tool at ``T``'s
+    position, the wrist from `generic_wrist` for ``T``'s yaw, by damped Gauss–Newton from the seeds
+    `NEWTON_SEEDS` around ``q_ref (*B, dof)``. Returns ``q (*B, S, dof)`` and ``converged (*B, S)`` (within
+    ``tol`` m, wrist reachable), one slot per seed, like the branches of a closed form."""
+    yaw = jnp.arctan2(T[..., 1, 0], T[..., 0, 0])
+    target = T[..., :3, 3]
+    lo, hi = robot.lower[:3], robot.upper[:3]
+
+    def position(q123, yaw_):
+        q = to_joints(robot, chart, jnp.concatenate([q123, yaw_[None]]))
+        _, p = tool_soa(robot, q)
+        return jnp.stack(p), q
+
+    def solve_one(q123, yaw_, tgt):
+        def step(_, x):
+            e = position(x, yaw_)[0] - tgt
+            J = jax.jacfwd(lambda y: position(y, yaw_)[0])(x)
+            dx = -jnp.linalg.solve(J.T @ J + 1e-6 * jnp.eye(3), J.T @ e)
+            dx = jnp.where(jnp.all(jnp.isfinite(dx)), dx, 0.0)
+            dx = dx * jnp.minimum(1.0, 0.3 / jnp.maximum(jnp.max(jnp.abs(dx)), 1e-12))
+            return jnp.clip(x + dx, lo, hi)
+
+        x = jax.lax.fori_loop(0, iterations, step, q123)
+        p, q = position(x, yaw_)
+        ok = jnp.all(jnp.isfinite(q)) & (jnp.linalg.norm(p - tgt) < tol)
+        return jnp.where(ok, q, 0.0), ok
+
+    # Seeds: the reference turned about the base towards the target, plus offsets of q2, q3.
+    _, p_ref = tool_soa(robot, jnp.moveaxis(q_ref, -1, 0))
+    turn = jnp.arctan2(target[..., 1], target[..., 0]) - jnp.arctan2(p_ref[1], p_ref[0])
+    base = jnp.stack([q_ref[..., 0] + turn, q_ref[..., 1], q_ref[..., 2]], -1)
+    off = jnp.asarray([[0.0, a, b] for a, b in NEWTON_SEEDS], jnp.float32)
+    seeds = jnp.clip(base[..., None, :] + off, lo, hi)  # (*B, S, 3)
+    S = off.shape[0]
+    flat = seeds.reshape(-1, 3)
+    yaws = jnp.repeat(yaw.reshape(-1), S)
+    tgts = jnp.repeat(target.reshape(-1, 3), S, axis=0)
+    q, ok = jax.vmap(solve_one)(flat, yaws, tgts)
+    q = q.reshape(seeds.shape[:-1] + (robot.dof,))
+    ok = ok.reshape(seeds.shape[:-1]) & within_limits(robot, q)
+    return q, ok
+
+
+def chart_solutions(robot: Robot, chart: VerticalChart, T: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Candidate configurations of tool poses ``T (*B, 4, 4)``: the closed-form branches (UR, OPW) or the
+    Newton solutions from several seeds (generic chart): ``q (*B, K, dof)``, ``valid (*B, K)``."""
+    if chart.family == "generic":
+        return chart_newton(robot, chart, T, q_ref)
+    return solve_ik_core(robot, T, q_ref)
+
+
 @jax.jit
-def chart_ik_core(robot: Robot, chart: VerticalChart, T: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """The IK branch of tool poses ``T (*B, 4, 4)`` that lies on ``chart`` (`chart_branch`), nearest
-    ``q_ref (*B, dof)``: ``q (*B, dof)``, ``found (*B,)``."""
-    qs, valid = solve_ik_core(robot, T, q_ref)
-    return chart_branch(robot, chart, qs, valid, q_ref)
+def chart_ik_core(robot: Robot, chart: VerticalChart, T: jax.Array, q_ref: jax.Array
+                  ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The IK solution of tool poses ``T (*B, 4, 4)`` that lies on ``chart`` (`chart_branch`), nearest
+    ``q_ref (*B, dof)``: ``q (*B, dof)``, ``found (*B,)``, and ``any_ik (*B,)``: whether any solution exists
+    inside the joint limits at all (on the chart or not)."""
+    qs, valid = chart_solutions(robot, chart, T, q_ref)
+    q, found = chart_branch(robot, chart, qs, valid, q_ref)
+    return q, found, jnp.any(valid, -1)
 
 
 def chart_ik(robot: Robot, chart: VerticalChart, T: object, q_ref: object) -> tuple[np.ndarray, np.ndarray]:
     """`chart_ik_core` for numpy inputs: ``T (*B, 4, 4)``, ``q_ref (dof,)`` or ``(*B, dof)``."""
     T = jnp.asarray(T, jnp.float32)
     ref = jnp.broadcast_to(jnp.asarray(q_ref, jnp.float32), T.shape[:-2] + (robot.dof,))
-    q, found = chart_ik_core(robot, chart, T, ref)
+    q, found, _ = chart_ik_core(robot, chart, T, ref)
     return np.asarray(q), np.asarray(found)
 
 
@@ -193,5 +336,7 @@ def chart_bounds(robot: Robot, chart: VerticalChart, u0: np.ndarray, u1: np.ndar
     return np.minimum(lo, np.minimum(u0, u1)), np.maximum(hi, np.maximum(u0, u1))
 
 
-__all__ = ["VerticalChart", "align_to_chart", "chart_bounds", "chart_branch", "chart_for", "chart_ik", "chart_ik_core", "from_joints",
+__all__ = ["VerticalChart", "align_to_chart", "chart_bounds", "chart_branch", "chart_for", "chart_ik", "chart_ik_core",
+           "chart_from_joints", "chart_newton", "chart_solutions", "chart_to_joints",
+           "from_joints_core", "generic_wrist", "padded_size", "to_joints_core", "from_joints",
            "realize", "to_joints"]

@@ -9,17 +9,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
 import numpy as np
 
-from jaxplan.planning.chart import VerticalChart, chart_bounds, from_joints, realize, to_joints
+from jaxplan.planning.chart import VerticalChart, chart_bounds, chart_from_joints, chart_to_joints, realize
 from jaxplan.planning.checker import states_valid
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
-
-to_joints_core = jax.jit(to_joints)
-from_joints_core = jax.jit(from_joints)
 
 
 def plan_motion(
@@ -41,18 +37,16 @@ def plan_motion(
     from jaxplan.planning.ompl import plan  # OMPL is loaded only when something is planned
 
     def is_valid(U: np.ndarray) -> np.ndarray:
-        q = np.asarray(to_joints_core(robot, chart, np.asarray(U, np.float32)))
-        return states_valid(robot, scene, q, check, vboxes, attached, vboxes_attached)
+        return states_valid(robot, scene, chart_to_joints(robot, chart, U), check, vboxes, attached, vboxes_attached)
 
-    u0 = np.asarray(from_joints_core(robot, chart, np.asarray(q_start, np.float32)), np.float64)
-    u1 = np.asarray(from_joints_core(robot, chart, np.asarray(q_goal, np.float32)), np.float64)
+    u0, u1 = chart_from_joints(robot, chart, np.stack([q_start, q_goal])).astype(np.float64)
     lo, hi = chart_bounds(robot, chart, u0, u1)
     cfg = dataclasses.replace(planner, resolution=math.radians(check.resolution_deg) / 2, seed=seed,
                               try_direct=try_direct)
     res = plan(u0, u1, lo, hi, is_valid, cfg)
     if not res.success:
         return None, res.planning_time
-    corners = np.array(to_joints_core(robot, chart, res.path.astype(np.float32)))
+    corners = chart_to_joints(robot, chart, res.path)
     corners[0], corners[-1] = q_start, q_goal
     path = realize(robot, chart, corners[None], math.radians(check.resolution_deg))[0]
     return path, res.planning_time
@@ -64,13 +58,13 @@ def warm_up_motion_checks(robot: Robot, scene: Scene, check: CheckParams, chart:
     """Compile the checker shapes OMPL's callbacks use (single states, edges) before any timed planning:
     compilation inside a planner's time limit would make results depend on which process ran a job."""
     q = np.asarray(robot.q_initial, np.float32)[None]
-    u = np.asarray(from_joints_core(robot, chart, q))
-    to_joints_core(robot, chart, u)
+    u = chart_from_joints(robot, chart, q)
     for n in sizes:
+        chart_to_joints(robot, chart, np.repeat(u, n, 0))
         qs = np.repeat(q, n, 0)
         states_valid(robot, scene, qs, check, vboxes)
         if attached is not None:
             states_valid(robot, scene, qs, check, vboxes, attached, vboxes_attached)
 
 
-__all__ = ["from_joints_core", "plan_motion", "to_joints_core", "warm_up_motion_checks"]
+__all__ = ["plan_motion", "warm_up_motion_checks"]

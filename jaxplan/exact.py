@@ -1,0 +1,203 @@
+"""The independent re-check: coal on the robot's real collision meshes, link poses from pytorch-kinematics.
+
+Nothing here uses jaxplan's sphere model or its kinematics: the link frames come from pytorch-kinematics'
+forward kinematics of the URDF, the geometry from the URDF's ``<collision>`` elements (meshes and
+primitives) and the scene's primitives as coal shapes. Benchmarks and tests judge every returned path
+with it (`ExactChecker.path_collides`); it is far too slow for planning (≈ 0.1–1 ms per state).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from jaxplan.errors import RobotDescriptionError
+from jaxplan.paths import densify
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene, primitive_lists
+
+
+def _rpy(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    Rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _origin(el: ET.Element | None) -> np.ndarray:
+    T = np.eye(4)
+    if el is not None:
+        T[:3, :3] = _rpy(np.array([float(v) for v in el.get("rpy", "0 0 0").split()]))
+        T[:3, 3] = [float(v) for v in el.get("xyz", "0 0 0").split()]
+    return T
+
+
+def mesh_geometry(path: Path, scale: np.ndarray | None = None):
+    """A coal BVH of a mesh file (STL/OBJ/…, read with trimesh)."""
+    import coal
+    import trimesh
+
+    try:
+        m = trimesh.load(path, force="mesh")
+    except Exception as e:  # trimesh raises many kinds for missing or malformed files
+        raise RobotDescriptionError(f"cannot read mesh {str(path)!r}: {type(e).__name__}: {e}") from None
+    v = np.asarray(m.vertices, np.float64) * (1.0 if scale is None else scale)
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(m.faces), len(v))
+    bvh.addVertices(v)
+    bvh.addTriangles(np.asarray(m.faces, np.int64))
+    bvh.endModel()
+    return bvh
+
+
+def urdf_collision_geometry(urdf: Path, links: list[str]) -> dict[str, list[tuple[object, np.ndarray]]]:
+    """Per link, its URDF ``<collision>`` shapes as (coal geometry, pose in the link frame)."""
+    import coal
+
+    root = ET.parse(urdf).getroot()
+    out: dict[str, list[tuple[object, np.ndarray]]] = {}
+    for link in root.findall("link"):
+        name = link.get("name")
+        if name not in links:
+            continue
+        for col in link.findall("collision"):
+            T = _origin(col.find("origin"))
+            g = col.find("geometry")
+            if g is None or len(g) == 0:
+                continue
+            shape = g[0]
+            if shape.tag == "mesh":
+                scale = np.array([float(v) for v in shape.get("scale", "1 1 1").split()])
+                fn = shape.get("filename", "")
+                if fn.startswith("package://") or fn.startswith("file://"):
+                    fn = fn.split("/", 3)[-1] if fn.startswith("package://") else fn[len("file://"):]
+                geom = mesh_geometry(urdf.parent / fn, scale)
+            elif shape.tag == "box":
+                geom = coal.Box(*[float(v) for v in shape.get("size").split()])
+            elif shape.tag == "cylinder":
+                geom = coal.Cylinder(float(shape.get("radius")), float(shape.get("length")))
+            elif shape.tag == "sphere":
+                geom = coal.Sphere(float(shape.get("radius")))
+            else:
+                raise RobotDescriptionError(f"{str(urdf)!r}: link {name!r} has an unsupported collision shape {shape.tag!r}")
+            out.setdefault(name, []).append((geom, T))
+    return out
+
+
+def scene_geometry(scene: Scene) -> list[tuple[object, np.ndarray]]:
+    """The scene's primitives as (coal geometry, world pose)."""
+    import coal
+
+    planes, boxes, spheres, capsules = primitive_lists(scene)
+    out = []
+    for n, d in planes:
+        out.append((coal.Halfspace(np.asarray(n, np.float64), float(d)), np.eye(4)))
+    for c, R, h in boxes:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, c
+        out.append((coal.Box(*(2.0 * np.asarray(h, np.float64))), T))
+    for c, r in spheres:
+        T = np.eye(4)
+        T[:3, 3] = c
+        out.append((coal.Sphere(float(r)), T))
+    for a, b, r in capsules:
+        a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+        L = float(np.linalg.norm(b - a))
+        z = (b - a) / L if L > 1e-12 else np.array([0.0, 0.0, 1.0])
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        T = np.eye(4)
+        T[:3, :3] = np.stack([x, np.cross(z, x), z], 1)
+        T[:3, 3] = (a + b) / 2
+        out.append((coal.Capsule(float(r), L), T))
+    return out
+
+
+def object_geometry(diameter: float, height: float, gap: float) -> tuple[object, np.ndarray]:
+    """The picked object as a coal cylinder in the tool frame (tool z points down into it, top ``gap`` below)."""
+    import coal
+
+    T = np.eye(4)
+    T[2, 3] = gap + height / 2
+    return coal.Cylinder(diameter / 2, height), T
+
+
+class ExactChecker:
+    """Collision of configurations on the real meshes, with coal (see the module docstring)."""
+
+    def __init__(self, robot: Robot):
+        import pytorch_kinematics as pk
+        import torch
+
+        self.robot = robot
+        urdf = Path(robot.urdf_path)
+        self.chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), robot.tool_link).to(dtype=torch.float64)
+        self.links = [n for n in robot.link_names]
+        self.geometry = urdf_collision_geometry(urdf, self.links)
+        # Self-collision: the link pairs whose spheres the planner checks (not adjacent, not disabled).
+        ia, ib = robot.self_pairs
+        pairs = {tuple(sorted((robot.link_names[robot.sphere_link[a]], robot.link_names[robot.sphere_link[b]])))
+                 for a, b in zip(ia, ib)}
+        self.self_pairs = sorted(p for p in pairs if p[0] in self.geometry and p[1] in self.geometry)
+
+    def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World pose ``(N, 4, 4)`` of every link with collision geometry, from pytorch-kinematics."""
+        import torch
+
+        with torch.no_grad():
+            fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
+        return {n: fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
+
+    def _tool(self, q: np.ndarray) -> np.ndarray:
+        import torch
+
+        with torch.no_grad():
+            fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
+        return fk[self.robot.tool_link].get_matrix().double().numpy()
+
+    def collides(self, q: np.ndarray, scene: Scene, margin: float = 0.0, attached: tuple | None = None,
+                 self_collision: bool = True) -> np.ndarray:
+        """``(N,)``: configurations ``q (N, dof)`` whose meshes (or the attached object, a tuple from
+        `object_geometry`) come within ``margin`` of the scene, or whose non-adjacent links touch."""
+        import coal
+
+        q = np.atleast_2d(np.asarray(q, np.float64))
+        poses = self.link_poses(q)
+        obstacles = [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in scene_geometry(scene)]
+        tool = self._tool(q) if attached is not None else None
+        req = coal.CollisionRequest()
+        req.security_margin = float(margin)
+        out = np.zeros(len(q), bool)
+
+        def hit(g1, T1, g2, t2) -> bool:
+            res = coal.CollisionResult()
+            return coal.collide(g1, coal.Transform3s(T1[:3, :3].copy(), T1[:3, 3].copy()), g2, t2, req, res) > 0
+
+        for k in range(len(q)):
+            bodies = [(g, poses[n][k] @ T) for n, shapes in self.geometry.items() for g, T in shapes]
+            if attached is not None:
+                bodies.append((attached[0], tool[k] @ attached[1]))
+            if any(hit(g, T, og, ot) for g, T in bodies for og, ot in obstacles):
+                out[k] = True
+                continue
+            if self_collision:
+                for a, b in self.self_pairs:
+                    if any(hit(ga, poses[a][k] @ Ta, gb, coal.Transform3s((poses[b][k] @ Tb)[:3, :3].copy(),
+                                                                             (poses[b][k] @ Tb)[:3, 3].copy()))
+                           for ga, Ta in self.geometry[a] for gb, Tb in self.geometry[b]):
+                        out[k] = True
+                        break
+        return out
+
+    def path_collides(self, path: np.ndarray, scene: Scene, *, resolution_deg: float = 0.5, margin: float = 0.0,
+                      attached: tuple | None = None, self_collision: bool = True) -> bool:
+        """Whether any state of the joint path ``(T, dof)``, densified to ``resolution_deg``, collides."""
+        dense = densify(np.asarray(path, np.float64), math.radians(resolution_deg))
+        return bool(self.collides(dense, scene, margin, attached, self_collision).any())
+
+
+__all__ = ["ExactChecker", "mesh_geometry", "object_geometry", "scene_geometry", "urdf_collision_geometry"]
