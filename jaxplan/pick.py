@@ -134,9 +134,10 @@ class PickPlanner:
         ok = np.ones(len(cells), bool)
         may = np.ones(len(cells), bool)
         if self.params.check.resolution_deg == self.gparams.check.resolution_deg:  # same samples: exact broad phase
-            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, resolve_margin(self.robot, self.params.check) + 1e-3)
+            pad = resolve_margin(self.robot, self.params.check) + 1e-3
+            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, pad)  # guard: broad phase
         if may.any():
-            ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)
+            ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)  # guard: stored-path re-check
         return ok
 
     def _valid(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
@@ -148,7 +149,7 @@ class PickPlanner:
         """The short online motion on the chart: straight if clear, else OMPL with a small budget."""
         res = math.radians(self.params.check.resolution_deg)
         straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
-        if self._valid([straight], attached)[0]:
+        if self._valid([straight], attached)[0]:  # guard: short straight motion check
             return straight, "straight"
         path = self._ompl(q_from, q_to, attached, self.params.short)
         return path, "ompl" if path is not None else "blocked"
@@ -158,7 +159,7 @@ class PickPlanner:
         path, _ = plan_motion(self.robot, self.scene, self.params.check, planner, self.chart,
                               np.asarray(q_from, np.float32), np.asarray(q_to, np.float32), None, att, None,
                               self.params.seed)
-        if path is not None and not self._valid([path], attached)[0]:
+        if path is not None and not self._valid([path], attached)[0]:  # guard: OMPL path re-check
             return None  # never trust a path the dense checker rejects
         return path
 
@@ -242,7 +243,7 @@ class PickPlanner:
     def _full(self, q_from, q_to, attached: bool) -> np.ndarray | None:
         res = math.radians(self.params.check.resolution_deg)
         straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
-        if self._valid([straight], attached)[0]:
+        if self._valid([straight], attached)[0]:  # guard: full straight motion check
             return straight
         return self._ompl(q_from, q_to, attached, self.params.full)
 

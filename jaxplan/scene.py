@@ -135,7 +135,7 @@ class Scene:
         nS = cap.get("sphere", bucket(len(sc)))
         nC = cap.get("capsule", bucket(len(c0)))
         for kind, k, n in (("plane", len(pn), nP), ("box", len(bc), nB), ("sphere", len(sc), nS), ("capsule", len(c0), nC)):
-            if k > n:
+            if k > n:  # guard: scene capacity
                 raise SceneError(f"{k} {kind}s do not fit the requested capacity {n}")
         return Scene(
             plane_n=pad(pn, nP, [0.0, 0.0, 1.0], (3,)),

@@ -1,6 +1,6 @@
 """Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording.
 
-    python scripts/pick_demo.py [--grid grids/ur10_default] [--seed 0] [--picks 3] [--rrd out/pick_demo.rrd]
+    python scripts/pick_demo.py [--robot ur10] [--grid grids/ur10_default] [--seed 0] [--picks 3] [--rrd out/pick_demo.rrd]
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @dataclasses.dataclass
 class Args:
-    grid: Path = ROOT / "grids" / "ur10_default"
-    """Stored grid (computed by `make grid`)."""
+    robot: str = "ur10"
+    """Robot: a name in robots/ or a path to a robot.toml."""
+    grid: Path | None = None
+    """Stored grid (default: grids/<the robot's default workspace name>, as `compute_grid.py --robot` writes it)."""
     seed: int = 0
     picks: int = 3
     """Approach + retract cycles to plan and record."""
@@ -28,8 +30,6 @@ class Args:
 
 
 def main(args: Args) -> int:
-    import json
-
     import jaxplan
     from jaxplan.clutter import random_box_scene
     from jaxplan.grid import CellGrid
@@ -37,11 +37,12 @@ def main(args: Args) -> int:
     from jaxplan.viz import record_pick
     from jaxplan.workspace import gripper_down
 
-    man = args.grid / "manifest.json"
-    if not man.is_file():
-        raise jaxplan.InvalidInput(f"no grid at {str(args.grid)!r}: run `make grid` first")
-    robot = jaxplan.load_robot(json.loads(man.read_text())["robot"])
-    grid = CellGrid.load(args.grid, robot)
+    robot = jaxplan.load_robot(args.robot)
+    path = args.grid or ROOT / "grids" / jaxplan.default_workspace(args.robot).name
+    if not (path / "manifest.json").is_file():
+        raise jaxplan.InvalidInput(f"no grid at {str(path)!r}: run `python scripts/compute_grid.py --robot "
+                                   f"{args.robot}` first")
+    grid = CellGrid.load(path, robot)
     rng = np.random.default_rng(args.seed)
     lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
     targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]

@@ -270,12 +270,12 @@ def fingerprint(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Sc
     """What a grid's motions depend on (robot model, workspace, parameters, fixed scene): the key of its
     resume checkpoints."""
     h = hashlib.sha256()
-    h.update(robot.model_hash.encode())
-    h.update(json.dumps(spec.to_dict(), sort_keys=True).encode())
-    h.update(json.dumps(params.to_dict(), sort_keys=True).encode())
+    h.update(robot.model_hash.encode())  # guard: resume fingerprint (robot)
+    h.update(json.dumps(spec.to_dict(), sort_keys=True).encode())  # guard: resume fingerprint (workspace)
+    h.update(json.dumps(params.to_dict(), sort_keys=True).encode())  # guard: resume fingerprint (parameters)
     for leaf in (scene.box_center, scene.box_half, scene.box_R, scene.plane_n, scene.plane_d, scene.sphere_center,
                  scene.sphere_radius, scene.capsule_p0, scene.capsule_p1, scene.capsule_radius, scene.box_mask):
-        h.update(np.asarray(leaf).tobytes())
+        h.update(np.asarray(leaf).tobytes())  # guard: resume fingerprint (scene)
     return h.hexdigest()[:16]
 
 

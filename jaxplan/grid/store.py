@@ -153,14 +153,14 @@ class CellGrid:
         except Exception as e:  # orbax/tensorstore raise many kinds for truncated or missing files
             raise GridFileError(f"corrupt or truncated grid arrays in {str(path)!r}: {type(e).__name__}: {e}") from None
         arrays = {k: np.asarray(v) for k, v in arrays.items()}
-        if checksum(arrays) != man.get("checksum"):
+        if checksum(arrays) != man.get("checksum"):  # guard: grid checksum
             raise GridFileError(f"grid {str(path)!r} fails its checksum: the arrays are corrupt")
         return CellGrid(name=name, spec=spec, robot_name=robot_name, robot_hash=robot_hash, params=params, **arrays)
 
 
 def require_robot(robot: Robot, stored_name: str, stored_hash: str, what: str) -> None:
     """Raise `GridFileError` unless ``robot`` is the robot model something was stored for (``what`` names it)."""
-    if stored_hash != robot.model_hash:
+    if stored_hash != robot.model_hash:  # guard: robot hash
         raise GridFileError(
             f"{what} was computed for robot {stored_name!r} with model hash {stored_hash[:12]}…, not for "
             f"{robot.name!r} ({robot.model_hash[:12]}…): recompute it")

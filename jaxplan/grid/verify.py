@@ -42,10 +42,10 @@ def verify(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | None
     )
     last = lambda paths, lengths: paths[ok_cells, np.maximum(lengths[ok_cells] - 1, 0)]  # noqa: E731
     ends = np.abs(grid.approach[ok_cells, 0] - np.asarray(robot.q_initial)).max(-1) < END_TOL
-    ends &= np.abs(last(grid.approach, grid.approach_len) - grid.q[ok_cells]).max(-1) < END_TOL
+    ends &= np.abs(last(grid.approach, grid.approach_len) - grid.q[ok_cells]).max(-1) < END_TOL  # guard: approach ends at the cell
     ends &= np.abs(grid.retract[ok_cells, 0] - grid.q[ok_cells]).max(-1) < END_TOL
     ends &= np.abs(last(grid.retract, grid.retract_len) - np.asarray(robot.q_final)).max(-1) < END_TOL
-    out[ok_cells] = a_ok & r_ok & ends
+    out[ok_cells] = a_ok & r_ok & ends  # guard: verification
     return out
 
 
@@ -65,7 +65,7 @@ def revalidate(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | 
     ):
         near = ok_cells[aabb_may_hit(grid.aabb[ok_cells, k], scene, pad)]  # broad phase
         if len(near):
-            out[near] &= paths_valid(robot, scene, paths[near], lengths[near], check, None, att)
+            out[near] &= paths_valid(robot, scene, paths[near], lengths[near], check, None, att)  # guard: re-validation
     return out
 
 

@@ -94,8 +94,8 @@ def states_valid(
     va = np.zeros((n, 0, 6), np.float32) if vboxes_attached is None else np.broadcast_to(
         np.asarray(vboxes_attached, np.float32), (n,) + np.shape(vboxes_attached)[-2:])
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
-    lo = robot.restrict_lower if params.restricted else robot.lower
-    hi = robot.restrict_upper if params.restricted else robot.upper
+    lo = robot.restrict_lower if params.restricted else robot.lower  # guard: restrictions (lower)
+    hi = robot.restrict_upper if params.restricted else robot.upper  # guard: restrictions (upper)
     cos_tol = np.float32(math.cos(math.radians(params.tilt_tol_deg)))
     margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
@@ -129,7 +129,7 @@ def paths_valid(
     C = len(paths)
     if C == 0:
         return np.zeros(0, bool)
-    samples, owner = densify_batch(paths, lengths, math.radians(params.resolution_deg))
+    samples, owner = densify_batch(paths, lengths, math.radians(params.resolution_deg))  # guard: dense sampling
     vb = None if vboxes is None else np.asarray(vboxes, np.float32)[owner]
     va = None if vboxes_attached is None else np.asarray(vboxes_attached, np.float32)[owner]
     ok = states_valid(robot, scene, samples, params, vb, attached, va)

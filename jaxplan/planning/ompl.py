@@ -383,6 +383,6 @@ def plan(
             simplified = _simplify(prob, best)
             if simplified is not None and path_valid(simplified, is_valid, config.resolution):
                 return _success(t0, attempts_run, simplified, "ok")
-        if path_valid(best, is_valid, config.resolution):
+        if path_valid(best, is_valid, config.resolution):  # guard: planned path re-validation
             return _success(t0, attempts_run, best, "ok (unsimplified)" if config.simplify else "ok")
         return _failure(t0, attempts_run, "planned path failed dense re-validation")

@@ -1,0 +1,243 @@
+"""One direct test per safety guard (tests/README.md lists them): each feeds the guard a violating input
+and asserts the rejection. `scripts/mutation_check.py` deletes or weakens every ``# guard:`` line of the
+package in turn and requires this file to fail."""
+
+import dataclasses
+import json
+import shutil
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
+from jaxplan.grid.compute import fingerprint
+from jaxplan.planning.chart import chart_for, from_joints, to_joints
+from jaxplan.planning.checker import paths_valid, states_valid
+from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.robot import replace
+from jaxplan.workspace import WorkspaceSpec, gripper_down
+
+EMPTY = jaxplan.Scene.build()
+FREE = CheckParams(restricted=False)
+TINY = WorkspaceSpec(name="tiny", min=(0.42, -0.8, 0.14), max=(0.49, -0.8, 0.14), step_xy=0.07, step_z=0.14,
+                     yaw_samples=1)
+
+
+@pytest.fixture(scope="module")
+def tiny(ur10):
+    """A 2-cell UR10 grid (both cells ok)."""
+    g = compute_grid(ur10, TINY, GridParams(planner=PlannerConfig(time_limit=0.5, attempts=1), seed=3))
+    assert g.ok.all(), g.counts()
+    return g
+
+
+def _valid(robot, q, check=FREE, **kw):
+    return states_valid(robot, EMPTY if "scene" not in kw else kw.pop("scene"), np.atleast_2d(q), check, **kw)
+
+
+# ---------------------------------------------------------------- the state checker
+
+
+def test_tool_tilt_rejects_an_off_chart_state(ur10):
+    q = np.asarray(ur10.q_initial, np.float64).copy()
+    assert _valid(ur10, q).all()
+    q[4] += np.radians(2.0)  # wrist 2 off the gripper-down value: the tool tilts by 2°
+    assert not _valid(ur10, q).any()
+    assert _valid(ur10, q, dataclasses.replace(FREE, tilt_tol_deg=3.0)).all()
+
+
+def test_scene_clearance_includes_the_margin(ur10):
+    q = np.asarray(ur10.q_initial)
+    T = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0]
+    # A box 6 mm beside the wrist's spheres: free without a margin, a hit with the robot's 1 cm margin.
+    from jaxplan.collision import sphere_centers
+
+    c = np.asarray(sphere_centers(ur10, q[None]))[0]
+    r = np.asarray(ur10.sphere_radius)
+    top = (c[:, 2] + r).max()
+    box = jaxplan.Scene.build(boxes=[(np.array([T[0, 3], T[1, 3], top + 0.006 + 0.05]), None, [0.3, 0.3, 0.05])])
+    assert _valid(ur10, q, dataclasses.replace(FREE, margin=0.0), scene=box).all()
+    assert not _valid(ur10, q, dataclasses.replace(FREE, margin=0.01), scene=box).any()
+    assert not _valid(ur10, q, FREE, scene=box).any()  # the default: the robot's own margin (1 cm)
+
+
+def test_dense_check_finds_a_box_between_two_samples(ur10):
+    """Both ends free, the straight motion between them passes through a thin box."""
+    chart = chart_for(ur10, ur10.q_initial)
+    u0 = np.asarray(from_joints(ur10, chart, np.asarray(ur10.q_initial)), np.float64)
+    u1 = u0 + np.array([0.8, 0.0, 0.0, 0.8])
+    q0, q1 = (np.asarray(to_joints(ur10, chart, u[None].astype(np.float32)))[0] for u in (u0, u1))
+    mid = np.asarray(to_joints(ur10, chart, ((u0 + u1) / 2)[None].astype(np.float32)))[0]
+    p = np.asarray(jaxplan.tool_pose(ur10, mid[None]))[0, :3, 3]
+    wall = jaxplan.Scene.build(boxes=[(p, None, [0.01, 0.01, 0.2])])
+    assert _valid(ur10, np.stack([q0, q1]), scene=wall).all()
+    path = np.stack([q0, q1])[None].astype(np.float32)
+    assert not paths_valid(ur10, wall, path, np.array([2]), FREE)[0]
+    assert paths_valid(ur10, EMPTY, path, np.array([2]), FREE)[0]
+
+
+def test_self_collision_rejects_a_folded_arm(ur10):
+    q = np.asarray(ur10.q_initial, np.float64).copy()
+    q[2] = 3.0  # elbow folded back onto the upper arm (inside the joint limit of ±π)
+    assert not _valid(ur10, q, dataclasses.replace(FREE, tilt_tol_deg=180.0)).any()
+    from jaxplan.collision import self_distances
+
+    assert np.asarray(self_distances(ur10, q[None])).min() < 0  # the spheres do overlap
+
+
+def test_joint_limits_and_restrictions(ur10):
+    free = dataclasses.replace(FREE, tilt_tol_deg=180.0)
+    q = np.asarray(ur10.q_initial, np.float64).copy()
+    q[1] = float(ur10.upper[1]) + 0.05  # past the shoulder's limit
+    assert not _valid(ur10, q, free).any()
+    q = np.asarray(ur10.q_initial, np.float64).copy()
+    q[1] = float(ur10.restrict_upper[1]) + 0.05  # inside the limit, outside the task restriction
+    assert float(ur10.upper[1]) > q[1]
+    assert _valid(ur10, q, free).all()
+    assert not _valid(ur10, q, dataclasses.replace(free, restricted=True)).any()
+    q = np.asarray(ur10.q_initial, np.float64).copy()
+    q[1] = float(ur10.restrict_lower[1]) - 0.05  # below the restriction
+    assert not _valid(ur10, q, dataclasses.replace(free, restricted=True)).any()
+
+
+def test_fanuc_j2_j3_coupling(fanuc):
+    q = np.asarray(fanuc.q_initial, np.float64).copy()
+    free = dataclasses.replace(FREE, tilt_tol_deg=180.0)
+    assert _valid(fanuc, q, free).all()
+    q[1], q[2] = 0.85, -2.89  # q3 - q2 = -3.74 rad < -185°, although both are inside their own limits
+    assert float(fanuc.lower[2]) < q[2] and float(fanuc.lower[1]) < q[1] < float(fanuc.upper[1])
+    assert not _valid(fanuc, q, free).any()
+    loose = replace(fanuc, coupled_lower=jnp.asarray([-9.0], jnp.float32))
+    assert _valid(loose, q, free).all()  # the coupling, nothing else, rejects it
+
+
+def test_virtual_boxes_and_the_attached_object(ur10, tiny):
+    """Storage surface and pick object (approach), the attached object vs the scene and the surface (retract)."""
+    geo = tiny.grid_params.geometry
+    c = int(np.nonzero(tiny.ok)[0][0])
+    q = tiny.q[c].astype(np.float64)
+    boxes = geo.virtual_boxes(tiny.poses[:, :3, 3])
+    check = CheckParams()
+    assert _valid(ur10, q, check, vboxes=boxes["storage"][c]).all()
+    low = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, 2, 3]
+    raised = boxes["storage"][c].copy()
+    raised[:, 5] = low + 0.02  # the storage surface up through the tool
+    assert not _valid(ur10, q, check, vboxes=raised).any()
+    obj = geo.object_spheres()
+    assert _valid(ur10, q, check, attached=obj).all()
+    p = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, :3, 3]
+    under = jaxplan.Scene.build(boxes=[(p - [0, 0, geo.approach_gap + geo.object_height + 0.03], None, [0.2, 0.2, 0.02])])
+    assert _valid(ur10, q, check, scene=under).all()  # the robot clears the box under the object ...
+    assert not _valid(ur10, q, check, scene=under, attached=obj).any()  # ... the attached object does not
+    assert not _valid(ur10, q, check, attached=obj, vboxes_attached=boxes["storage"][c]).any()
+    assert _valid(ur10, q, check, attached=obj, vboxes_attached=boxes["storage_attached"][c]).all()
+
+
+def test_scene_capacity_is_a_clear_error():
+    boxes = [((0.0, 0.0, float(i)), None, (0.1, 0.1, 0.1)) for i in range(5)]
+    with pytest.raises(jaxplan.SceneError, match=r"5 boxs do not fit the requested capacity 4"):
+        jaxplan.Scene.build(boxes=boxes, capacity={"box": 4})
+
+
+# ---------------------------------------------------------------- stored grids
+
+
+def test_verification_rejects_a_tampered_motion(ur10, tiny):
+    assert verify(ur10, tiny, EMPTY).all()
+    bad = tiny.approach.copy()
+    c = int(np.nonzero(tiny.ok)[0][0])
+    n = tiny.approach_len[c]
+    bad[c, n // 2 :, 4] += np.radians(3.0)  # wrist 2 off the chart: tilted states
+    assert not verify(ur10, dataclasses.replace(tiny, approach=bad), EMPTY)[c]
+    moved = tiny.approach.copy()
+    moved[c, n - 1 :, 0] += 0.01  # the approach no longer ends at the cell's configuration
+    assert not verify(ur10, dataclasses.replace(tiny, approach=moved), EMPTY)[c]
+
+
+def test_revalidation_rejects_motions_through_a_new_box(ur10, tiny):
+    c = int(np.nonzero(tiny.ok)[0][0])
+    q = tiny.approach[c, tiny.approach_len[c] // 2]
+    p = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, :3, 3]
+    box = jaxplan.Scene.build(boxes=[(p, None, [0.05, 0.05, 0.05])])
+    assert revalidate(ur10, tiny, EMPTY)[tiny.ok].all()
+    assert not revalidate(ur10, tiny, box)[c]
+
+
+def test_grid_checksum_detects_changed_arrays(tmp_path, ur10, tiny):
+    a = tiny.save(tmp_path / "a")
+    changed = tiny.approach.copy()
+    changed[0, 0, 0] += 0.5
+    b = dataclasses.replace(tiny, approach=changed).save(tmp_path / "b")
+    shutil.rmtree(a / "arrays")
+    shutil.copytree(b / "arrays", a / "arrays")  # valid orbax arrays, but not the ones the manifest describes
+    with pytest.raises(jaxplan.GridFileError, match=r"fails its checksum"):
+        CellGrid.load(a, ur10)
+
+
+def test_grid_of_another_robot_model_is_refused(tmp_path, ur10, tiny):
+    out = tiny.save(tmp_path / "g")
+    other = replace(ur10, model_hash="0" * 64)  # e.g. the same robot with other spheres or configurations
+    with pytest.raises(jaxplan.GridFileError, match=r"was computed for robot 'ur10' with model hash"):
+        CellGrid.load(out, other)
+    with pytest.raises(jaxplan.GridFileError, match=r"was computed for robot 'ur10'"):
+        jaxplan.PickPlanner(other, tiny)
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["robot_hash"] == ur10.model_hash
+
+
+def test_model_hash_changes_with_the_robot_description(tmp_path, ur10):
+    from jaxplan.description import robots_dir
+
+    d = tmp_path / "ur10"
+    shutil.copytree(robots_dir() / "ur10", d)
+    text = (d / "robot.toml").read_text()
+    (d / "robot.toml").write_text(text.replace("[configurations]", "# a comment only\n[configurations]"))
+    assert jaxplan.load_robot(d).model_hash == ur10.model_hash  # comments do not matter
+    (d / "robot.toml").write_text(text.replace("shoulder_lift_joint = [-2.35, 0.0]", "shoulder_lift_joint = [-2.3, 0.0]"))
+    assert jaxplan.load_robot(d).model_hash != ur10.model_hash  # a restriction does
+
+
+def test_resume_fingerprint_covers_every_input(ur10, fanuc):
+    params = GridParams()
+    base = fingerprint(ur10, TINY, params, EMPTY)
+    assert fingerprint(ur10, TINY, params, EMPTY) == base
+    assert fingerprint(replace(ur10, model_hash="1" * 64), TINY, params, EMPTY) != base
+    assert fingerprint(ur10, dataclasses.replace(TINY, step_xy=0.05), params, EMPTY) != base
+    assert fingerprint(ur10, TINY, dataclasses.replace(params, lift=0.3), EMPTY) != base
+    box = jaxplan.Scene.build(boxes=[((1.0, 1.0, 1.0), None, (0.1, 0.1, 0.1))])
+    assert fingerprint(ur10, TINY, params, box) != base
+
+
+# ---------------------------------------------------------------- online planning
+
+
+def test_pick_never_returns_a_stored_motion_that_the_live_scene_blocks(ur10, tiny):
+    c = int(np.nonzero(tiny.ok)[0][0])
+    stored = tiny.approach[c, : tiny.approach_len[c]]
+    q_mid = stored[len(stored) // 2]
+    p = np.asarray(jaxplan.tool_pose(ur10, q_mid[None]))[0, :3, 3]
+    box = jaxplan.Scene.build(boxes=[(p, None, [0.04, 0.04, 0.04])])
+    assert not paths_valid(ur10, box, stored[None], np.array([len(stored)]), CheckParams())[0]
+    fast = jaxplan.PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1),
+                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+    planner = jaxplan.PickPlanner(ur10, tiny, box, fast)
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
+    res = planner.plan_approach(gripper_down(tiny.poses[c, :3, 3][None] + [0.01, 0, 0], np.array([yaw]))[0])
+    if res.success:
+        assert paths_valid(ur10, box, res.path[None].astype(np.float32), np.array([len(res.path)]), CheckParams())[0]
+        assert res.cell != c
+
+
+def test_pick_short_motion_is_checked(ur10, tiny):
+    """A box right at the target: no motion into it is returned (stored, short or full)."""
+    c = int(np.nonzero(tiny.ok)[0][0])
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
+    target = tiny.poses[c, :3, 3] + [0.03, 0.0, 0.0]
+    T = gripper_down(target[None], np.array([yaw]))[0]
+    box = jaxplan.Scene.build(boxes=[(target + [0.0, 0.0, 0.02], None, [0.01, 0.01, 0.01])])
+    fast = jaxplan.PickParams(full=PlannerConfig(time_limit=0.2, attempts=1, repeats=1),
+                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+    res = jaxplan.PickPlanner(ur10, tiny, box, fast).plan_approach(T)
+    assert not res.success  # the target itself is blocked: every candidate motion ends in the box

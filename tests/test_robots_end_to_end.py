@@ -1,0 +1,98 @@
+"""Every robot in robots/ runs the main job end to end on a small workspace: the grid script computes,
+verifies and stores a grid (OMPL fill-in included where the batch cannot serve a cell) and its recording;
+the stored motions and online picks planned on it are re-checked on the real meshes with coal, every
+state gripper-down, inside the limits (the FANUC's J2/J3 coupling included)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.exact import ExactChecker, object_geometry
+from jaxplan.grid import CellGrid
+from jaxplan.paths import densify
+from jaxplan.workspace import gripper_down
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# Small workspaces (min, max) per robot; the UR10's and the FANUC's include high cells next to the robot's
+# column whose motions the batch candidates cannot serve, so OMPL fills them in.
+SMALL = {
+    "ur10": ((0.35, -0.44, 0.56), (0.49, -0.37, 0.56)),
+    "fanuc_m20ia20m": ((0.77, -0.49, 0.84), (0.84, -0.42, 0.84)),
+    "xarm6": ((0.20, -0.36, 0.08), (0.28, -0.28, 0.16)),
+}
+
+
+def test_every_shipped_robot_has_a_small_workspace_here():
+    assert set(SMALL) == set(jaxplan.available_robots())
+
+
+@pytest.fixture(scope="module", params=sorted(SMALL))
+def computed(request, tmp_path_factory):
+    name = request.param
+    out = tmp_path_factory.mktemp(name) / "grid"
+    lo, hi = SMALL[name]
+    cmd = [sys.executable, str(ROOT / "scripts" / "compute_grid.py"), "--robot", name, "--name", f"{name}_small",
+           "--min", *map(str, lo), "--max", *map(str, hi), "--out", str(out), "--rrd", str(out.with_suffix(".rrd")),
+           "--workers", "1", "--time-limit", "1.0", "--attempts", "2"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    robot = jaxplan.load_robot(name)
+    return robot, CellGrid.load(out, robot), out, r.stdout
+
+
+def _limits_ok(robot, q):
+    lo, hi = np.asarray(robot.restrict_lower), np.asarray(robot.restrict_upper)
+    ok = np.all((q >= lo - 1e-5) & (q <= hi + 1e-5), axis=-1)
+    A = np.asarray(robot.coupled_A)
+    if len(A):
+        s = q @ A.T
+        ok &= np.all((s >= np.asarray(robot.coupled_lower) - 1e-5) & (s <= np.asarray(robot.coupled_upper) + 1e-5), -1)
+    return ok
+
+
+def test_main_job_stores_verified_motions(computed):
+    robot, grid, out, stdout = computed
+    assert grid.ok.sum() >= max(2, len(grid) // 3), grid.counts()
+    assert out.with_suffix(".rrd").stat().st_size > 10_000
+    if robot.name != "xarm6":
+        assert grid.params["timings"]["ompl_jobs"] > 0 and (grid.source == 3).any(), "no OMPL fill-in was exercised"
+    exact = ExactChecker(robot)
+    geo = grid.grid_params.geometry
+    obj = object_geometry(geo.object_diameter, geo.object_height, geo.approach_gap)
+    empty = jaxplan.Scene.build()
+    for c in np.nonzero(grid.ok)[0]:
+        for paths, lengths, att in ((grid.approach, grid.approach_len, None), (grid.retract, grid.retract_len, obj)):
+            P = densify(paths[c, : lengths[c]], np.radians(0.5))
+            assert np.degrees(np.asarray(jaxplan.tool_tilt(robot, P))).max() <= 1.0
+            assert _limits_ok(robot, P).all()
+            assert not exact.collides(P[:: max(1, len(P) // 60)], empty, attached=att).any()
+
+
+def test_picks_on_the_stored_grid(computed):
+    robot, grid, _, _ = computed
+    planner = jaxplan.PickPlanner(robot, grid)
+    exact = ExactChecker(robot)
+    rng = np.random.default_rng(0)
+    ok = np.nonzero(grid.ok)[0]
+    served = 0
+    for c in rng.choice(ok, size=min(3, len(ok)), replace=False):
+        p = grid.poses[c, :3, 3] + rng.uniform(-0.02, 0.02, 3)
+        yaw = np.arctan2(grid.poses[c, 1, 0], grid.poses[c, 0, 0]) + rng.uniform(-0.2, 0.2)
+        res = planner.plan_approach(gripper_down(p[None], np.array([yaw]))[0])
+        assert res.success, res.reason
+        served += res.mode == "grid"
+        P = densify(res.path, np.radians(0.5))
+        assert np.degrees(np.asarray(jaxplan.tool_tilt(robot, P))).max() <= 1.0
+        assert _limits_ok(robot, P).all()
+        assert not exact.collides(P[:: max(1, len(P) // 60)], jaxplan.Scene.build()).any()
+        T_end = np.asarray(jaxplan.tool_pose(robot, res.path[-1][None]))[0]
+        np.testing.assert_allclose(T_end[:3, 3], p, atol=1e-3)
+        back = planner.plan_retract(res.path[-1])
+        assert back.success, back.reason
+        np.testing.assert_allclose(back.path[-1], np.asarray(robot.q_final), atol=1e-4)
+    assert served >= 1
