@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install grid test bench clean
+.PHONY: install grid test mutation bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -21,6 +21,9 @@ grid: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+mutation: $(STAMP)
+	$(BIN)/python scripts/mutation_check.py --json benchmarks/mutation.json
 
 bench: $(STAMP)
 	$(BIN)/python scripts/benchmark.py kinematics --json benchmarks/kinematics.json

@@ -127,7 +127,7 @@ class Args:
     """Where to write the result."""
     workers: int = 2
     """Mutants run at once."""
-    tests: tuple[str, ...] = ("tests/test_guards.py",)
+    tests: tuple[str, ...] = ("tests/test_guards.py", "tests/test_planning_ompl.py")
     """The fast tests every mutant must fail."""
     timeout: float = 900.0
     """Seconds per mutant."""

@@ -13,6 +13,7 @@ import pytest
 import jaxplan
 from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
 from jaxplan.grid.compute import fingerprint
+from jaxplan.paths import densify
 from jaxplan.planning.chart import chart_for, from_joints, to_joints
 from jaxplan.planning.checker import paths_valid, states_valid
 from jaxplan.planning.params import CheckParams, PlannerConfig
@@ -66,14 +67,16 @@ def test_scene_clearance_includes_the_margin(ur10):
 def test_dense_check_finds_a_box_between_two_samples(ur10):
     """Both ends free, the straight motion between them passes through a thin box."""
     chart = chart_for(ur10, ur10.q_initial)
-    u0 = np.asarray(from_joints(ur10, chart, np.asarray(ur10.q_initial)), np.float64)
-    u1 = u0 + np.array([0.8, 0.0, 0.0, 0.8])
+    u0 = np.asarray(from_joints(ur10, chart, np.asarray(ur10.q_final)), np.float64)  # the arm reaching out
+    u1 = u0 + np.array([1.0, 0.0, 0.0, 0.0])  # the shoulder turns 57°
     q0, q1 = (np.asarray(to_joints(ur10, chart, u[None].astype(np.float32)))[0] for u in (u0, u1))
     mid = np.asarray(to_joints(ur10, chart, ((u0 + u1) / 2)[None].astype(np.float32)))[0]
     p = np.asarray(jaxplan.tool_pose(ur10, mid[None]))[0, :3, 3]
-    wall = jaxplan.Scene.build(boxes=[(p, None, [0.01, 0.01, 0.2])])
+    wall = jaxplan.Scene.build(boxes=[(p, None, [0.01, 0.01, 0.01])])  # a 2 cm cube where the wrist is halfway
     assert _valid(ur10, np.stack([q0, q1]), scene=wall).all()
     path = np.stack([q0, q1])[None].astype(np.float32)
+    coarse = densify(path[0], np.radians(20.0))  # samples 20° apart step over the cube
+    assert _valid(ur10, coarse, scene=wall).all()
     assert not paths_valid(ur10, wall, path, np.array([2]), FREE)[0]
     assert paths_valid(ur10, EMPTY, path, np.array([2]), FREE)[0]
 
@@ -158,8 +161,8 @@ def test_verification_rejects_a_tampered_motion(ur10, tiny):
 
 def test_revalidation_rejects_motions_through_a_new_box(ur10, tiny):
     c = int(np.nonzero(tiny.ok)[0][0])
-    q = tiny.approach[c, tiny.approach_len[c] // 2]
-    p = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, :3, 3]
+    dense = densify(tiny.approach[c, : tiny.approach_len[c]], np.radians(1.0))
+    p = np.asarray(jaxplan.tool_pose(ur10, dense[len(dense) // 2][None]))[0, :3, 3]
     box = jaxplan.Scene.build(boxes=[(p, None, [0.05, 0.05, 0.05])])
     assert revalidate(ur10, tiny, EMPTY)[tiny.ok].all()
     assert not revalidate(ur10, tiny, box)[c]
@@ -216,28 +219,56 @@ def test_resume_fingerprint_covers_every_input(ur10, fanuc):
 def test_pick_never_returns_a_stored_motion_that_the_live_scene_blocks(ur10, tiny):
     c = int(np.nonzero(tiny.ok)[0][0])
     stored = tiny.approach[c, : tiny.approach_len[c]]
-    q_mid = stored[len(stored) // 2]
+    q_mid = densify(stored, np.radians(1.0))[len(densify(stored, np.radians(1.0))) // 2]  # halfway along the motion
     p = np.asarray(jaxplan.tool_pose(ur10, q_mid[None]))[0, :3, 3]
     box = jaxplan.Scene.build(boxes=[(p, None, [0.04, 0.04, 0.04])])
+    assert states_valid(ur10, box, tiny.q[tiny.ok], CheckParams()).all()  # the cells themselves are clear
     assert not paths_valid(ur10, box, stored[None], np.array([len(stored)]), CheckParams())[0]
     fast = jaxplan.PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1),
                               short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
     planner = jaxplan.PickPlanner(ur10, tiny, box, fast)
     yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
     res = planner.plan_approach(gripper_down(tiny.poses[c, :3, 3][None] + [0.01, 0, 0], np.array([yaw]))[0])
-    if res.success:
+    assert res.mode != "grid", res.reason  # both stored approaches pass the box: none may be used
+    if res.success:  # a full plan around the box
         assert paths_valid(ur10, box, res.path[None].astype(np.float32), np.array([len(res.path)]), CheckParams())[0]
-        assert res.cell != c
+
+
+def _fast():
+    return jaxplan.PickParams(full=PlannerConfig(time_limit=0.2, attempts=1, repeats=1),
+                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+
+
+def _target_in_a_box(ur10, tiny):
+    """A target 4 cm beside a cell and a box on its far side: the cell is clear, the target is not."""
+    c = int(np.nonzero(tiny.ok)[0][0])
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
+    target = tiny.poses[c, :3, 3] + [0.0, -0.04, 0.0]
+    box = jaxplan.Scene.build(boxes=[(target + [0.0, -0.035, 0.0], None, [0.01, 0.01, 0.01])])
+    T = gripper_down(target[None], np.array([yaw]))[0]
+    planner = jaxplan.PickPlanner(ur10, tiny, box, _fast())
+    q_t = planner.target_config(T, tiny.q[c].astype(np.float64))
+    assert states_valid(ur10, box, tiny.q[tiny.ok], CheckParams()).all()
+    assert not states_valid(ur10, box, q_t[None], CheckParams()).any()
+    return planner, T
 
 
 def test_pick_short_motion_is_checked(ur10, tiny):
-    """A box right at the target: no motion into it is returned (stored, short or full)."""
-    c = int(np.nonzero(tiny.ok)[0][0])
-    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
-    target = tiny.poses[c, :3, 3] + [0.03, 0.0, 0.0]
-    T = gripper_down(target[None], np.array([yaw]))[0]
-    box = jaxplan.Scene.build(boxes=[(target + [0.0, 0.0, 0.02], None, [0.01, 0.01, 0.01])])
-    fast = jaxplan.PickParams(full=PlannerConfig(time_limit=0.2, attempts=1, repeats=1),
-                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
-    res = jaxplan.PickPlanner(ur10, tiny, box, fast).plan_approach(T)
-    assert not res.success  # the target itself is blocked: every candidate motion ends in the box
+    """Every cell and stored approach is clear, the target is not: no motion may be returned."""
+    planner, T = _target_in_a_box(ur10, tiny)
+    res = planner.plan_approach(T)
+    assert not res.success, res.reason
+
+
+def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
+    """Whatever the OMPL stage returns is re-checked: a straight path into the box is not passed on."""
+    import jaxplan.pick as pick
+
+    planner, T = _target_in_a_box(ur10, tiny)
+
+    def careless(robot, scene, check, planner_cfg, chart, q0, q1, *args, **kwargs):
+        return np.stack([q0, q1]).astype(np.float32), 0.0  # never checked: through the box
+
+    monkeypatch.setattr(pick, "plan_motion", careless)
+    res = planner.plan_approach(T)
+    assert not res.success, res.reason
