@@ -305,7 +305,7 @@ def realize(robot: Robot, chart: VerticalChart, corners: np.ndarray, resolution:
         t = (np.arange(1, nk + 1) / nk)[None, :, None]
         parts.append(u[:, k : k + 1] + (u[:, k + 1 : k + 2] - u[:, k : k + 1]) * t)
     dense = np.concatenate(parts, axis=1)
-    q = np.asarray(to_joints(robot, chart, dense), np.float32)
+    q = np.array(to_joints(robot, chart, dense), np.float32)  # a writable copy
     q[:, 0], q[:, -1] = corners[:, 0], corners[:, -1]
     return q
 
