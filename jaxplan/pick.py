@@ -29,7 +29,8 @@ from jaxplan.ik import check_poses, select_branch
 from jaxplan.planning.checker import CheckParams, aabb_may_hit, densify, paths_valid
 from jaxplan.planning.constrained import align_to_chart, chart_for
 from jaxplan.robot import Robot
-from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize
+from jaxplan.timing import parameterize
+from jaxplan.trajectory import JointTrajectory, concatenate_paths
 
 CANDIDATES = 8  # stored paths re-checked per query (padded: one compiled shape)
 

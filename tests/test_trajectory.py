@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import jaxplan
-from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize, parameterize_batch
+from jaxplan.timing import parameterize, parameterize_batch
+from jaxplan.trajectory import JointTrajectory, concatenate_paths
 
 TOL = 1e-6
 

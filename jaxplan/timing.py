@@ -1,0 +1,498 @@
+"""Time parameterisation of geometric joint paths (thesis §2.2.3.3), corner blends and a jerk limit.
+
+A geometric path is a polyline in joint space, waypoints ``(T, dof)``. It is turned into a
+:class:`JointTrajectory` — points with positions, velocities, accelerations and ``time_from_start`` —
+that respects per-joint velocity and acceleration limits, starts and ends at rest and lies on the
+polyline.
+
+Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on a polyline)
+-----------------------------------------------------------------------------------------
+* **Path parameter.** ``s`` is the joint-space arc length (Euclidean norm) along the polyline; edge ``k``
+  has unit direction ``u_k``. Consecutive duplicate waypoints (< 1e-12 rad apart) are dropped.
+* **Corners.** At an interior waypoint whose direction change ``angle(u_{k-1}, u_k)`` exceeds
+  ``corner_angle`` (default 10°) the motion **stops** (zero velocity), so the executed motion turns the
+  corner exactly. Nearly collinear corners (the dense ≤ 1° paths jaxplan produces) are **passed at speed**:
+  the reported velocity there points along the bisector of ``u_{k-1}`` and ``u_k``, and along each edge the
+  reported tangent rotates linearly (then normalised) from the bisector at one end to the bisector at the
+  other, so the direction change is spread over the edge (as a smooth curve would, acceleration ≈
+  speed² · curvature) instead of being a velocity jump. A corner where a "stored" and an "online"
+  segment meet is treated like any other corner: passed at speed if nearly collinear, else a stop;
+  either way it is one point with one velocity.
+* **Grid.** Output points are the waypoints plus subdivisions of each edge (edges longer than ``max_step``
+  are split, edges ending in a stop or the path ends get at least ``min_pieces`` pieces so the
+  accelerate/cruise/brake profile is resolved). Every point lies on the polyline.
+* **Discrete model.** Point ``i`` has path speed ``σ_i ≥ 0`` and reported velocity ``v_i = σ_i t_i``
+  (``t_i`` unit tangent). Between points ``i`` and ``i+1`` (always inside one edge, length ``ℓ_i``) the
+  path acceleration is constant, so ``Δt_i = 2 ℓ_i / (σ_i + σ_{i+1})`` and the reported (piecewise
+  constant) joint acceleration is ``a_i = (v_{i+1} − v_i) / Δt_i``; the executed motion moves along the
+  edge, ``q(τ) = p_i + (p_{i+1} − p_i) · (σ_i τ + ½ α_i τ²) / ℓ_i``, which :meth:`JointTrajectory.sample`
+  evaluates. Hence velocities are continuous at every point (including segment joins) by construction:
+  ``v_i + a_i Δt_i = v_{i+1}``.
+* **Constraints** in ``x_i = σ_i²`` (linear, TOPP-RA style): velocity ``x_i ≤ min_j (vmax_j / w_j)²`` over the
+  reported tangent and the adjacent edge directions; acceleration per joint
+  ``|σ' t'_j − σ t_j| (σ + σ') ≤ 2 ℓ amax_j`` is enforced through the sufficient linear condition
+  ``|t'_j x' − t_j x| + |t'_j − t_j| (x + x') / 2 ≤ 2 ℓ amax_j`` (since ``σσ' ≤ (x + x')/2``; exact on
+  straight edges and at constant speed), plus the executed along-edge acceleration
+  ``|u_j| |x' − x| ≤ 2 ℓ amax_j``. Each interval's constraints are a convex polygon containing
+  ``(0, 0)``, so the controllable sets are intervals ``[0, X_i]``: a **backward pass** computes ``X_i``
+  in closed form (pairwise elimination of ``x'``), a **forward pass** takes the greedy maximum
+  ``x_{i+1}``. The result satisfies every limit exactly (up to float rounding) and is time-optimal on a
+  straight segment up to the grid (the switch intervals are chords).
+
+Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
+passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two
+length so that few shapes compile) — and vectorised over the batch: :func:`parameterize_batch` runs all
+paths through one pair of passes.
+
+Limitations: at a passed corner the executed direction (along the edge) and the reported tangent differ
+by at most half the corner angle, so ``sample``'s derivative and the reported velocity differ by up to
+``σ · 2 sin(angle / 4)`` near it; a controller interpolating splines through the points (positions and
+velocities) deviates from the polyline between points by roughly ``ℓ · angle / 8`` — with
+``max_step = 0.02`` rad and the 10° default at most ~3.5e-4 rad; lower ``corner_angle`` (or ``max_step``)
+to tighten it, at the price of more stops. Speeds are limited only by joint velocity and acceleration
+limits (no torque or Cartesian limits).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from jaxplan.trajectory import JointTrajectory, _waypoints
+
+__all__ = ["parameterize", "parameterize_batch"]
+
+_DUP_TOL = 1e-12
+"""Consecutive waypoints closer than this [rad] are one waypoint."""
+_CHUNK = 2048
+
+
+def _limits(value, dof: int, name: str) -> np.ndarray:
+    x = np.asarray(value, dtype=np.float64)
+    if x.shape != (dof,):
+        raise ValueError(f"{name} must have shape (dof,) = ({dof},), got shape {x.shape}")
+    bad = np.flatnonzero(~(np.isfinite(x) & (x > 0)))
+    if len(bad):
+        raise ValueError(f"{name} must be positive and finite, got {name}[{bad[0]}] = {x[bad[0]]}")
+    return x
+
+
+def _names(joint_names, dof: int) -> tuple[str, ...]:
+    names = tuple(joint_names)
+    if len(names) != dof or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"joint_names must be {dof} strings (one per path column), got {names!r}")
+    return names
+
+
+def _segments(segments, T: int) -> tuple[np.ndarray, tuple[str, ...]]:
+    if segments is None:
+        return np.zeros(1, dtype=np.int64), ("path",)
+    segments = list(segments)
+    if not segments:
+        raise ValueError("segments must not be empty (omit it for a single segment)")
+    starts, labels = [], []
+    for k, item in enumerate(segments):
+        try:
+            start, label = item
+        except (TypeError, ValueError):
+            raise ValueError(f"segments[{k}] must be a (start waypoint index, label) pair, got {item!r}") from None
+        if not isinstance(label, str):
+            raise ValueError(f"segments[{k}] label must be a string, got {label!r}")
+        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < T:
+            raise ValueError(f"segments[{k}] start must be a waypoint index in [0, {T - 1}], got {start!r}")
+        starts.append(int(start))
+        labels.append(label)
+    if starts[0] != 0:
+        raise ValueError(f"segments[0] must start at waypoint 0, got {starts[0]}")
+    if any(b < a for a, b in zip(starts, starts[1:])):
+        raise ValueError(f"segment starts must be non-decreasing, got {starts}")
+    return np.asarray(starts, dtype=np.int64), tuple(labels)
+
+
+# ----------------------------------------------------------------------------------------------
+# grid and constraints (numpy over all points of one path)
+
+
+@dataclasses.dataclass
+class _Path:
+    """One cleaned polyline and its corner decisions."""
+
+    W: np.ndarray  # (K+1, dof) waypoints without consecutive duplicates
+    S: np.ndarray  # (K+1,) arc length at waypoints
+    U: np.ndarray  # (K, dof) unit edge directions
+    T0: np.ndarray  # (K, dof) tangent at the start of each edge
+    T1: np.ndarray  # (K, dof) tangent at the end of each edge
+    stop: np.ndarray  # (K+1,) bool, zero velocity at this waypoint
+    seg_of_wp: np.ndarray  # (K+1,) segment index of each waypoint
+
+
+def _prepare(W: np.ndarray, starts: np.ndarray, corner_angle: float) -> _Path:
+    T = len(W)
+    seg_of_wp = np.searchsorted(starts, np.arange(T), side="right") - 1
+    if T > 1:
+        keep = np.ones(T, dtype=bool)
+        keep[1:] = np.linalg.norm(np.diff(W, axis=0), axis=1) >= _DUP_TOL
+        # a dropped duplicate hands its segment start to the kept waypoint it duplicates
+        new_index = np.cumsum(keep) - 1
+        seg = np.full(int(keep.sum()), -1, dtype=np.int64)
+        np.maximum.at(seg, new_index, seg_of_wp)
+        W, seg_of_wp = W[keep], seg
+    D = np.diff(W, axis=0)
+    L = np.linalg.norm(D, axis=1)
+    S = np.concatenate([[0.0], np.cumsum(L)])
+    U = D / L[:, None] if len(L) else D
+    stop = np.ones(len(W), dtype=bool)
+    T0, T1 = U.copy(), U.copy()
+    if len(U) >= 2:
+        cosang = np.clip(np.einsum("kj,kj->k", U[:-1], U[1:]), -1.0, 1.0)
+        passing = np.arccos(cosang) <= corner_angle
+        stop[1:-1] = ~passing
+        B = U[:-1] + U[1:]
+        B /= np.linalg.norm(B, axis=1, keepdims=True)
+        T1[:-1] = np.where(passing[:, None], B, U[:-1])
+        T0[1:] = np.where(passing[:, None], B, U[1:])
+    return _Path(W, S, U, T0, T1, stop, seg_of_wp)
+
+
+def _initial_s(p: _Path, max_step: float, min_pieces: int) -> np.ndarray:
+    L = np.diff(p.S)
+    n = np.maximum(np.ceil(L / max_step), 1).astype(np.int64)
+    n = np.where(p.stop[:-1] | p.stop[1:], np.maximum(n, min_pieces), n)
+    return _subdivide(p.S, n)
+
+
+def _subdivide(s: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Split interval ``[s_i, s_{i+1}]`` into ``n_i`` equal pieces (keeps every ``s_i``)."""
+    seg = np.repeat(np.arange(len(n)), n)
+    k = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n)
+    out = s[seg] + (s[seg + 1] - s[seg]) * (k / n[seg])
+    return np.concatenate([out, s[-1:]])
+
+
+@dataclasses.dataclass
+class _Grid:
+    q: np.ndarray  # (N, dof) points on the polyline
+    t: np.ndarray  # (N, dof) unit reported tangents
+    s: np.ndarray  # (N,) arc length
+    xmax: np.ndarray  # (N,) velocity bound on σ²
+    seg: np.ndarray  # (N,) segment index
+    # constraint rows  a x' <= b + c x  (b > 0) of each interval, split by the sign of a:
+    up_a: np.ndarray  # (N-1, 3 dof) a > 0 (or a dummy row a = c = 0)
+    up_b: np.ndarray
+    up_c: np.ndarray
+    lo_a: np.ndarray  # (N-1, 2 dof) a < 0 (or a dummy row)
+    lo_b: np.ndarray
+    lo_c: np.ndarray
+    F0: np.ndarray  # (N-1,) bounds on x from rows with a == 0 and from the velocity limit
+
+
+def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
+    K = len(p.U)
+    k = np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, K - 1)  # edge of each point
+    f = (s - p.S[k]) / (p.S[k + 1] - p.S[k])
+    is_wp = np.isin(s, p.S)
+    wp = np.searchsorted(p.S, s)  # waypoint index where is_wp
+    q = p.W[k] + f[:, None] * (p.W[k + 1] - p.W[k])
+    q[is_wp] = p.W[wp[is_wp]]
+    t = (1.0 - f)[:, None] * p.T0[k] + f[:, None] * p.T1[k]
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    # velocity bound: reported tangent, this edge, and the previous edge at a waypoint
+    w = np.maximum(np.abs(t), np.abs(p.U[k]))
+    prev = np.clip(wp - 1, 0, K - 1)
+    w = np.where(is_wp[:, None], np.maximum(w, np.abs(p.U[prev])), w)
+    with np.errstate(divide="ignore"):
+        xmax = np.min((vmax / w) ** 2, axis=1)
+    xmax[is_wp & p.stop[np.clip(wp, 0, K)]] = 0.0
+    xmax[0] = xmax[-1] = 0.0
+    seg = np.where(is_wp, p.seg_of_wp[np.clip(wp, 0, K)], p.seg_of_wp[k])
+
+    ell = np.diff(s)
+    e = np.minimum(k[:-1], K - 1)  # edge of each interval (its start point's edge)
+    u = np.abs(p.U[e])
+    # tangents at both ends of each interval as seen from its edge (differs from ``t`` only at the far end
+    # of an edge that stops there, where σ = 0 anyway)
+    f1 = (s[1:] - p.S[e]) / (p.S[e + 1] - p.S[e])
+    t0 = t[:-1]
+    t1 = (1.0 - f1)[:, None] * p.T0[e] + f1[:, None] * p.T1[e]
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    d = np.abs(t1 - t0)
+    rhs = (2.0 * ell)[:, None] * amax
+    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2) and ±executed rows (a = c = ±|u|).
+    # a of the two discrete rows sums to d >= 0, so at most one is negative.
+    a1, c1 = t1 + d / 2, t0 - d / 2
+    a2, c2 = -t1 + d / 2, -t0 - d / 2
+    zero = np.zeros_like(a1)
+    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), u], axis=1)
+    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), u], axis=1)
+    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -u], axis=1)
+    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -u], axis=1)
+    up_a = np.where(up_a > 0, up_a, 0.0)  # executed rows of joints that do not move: dummies
+    lo_a = np.where(lo_a < 0, lo_a, 0.0)
+    up_c = np.where(up_a > 0, up_c, 0.0)
+    lo_c = np.where(lo_a < 0, lo_c, 0.0)
+    with np.errstate(divide="ignore"):
+        # rows with a == 0 exactly: 0 <= b + c x
+        z = np.where((a1 == 0) & (c1 < 0), rhs / -c1, np.inf).min(axis=1)
+        z = np.minimum(z, np.where((a2 == 0) & (c2 < 0), rhs / -c2, np.inf).min(axis=1))
+    F0 = np.minimum(z, xmax[:-1])
+    return _Grid(q, t, s, xmax, seg, up_a, np.tile(rhs, 3), up_c, lo_a, np.tile(rhs, 2), lo_c, F0)
+
+
+def _pass_coefficients(g: _Grid, lo: int, hi: int):
+    """Closed-form pass coefficients of intervals ``lo:hi`` of one grid.
+
+    For interval ``i`` with rows ``a x' <= b + c x`` (``b > 0``) and ``0 <= x' <= X'``, ``x'`` exists iff
+    every lower bound ``−(b_r + c_r x)/|a_r|`` (rows ``a_r < 0``) and ``0`` lies below every upper bound
+    ``(b_m + c_m x)/a_m`` (rows ``a_m > 0``) and ``X'``; each such pair is linear in ``x`` and holds at
+    ``x = 0``, so it is either always true or an upper bound on ``x``. Hence
+    backward ``X_i = min(F_i, min_r (p_r + q_r X'))``; forward ``x' = min(X', min_m (P_m + Q_m x))``.
+    """
+    am, bm, cm = g.up_a[lo:hi], g.up_b[lo:hi], g.up_c[lo:hi]
+    ar, br, cr = -g.lo_a[lo:hi], g.lo_b[lo:hi], g.lo_c[lo:hi]  # ar = |a_r|
+    up, low = am > 0, ar > 0
+    inf = np.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = np.where(up & (cm < 0), bm / -cm, inf).min(axis=1)  # pairs (0, m)
+        K = am[:, None, :] * cr[:, :, None] + ar[:, :, None] * cm[:, None, :]  # pairs (r, m)
+        num = am[:, None, :] * br[:, :, None] + ar[:, :, None] * bm[:, None, :]
+        pair = low[:, :, None] & up[:, None, :] & (K < 0)
+        Fp = np.where(pair, num / -K, inf).min(axis=(1, 2))
+        F = np.minimum(np.minimum(F, Fp), g.F0[lo:hi])
+        back = low & (cr < 0)  # pairs (r, X')
+        p = np.where(back, br / -cr, inf)
+        qq = np.where(back, ar / -cr, 0.0)
+        P = np.where(up, bm / am, inf)
+        Q = np.where(up, cm / am, 0.0)
+    return F, p, qq, P, Q
+
+
+def _passes(F, p, q, P, Q, n):
+    """The backward and forward passes as one compiled `lax.scan` each (float64), on arrays padded to a
+    power-of-two length so that few shapes are compiled. Semantics of the plain loops::
+
+        X[N-1] = 0;  X[i] = max(0, min(F[i], min_r p[i,r] + q[i,r] X[i+1]))   for i < n-1, else 0
+        x[0] = 0;    x[i+1] = max(0, min(X[i+1], min_m P[i,m] + Q[i,m] x[i]))
+    """
+    import jax
+
+    B, M = F.shape
+    N = M + 1
+    L = 1 << max(4, (M - 1).bit_length())  # padded interval count
+
+    def padded(a, fill):
+        out = np.full((a.shape[0], L) + a.shape[2:], fill, np.float64)
+        out[:, :M] = a
+        return out
+
+    with jax.enable_x64(True):
+        Xs, xs = _passes_jit(padded(F, 0.0), padded(p, np.inf), padded(q, 0.0), padded(P, np.inf), padded(Q, 0.0),
+                             (n - 1).astype(np.int64))
+        X, x = np.asarray(Xs), np.asarray(xs)
+    return X[:, :N], x[:, :N]
+
+
+def _passes_impl(F, p, q, P, Q, m):
+    import jax
+    import jax.numpy as jnp
+
+    L = F.shape[1]
+    idx = jnp.arange(L)
+
+    def back(Xn, inp):
+        Fi, pi, qi, i = inp
+        cand = jnp.minimum(Fi, jnp.min(pi + qi * Xn[:, None], axis=1))
+        Xi = jnp.where(i < m, jnp.maximum(cand, 0.0), 0.0)
+        return Xi, Xi
+
+    zero = jnp.zeros(F.shape[0], F.dtype)
+    _, Xb = jax.lax.scan(back, zero, (F.T, jnp.moveaxis(p, 1, 0), jnp.moveaxis(q, 1, 0), idx), reverse=True)
+    X = jnp.concatenate([Xb.T, zero[:, None]], axis=1)  # (B, L + 1)
+
+    def fwd(xi, inp):
+        Xn, Pi, Qi = inp
+        nxt = jnp.maximum(jnp.minimum(Xn, jnp.min(Pi + Qi * xi[:, None], axis=1)), 0.0)
+        return nxt, nxt
+
+    _, xf = jax.lax.scan(fwd, zero, (X[:, 1:].T, jnp.moveaxis(P, 1, 0), jnp.moveaxis(Q, 1, 0)))
+    x = jnp.concatenate([zero[:, None], xf.T], axis=1)
+    return X, x
+
+
+def _jit_passes():
+    import jax
+
+    return jax.jit(_passes_impl)
+
+
+class _Lazy:
+    fn = None
+
+    def __call__(self, *a):
+        if _Lazy.fn is None:
+            _Lazy.fn = _jit_passes()
+        return _Lazy.fn(*a)
+
+
+_passes_jit = _Lazy()
+
+
+def _profile(grids: list[_Grid]) -> list[np.ndarray]:
+    """σ² at every point of every grid: one backward and one forward pass over the padded batch."""
+    B = len(grids)
+    n = np.array([len(g.s) for g in grids])
+    N = int(n.max())
+    grids_ = [g for g in grids if len(g.s) > 1]
+    Rl = grids_[0].lo_a.shape[1] if grids_ else 1
+    Ru = grids_[0].up_a.shape[1] if grids_ else 1
+    M = max(N - 1, 1)
+    F = np.full((B, M), np.inf)
+    p, q = np.full((B, M, Rl), np.inf), np.zeros((B, M, Rl))
+    P, Q = np.full((B, M, Ru), np.inf), np.zeros((B, M, Ru))
+    for i, g in enumerate(grids):
+        for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, Rl, Ru) pair arrays
+            hi = min(lo + _CHUNK, n[i] - 1)
+            F[i, lo:hi], p[i, lo:hi], q[i, lo:hi], P[i, lo:hi], Q[i, lo:hi] = _pass_coefficients(g, lo, hi)
+    X, x = _passes(F, p, q, P, Q, n)
+    return [x[i, : n[i]] for i in range(B)]
+
+
+def _build(g: _Grid, x: np.ndarray, names, labels) -> tuple[JointTrajectory, np.ndarray]:
+    sig = np.sqrt(x)
+    V = sig[:, None] * g.t
+    if len(g.s) == 1:
+        z = np.zeros_like(g.q)
+        return JointTrajectory(names, g.q, z, z.copy(), np.zeros(1), g.seg.astype(np.int64), labels), np.zeros(0)
+    dt = 2.0 * np.diff(g.s) / (sig[:-1] + sig[1:])
+    A = np.zeros_like(V)
+    A[:-1] = (V[1:] - V[:-1]) / dt[:, None]
+    time = np.concatenate([[0.0], np.cumsum(dt)])
+    return JointTrajectory(names, g.q, V, A, time, g.seg.astype(np.int64), labels), dt
+
+
+def _run(
+    paths: list[np.ndarray],
+    starts: list[np.ndarray],
+    labels: list[tuple[str, ...]],
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    names: tuple[str, ...],
+    dt: float | None,
+    corner_angle: float,
+    max_step: float,
+    min_pieces: int,
+) -> list[JointTrajectory]:
+    prepared = [_prepare(W, st, corner_angle) for W, st in zip(paths, starts)]
+    svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
+    for _ in range(64):
+        grids = []
+        for p, s in zip(prepared, svals):
+            if len(p.W) > 1:
+                grids.append(_grid(p, s, vmax, amax))
+            else:
+                e = np.zeros((0, 1))
+                rest = (p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp)
+                grids.append(_Grid(*rest, e, e, e, e, e, e, e[:, 0]))
+        xs = _profile(grids)
+        out = [_build(g, x, names, lab) for g, x, lab in zip(grids, xs, labels)]
+        if dt is None:
+            return [o[0] for o in out]
+        done = True
+        for i, (traj, steps) in enumerate(out):
+            long = steps > dt * (1 + 1e-9)
+            if long.any():
+                done = False
+                x = xs[i]
+                ratio = steps / dt
+                # near rest the step time grows like sqrt(length): split more there
+                rest = (x[:-1] == 0) | (x[1:] == 0)
+                m = np.where(rest, np.ceil(ratio**2), np.ceil(ratio)).astype(np.int64)
+                svals[i] = _subdivide(svals[i], np.where(long, np.minimum(m, 4096), 1))
+        if done:
+            return [o[0] for o in out]
+    raise RuntimeError(f"could not reach dt = {dt} s between points")  # pragma: no cover
+
+
+def _check_options(dt, corner_angle, max_step, min_pieces):
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite (or None), got {dt}")
+    if not (np.isfinite(corner_angle) and 0 <= corner_angle < np.pi):
+        raise ValueError(f"corner_angle must be in [0, pi) rad, got {corner_angle}")
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be positive and finite, got {max_step}")
+    if not (isinstance(min_pieces, (int, np.integer)) and min_pieces >= 2):
+        raise ValueError(f"min_pieces must be an integer >= 2, got {min_pieces!r}")
+
+
+def parameterize(
+    path: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    segments: Sequence[tuple[int, str]] | None = None,
+    dt: float | None = None,
+    *,
+    corner_angle: float = math.radians(10.0),
+    max_step: float = 0.02,
+    min_pieces: int = 64,
+) -> JointTrajectory:
+    """Time-parameterise a polyline ``path (T, dof)`` under ``vmax (dof,)`` [rad/s], ``amax (dof,)`` [rad/s²].
+
+    Args:
+        segments: ``[(start waypoint index, label), ...]`` of concatenated pieces (see
+            :func:`concatenate_paths`); default one segment ``"path"``.
+        dt: if given, the largest time [s] between consecutive points (intervals are subdivided and the
+            profile recomputed until it holds).
+        corner_angle: direction changes [rad] above this stop the motion at the waypoint.
+        max_step: longest interval [rad of arc length] between points.
+        min_pieces: fewest intervals on an edge that starts or ends at rest.
+    """
+    W = _waypoints(path)
+    dof = W.shape[1]
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    names = _names(joint_names, dof)
+    starts, labels = _segments(segments, len(W))
+    _check_options(dt, corner_angle, max_step, min_pieces)
+    return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces)[0]
+
+
+def parameterize_batch(
+    paths: np.ndarray,
+    lengths: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    dt: float | None = None,
+    *,
+    corner_angle: float = math.radians(10.0),
+    max_step: float = 0.02,
+    min_pieces: int = 64,
+) -> list[JointTrajectory]:
+    """:func:`parameterize` for padded ``paths (B, T, dof)``; path ``b`` is ``paths[b, :lengths[b]]``.
+
+    Grids are built per path (numpy over its points); the backward/forward passes run once over the
+    whole padded batch. Padding beyond ``lengths[b]`` is ignored (it may hold anything, even NaN).
+    """
+    P = np.asarray(paths, dtype=np.float64)
+    if P.ndim != 3 or P.shape[1] < 1 or P.shape[2] < 1:
+        raise ValueError(f"paths must have shape (B, T, dof) with T >= 1, got shape {P.shape}")
+    B, T, dof = P.shape
+    n = np.asarray(lengths)
+    if n.shape != (B,) or not np.issubdtype(n.dtype, np.integer):
+        raise ValueError(f"lengths must be integers of shape (B,) = ({B},), got shape {n.shape} dtype {n.dtype}")
+    bad = np.flatnonzero((n < 1) | (n > T))
+    if len(bad):
+        raise ValueError(f"lengths must be in [1, {T}], got lengths[{bad[0]}] = {n[bad[0]]}")
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    names = _names(joint_names, dof)
+    _check_options(dt, corner_angle, max_step, min_pieces)
+    if B == 0:
+        return []
+    paths_ = [_waypoints(P[b, : n[b]], f"paths[{b}]") for b in range(B)]
+    starts = [np.zeros(1, dtype=np.int64)] * B
+    labels = [("path",)] * B
+    return _run(paths_, starts, labels, vmax, amax, names, dt, corner_angle, max_step, min_pieces)
