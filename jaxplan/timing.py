@@ -58,12 +58,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from jaxplan.trajectory import JointTrajectory, _waypoints
 
-__all__ = ["parameterize", "parameterize_batch"]
+__all__ = ["Blend", "blend", "parameterize", "parameterize_batch"]
 
 _DUP_TOL = 1e-12
 """Consecutive waypoints closer than this [rad] are one waypoint."""
@@ -383,8 +384,15 @@ def _run(
     corner_angle: float,
     max_step: float,
     min_pieces: int,
+    jmax: np.ndarray | None = None,
 ) -> list[JointTrajectory]:
     prepared = [_prepare(W, st, corner_angle) for W, st in zip(paths, starts)]
+    if jmax is not None:
+        return [
+            _jerk_run(p, lab, vmax, amax, jmax, names, dt, max_step, min_pieces) if len(p.W) > 1
+            else _run([p.W], [np.zeros(1, np.int64)], [lab], vmax, amax, names, None, corner_angle, max_step, min_pieces)[0]
+            for p, lab in zip(prepared, labels)
+        ]
     svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
     for _ in range(64):
         grids = []
@@ -437,6 +445,7 @@ def parameterize(
     corner_angle: float = math.radians(10.0),
     max_step: float = 0.02,
     min_pieces: int = 64,
+    jerk: np.ndarray | None = None,
 ) -> JointTrajectory:
     """Time-parameterise a polyline ``path (T, dof)`` under ``vmax (dof,)`` [rad/s], ``amax (dof,)`` [rad/s²].
 
@@ -448,15 +457,19 @@ def parameterize(
         corner_angle: direction changes [rad] above this stop the motion at the waypoint.
         max_step: longest interval [rad of arc length] between points.
         min_pieces: fewest intervals on an edge that starts or ends at rest.
+        jerk: optional ``(dof,)`` jerk limits [rad/s³] (see "Jerk limit" in the module docstring; the
+            jerk is :meth:`JointTrajectory.jerks`). With it, ``dt`` is the spacing of the time samples
+            added between waypoints (default: an eighth of the filter window, at most 0.02 s).
     """
     W = _waypoints(path)
     dof = W.shape[1]
     vmax = _limits(vmax, dof, "vmax")
     amax = _limits(amax, dof, "amax")
+    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
     names = _names(joint_names, dof)
     starts, labels = _segments(segments, len(W))
     _check_options(dt, corner_angle, max_step, min_pieces)
-    return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces)[0]
+    return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)[0]
 
 
 def parameterize_batch(
@@ -470,6 +483,7 @@ def parameterize_batch(
     corner_angle: float = math.radians(10.0),
     max_step: float = 0.02,
     min_pieces: int = 64,
+    jerk: np.ndarray | None = None,
 ) -> list[JointTrajectory]:
     """:func:`parameterize` for padded ``paths (B, T, dof)``; path ``b`` is ``paths[b, :lengths[b]]``.
 
@@ -488,6 +502,7 @@ def parameterize_batch(
         raise ValueError(f"lengths must be in [1, {T}], got lengths[{bad[0]}] = {n[bad[0]]}")
     vmax = _limits(vmax, dof, "vmax")
     amax = _limits(amax, dof, "amax")
+    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
     names = _names(joint_names, dof)
     _check_options(dt, corner_angle, max_step, min_pieces)
     if B == 0:
@@ -495,4 +510,384 @@ def parameterize_batch(
     paths_ = [_waypoints(P[b, : n[b]], f"paths[{b}]") for b in range(B)]
     starts = [np.zeros(1, dtype=np.int64)] * B
     labels = [("path",)] * B
-    return _run(paths_, starts, labels, vmax, amax, names, dt, corner_angle, max_step, min_pieces)
+    return _run(paths_, starts, labels, vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)
+
+
+# ----------------------------------------------------------------------------------------------
+# corner blends within a deviation bound
+
+
+class Blend(NamedTuple):
+    """A smoothed path from :func:`blend` (re-check it for collision and tilt before using it)."""
+
+    path: np.ndarray
+    """(M, dof) dense samples (≤ ``max_step`` per joint apart); first and last equal the input's."""
+    deviation: float
+    """Guaranteed bound [rad]: every point of the polyline through ``path`` (samples and the chords
+    between them) lies within this Euclidean joint-space distance — hence also within it per joint — of
+    the input polyline. At most the requested ``max_deviation``."""
+    segments: list[tuple[int, str]]
+    """The input ``segments`` as ``(first sample index, label)``; a join inside a blend moves to the
+    sample where the blend passes it."""
+    corners: int
+    """Corners rounded."""
+
+
+# Quintic Bézier blend A → P → C with control points at these fractions of the legs: three collinear
+# control points at each end make the curvature zero there (G2 joins with the straight legs, so the
+# acceleration stays continuous when the corner is passed at speed). a = 0.2, b = 0.7 gives about the
+# same peak-curvature × deviation product as a parabolic (quadratic) blend for 30°–150° corners.
+_BLEND_A, _BLEND_B = 0.2, 0.7
+_BEZ5 = np.array([math.comb(5, k) for k in range(6)], np.float64)
+
+
+def _bezier5(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Quintic Bézier ``ctrl (6, dof)`` at parameters ``t (n,)`` → ``(n, dof)``."""
+    k = np.arange(6)
+    basis = _BEZ5 * t[:, None] ** k * (1.0 - t[:, None]) ** (5 - k)
+    return basis @ ctrl
+
+
+def _blend_ctrl(A: np.ndarray, P: np.ndarray, C: np.ndarray) -> np.ndarray:
+    a, b = _BLEND_A, _BLEND_B
+    return np.stack([A, A + a * (P - A), A + b * (P - A), C + b * (P - C), C + a * (P - C), C])
+
+
+def _segment_distance(X: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
+    """Euclidean distances ``(M, E)`` of points ``X (M, dof)`` to segments ``[P0_e, P1_e]`` (``(E, dof)``)."""
+    D = P1 - P0
+    L2 = np.einsum("ej,ej->e", D, D)
+    R = X[:, None, :] - P0[None]
+    t = np.clip(np.einsum("mej,ej->me", R, D) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(R - t[..., None] * D[None], axis=-1)
+
+
+def _chord_bound(X: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> float:
+    """Largest distance of the polyline through ``X (M, dof)`` to the union of segments ``[P0_e, P1_e]``.
+
+    The distance to one segment is convex, so on the chord ``[x_m, x_{m+1}]`` it is at most
+    ``max(d(x_m, e), d(x_{m+1}, e))`` for every segment ``e``; the bound takes the best ``e`` per chord.
+    """
+    d = _segment_distance(X, P0, P1)
+    return float(np.maximum(d[:-1], d[1:]).min(axis=1).max()) if len(X) > 1 else float(d.min())
+
+
+def _at_arc(p: _Path, s: np.ndarray) -> np.ndarray:
+    """Points ``(n, dof)`` of the cleaned polyline at arc lengths ``s (n,)``."""
+    k = np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, len(p.U) - 1)
+    return p.W[k] + (s - p.S[k])[:, None] * p.U[k]
+
+
+def _dense_arcs(p: _Path, s: np.ndarray, max_step: float) -> np.ndarray:
+    """Arc positions ``s (n,)`` (sorted, containing every waypoint between ``s[0]`` and ``s[-1]``) plus
+    uniform subdivisions so that no joint moves more than ``max_step`` between consecutive ones."""
+    if len(s) < 2:
+        return s.copy()
+    X = _at_arc(p, s)
+    n = np.maximum(np.ceil(np.abs(np.diff(X, axis=0)).max(axis=1) / max_step - 1e-9), 1).astype(np.int64)
+    return _subdivide(s, n)
+
+
+def _blend_corner(p: _Path, k: int, d: float, max_step: float, max_turn: float, theta: float):
+    """Blend of waypoint ``k`` over arc ``[S_k − d, S_k + d]``: samples ``(n, dof)`` from A to C inclusive,
+    their input arc positions, and the deviation bound against the input edges of the window."""
+    sA, sC = p.S[k] - d, p.S[k] + d
+    A, C = _at_arc(p, np.array([sA, sC]))
+    ctrl = _blend_ctrl(A, p.W[k], C)
+    fine_t = np.linspace(0.0, 1.0, 257)
+    fine = _bezier5(ctrl, fine_t)
+    step = np.abs(np.diff(fine, axis=0))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
+    n = max(int(math.ceil(1.1 * step.sum(axis=0).max() / max_step)), int(math.ceil(theta / max_turn)), 2)
+    while True:
+        t = np.interp(np.linspace(0.0, arc[-1], n + 1), arc, fine_t)
+        X = _bezier5(ctrl, t)
+        X[0], X[-1] = A, C
+        if np.abs(np.diff(X, axis=0)).max() <= max_step:
+            break
+        n *= 2
+    e0 = max(int(np.searchsorted(p.S, sA, side="right")) - 1, 0)
+    e1 = min(int(np.searchsorted(p.S, sC, side="left")), len(p.U))
+    bound = _chord_bound(X, p.W[e0:e1], p.W[e0 + 1 : e1 + 1])
+    s_in = sA + (sC - sA) * np.interp(t, fine_t, arc) / arc[-1]
+    return X, s_in, bound
+
+
+def blend(
+    path: np.ndarray,
+    max_deviation: float,
+    segments: Sequence[tuple[int, str]] | None = None,
+    *,
+    min_angle: float = math.radians(1.0),
+    max_step: float = math.radians(1.0),
+    max_turn: float = math.radians(2.0),
+) -> Blend:
+    """Round the corners of a joint polyline ``path (T, dof)`` within ``max_deviation`` [rad].
+
+    Every interior waypoint whose direction change exceeds ``min_angle`` is replaced by a quintic Bézier
+    blend (G2: curvature zero where it leaves the polyline) over an arc ``±d`` around it; ``d`` is the
+    largest that keeps the blend within ``max_deviation`` of the input and the windows of neighbouring
+    corners apart (each takes at most half the arc between two rounded corners, and at most the arc to
+    a path end). Samples are at most ``max_step`` apart per joint and turn by about ``max_turn`` at most,
+    so :func:`parameterize` passes every sample at speed.
+
+    Pure geometry, no collision knowledge: the caller re-checks ``Blend.path`` (collision, tool tilt)
+    with its own checker and falls back to ``path`` if that fails. Deviation is the Euclidean joint-space
+    distance to the input polyline (so also a per-joint bound); ``Blend.deviation`` is the guaranteed
+    value (see :class:`Blend`). Endpoints are exact; corners at or below ``min_angle`` are kept.
+
+    Args:
+        segments: ``[(start waypoint index, label), ...]`` as for :func:`parameterize`; returned remapped.
+    """
+    W = _waypoints(path)
+    starts, labels = _segments(segments, len(W))
+    if not (np.isfinite(max_deviation) and max_deviation >= 0):
+        raise ValueError(f"max_deviation must be >= 0 and finite, got {max_deviation}")
+    for name, v in (("min_angle", min_angle), ("max_turn", max_turn)):
+        if not (np.isfinite(v) and 0 < v < np.pi):
+            raise ValueError(f"{name} must be in (0, pi) rad, got {v}")
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be positive and finite, got {max_step}")
+    p = _prepare(W, starts, min_angle)
+    if len(p.W) < 2:
+        return Blend(W[:1].copy(), 0.0, [(0, lab) for lab in labels], 0)
+    S_start = p.S[np.searchsorted(p.seg_of_wp, np.arange(len(labels)))]  # arc at each segment start
+    corners = np.flatnonzero(p.stop[1:-1]) + 1 if len(p.W) > 2 else np.zeros(0, np.int64)
+    arcs, pieces, s_pieces, bound, rounded = [], [], [], 0.0, 0
+    prev_end = p.S[0]
+    if len(corners) and max_deviation > 0:
+        theta = np.arccos(np.clip(np.einsum("kj,kj->k", p.U[corners - 1], p.U[corners]), -1.0, 1.0))
+        gaps = np.diff(np.concatenate([[p.S[0]], p.S[corners], [p.S[-1]]]))
+        room = gaps * 0.5
+        room[0], room[-1] = gaps[0], gaps[-1]  # a blend may reach a path end, but shares the arc between corners
+        avail = np.minimum(room[:-1], room[1:]) * (1.0 - 1e-9)
+        for k, d, th in zip(corners, avail, theta):
+            for _ in range(8):
+                X, s_in, b = _blend_corner(p, int(k), float(d), max_step, max_turn, float(th))
+                if b <= max_deviation:
+                    break
+                d *= min(0.98 * max_deviation / b, 0.9)
+            else:  # pragma: no cover - the bound scales with d, so a few shrinks always suffice
+                continue
+            s_line = _dense_arcs(p, np.concatenate([[prev_end], p.S[(p.S > prev_end) & (p.S < s_in[0])], s_in[:1]]),
+                                 max_step)
+            arcs.append(s_line[:-1])
+            pieces.append(_at_arc(p, s_line[:-1]))
+            arcs.append(s_in[:-1])
+            pieces.append(X[:-1])
+            bound, rounded, prev_end = max(bound, b), rounded + 1, s_in[-1]
+    s_line = _dense_arcs(p, np.concatenate([[prev_end], p.S[(p.S > prev_end) & (p.S < p.S[-1])], p.S[-1:]]), max_step)
+    arcs.append(s_line)
+    pieces.append(_at_arc(p, s_line))
+    out, s_out = np.concatenate(pieces), np.concatenate(arcs)
+    out[0], out[-1] = W[0], W[-1]
+    first = np.minimum(np.searchsorted(s_out, S_start, side="left"), len(out) - 1)
+    first[0] = 0
+    return Blend(out, bound, [(int(i), lab) for i, lab in zip(np.maximum.accumulate(first), labels)], rounded)
+
+
+# ----------------------------------------------------------------------------------------------
+# jerk limit: the path-parameter profile through a moving-average (FIR) filter, checked and corrected
+
+_JERK_ACCEL_SCALES = (1.0, 0.6, 0.35)
+"""Fractions of ``amax`` tried for the unfiltered profile: for short moves a gentler acceleration needs a
+shorter filter, and the shortest result wins."""
+_JERK_ROUNDS = 8
+_JERK_REACH = 0.75
+"""Around a violation, σ² of the unfiltered profile is lowered within this many filter windows of travel."""
+_RATIO_TOL = 1.0 + 1e-9
+"""Limit ratios up to this count as kept (a limit that is active comes out at 1 ± rounding)."""
+
+
+class _Profile:
+    """A piecewise constant path-acceleration profile of one rest-to-rest portion, times from 0:
+    node times ``t (n+1,)``, arc lengths ``s``, speeds ``v``, interval accelerations ``a (n,)``."""
+
+    def __init__(self, s: np.ndarray, x: np.ndarray):
+        self.s, self.v = s, np.sqrt(x)
+        dt = 2.0 * np.diff(s) / (self.v[:-1] + self.v[1:])
+        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+        self.a = np.diff(self.v) / dt
+        seg = s[:-1] * dt + self.v[:-1] * dt**2 / 2 + self.a * dt**3 / 6
+        self.I = np.concatenate([[0.0], np.cumsum(seg)])  # ∫ s dt at the nodes
+        self.T = float(self.t[-1])
+
+    def _at(self, t: np.ndarray):
+        i = np.minimum(np.maximum(np.searchsorted(self.t, t, side="right") - 1, 0), len(self.a) - 1)
+        return i, np.minimum(np.maximum(t, 0.0), self.T) - self.t[i]
+
+    def accel(self, t: np.ndarray) -> np.ndarray:
+        i, _ = self._at(t)
+        return np.where((t < 0.0) | (t >= self.T), 0.0, self.a[i])
+
+    def filtered(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and speed of the moving average of ``s`` over ``[t − τ, t]`` (``s`` held at its end
+        values outside ``[0, T]``): ``(S(t) − S(t − τ)) / τ`` with ``S = ∫ s``, and ``(s(t) − s(t − τ)) / τ``.
+        The average keeps speed and acceleration bounds (a mean of feasible values) and bounds the path
+        jerk by ``max |α(t) − α(t − τ)| / τ``."""
+        u = np.stack([t, t - tau])
+        i, h = self._at(u)
+        s = self.s[i] + self.v[i] * h + 0.5 * self.a[i] * h**2
+        S = self.I[i] + self.s[i] * h + self.v[i] * h**2 / 2 + self.a[i] * h**3 / 6
+        S = np.where(u < 0.0, self.s[0] * u, np.where(u > self.T, self.I[-1] + self.s[-1] * (u - self.T), S))
+        return (S[0] - S[1]) / tau, (s[0] - s[1]) / tau
+
+
+def _tangent_at(g: _Grid, s: np.ndarray) -> np.ndarray:
+    """|reported tangent| ``(*n, dof)`` of the grid point at or before arc ``s``."""
+    i = np.clip(np.searchsorted(g.s, s, side="right") - 1, 0, len(g.s) - 1)
+    return np.abs(g.t[i])
+
+
+def _filter_length(pr: _Profile, g: _Grid, jmax: np.ndarray) -> float:
+    """Shortest window τ (from a geometric ladder) for which the filter's path-jerk term
+    ``|t_j| |α(t) − α(t − τ)| / τ`` stays within ``jmax_j``; checked just after every time where the
+    difference changes (the nodes and the nodes + τ), for all rungs at once."""
+    amax_s = float(np.abs(pr.a).max()) if len(pr.a) else 0.0
+    if amax_s == 0.0:
+        return 1e-3
+    js = float(np.min(jmax / np.maximum(np.abs(g.t).max(axis=0), 1e-12)))
+    taus = np.unique(np.concatenate([np.geomspace(0.5, 2.0001, 25), [1.0001]])) * (amax_s / js)  # (R,)
+    eps = 1e-9 * max(pr.T, 1.0)
+    tt = np.concatenate([np.broadcast_to(pr.t + eps, (len(taus), len(pr.t))), pr.t[None] + taus[:, None] + eps], axis=1)
+    d = np.abs(pr.accel(tt) - pr.accel(tt - taus[:, None]))  # (R, m)
+    s_f, _ = pr.filtered(tt, taus[:, None])
+    ok = np.all(d[..., None] * _tangent_at(g, s_f) <= jmax * taus[:, None, None], axis=(1, 2))
+    return float(taus[np.argmax(ok)] if ok.any() else taus[-1])
+
+
+def _limit_ratios(traj: JointTrajectory, vmax, amax, jmax) -> np.ndarray:
+    """Per point, the worst limit ratio ``(N,)`` of a trajectory in units of σ²: ``max(v², a, j^(2/3))``
+    over joints, with ``a`` both the reported and the executed (:meth:`JointTrajectory.sample`, along
+    the chord) acceleration. Dividing σ² by it around a point fixes that point; dividing every σ² by
+    the maximum — a uniform time scaling by its square root — fixes every limit (velocities scale by
+    1/k, accelerations by 1/k², jerks by 1/k³)."""
+    r = (np.abs(traj.velocities) / vmax).max(axis=1) ** 2
+    r = np.maximum(r, (np.abs(traj.accelerations) / amax).max(axis=1))
+    if len(traj) > 1:
+        sig = np.linalg.norm(traj.velocities, axis=1)
+        dt = np.diff(traj.time_from_start)
+        chord = np.abs(np.diff(traj.positions, axis=0))
+        a_exec = chord * (2.0 * np.abs(np.diff(sig)) / ((sig[:-1] + sig[1:]) * dt**2))[:, None]
+        r[:-1] = np.maximum(r[:-1], (a_exec / amax).max(axis=1))
+    return np.maximum(r, (np.abs(traj.jerks()) / jmax).max(axis=1) ** (2.0 / 3.0))
+
+
+def _filter_path(p: _Path, g: _Grid, x: np.ndarray, jmax: np.ndarray, dt: float | None):
+    """Filter each rest-to-rest portion of the profile ``x (N,)`` on grid ``g`` and sample it exactly.
+
+    Returns arc positions, times and path speeds of the output points (every waypoint, at the time the
+    filtered motion passes it, plus samples every ``h`` of time), the duration and the longest window.
+    """
+    stops = np.flatnonzero(x == 0.0)
+    s_parts, t_parts, v_parts = [g.s[:1]], [np.zeros(1)], [np.zeros(1)]
+    start, tau_max = 0.0, 0.0
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        tau = _filter_length(pr, g, jmax)
+        T = pr.T + tau
+        h = min(max(tau / 8.0, T / 4000.0), 0.02, dt if dt is not None else np.inf)
+        ts = np.linspace(0.0, T, max(int(math.ceil(T / h)), 2) + 1)
+        ss, _ = pr.filtered(ts, tau)
+        ss = np.maximum.accumulate(ss)
+        # waypoints inside the portion: the time the filtered motion passes them (Newton)
+        wp = p.S[(p.S > pr.s[0]) & (p.S < pr.s[-1])]
+        k = np.clip(np.searchsorted(ss, wp), 1, len(ts) - 1)
+        lo, hi = ts[k - 1], ts[k]
+        tw = lo + (hi - lo) * (wp - ss[k - 1]) / np.maximum(ss[k] - ss[k - 1], 1e-300)
+        for _ in range(6):  # Newton on s_f(t) = wp (s_f' = v_f > 0 inside), kept in the bracket
+            sw, vw = pr.filtered(tw, tau)
+            tw = np.clip(tw - (sw - wp) / np.maximum(vw, 1e-300), lo, hi)
+        inner = ts[1:-1]
+        if len(tw):  # time samples only where the waypoints are sparser than h (no tiny intervals)
+            inner = inner[np.abs(inner[:, None] - np.r_[tw, T][None]).min(axis=1) > 0.5 * h]
+        t_all = np.concatenate([inner, tw, ts[-1:]])
+        order = np.argsort(t_all, kind="stable")
+        t_all = t_all[order]
+        s_all, v_all = pr.filtered(t_all, tau)
+        is_wp = np.concatenate([np.zeros(len(inner), bool), np.ones(len(tw), bool), [True]])[order]
+        s_all[is_wp] = np.concatenate([wp, pr.s[-1:]])  # exactly on the waypoints (sorted alike)
+        v_all[-1] = 0.0
+        s_parts.append(s_all)
+        t_parts.append(start + t_all)
+        v_parts.append(v_all)
+        start += T
+        tau_max = max(tau_max, tau)
+    return np.concatenate(s_parts), np.concatenate(t_parts), np.concatenate(v_parts), start, tau_max
+
+
+def _filtered_duration(g: _Grid, x: np.ndarray, jmax: np.ndarray) -> float:
+    """Duration [s] of the filtered profile ``x`` (each portion's time plus its window)."""
+    stops = np.flatnonzero(x == 0.0)
+    total = 0.0
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        total += pr.T + _filter_length(pr, g, jmax)
+    return total
+
+
+def _build_timed(g: _Grid, sig: np.ndarray, time: np.ndarray, names, labels) -> JointTrajectory:
+    """Trajectory through the grid points at the given times with path speeds ``sig``; accelerations
+    are the interval differences of the reported velocities (so ``v_i + a_i Δt_i = v_{i+1}``)."""
+    V = sig[:, None] * g.t
+    A = np.zeros_like(V)
+    A[:-1] = np.diff(V, axis=0) / np.diff(time)[:, None]
+    return JointTrajectory(names, g.q, V, A, time, g.seg.astype(np.int64), labels)
+
+
+def _capped(g: _Grid, xcap: np.ndarray) -> _Grid:
+    return dataclasses.replace(g, xmax=np.minimum(g.xmax, xcap), F0=np.minimum(g.F0, xcap[:-1]))
+
+
+def _speed_caps(g: _Grid, x: np.ndarray, jmax: np.ndarray) -> np.ndarray:
+    """σ² caps ``(N,)`` that give each rest-to-rest portion of ``x`` a cruise of at least one filter
+    window: for a straight move of length ``L`` with path limits ``A``, ``J`` the peak speed
+    ``V = A (√(w² + 4L/A) − w) / 2``, ``w = A/J``, makes the filtered (S-curve) profile time-optimal
+    (Biagiotti & Melchiorri 2012, FIR filters for online trajectory planning)."""
+    cap = np.full(len(x), np.inf)
+    stops = np.flatnonzero(x == 0.0)
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        if i1 - i0 < 2:
+            continue
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        A = float(np.abs(pr.a).max())
+        J = float(np.min(jmax / np.maximum(np.abs(g.t[i0 : i1 + 1]).max(axis=0), 1e-12)))
+        w = 1.02 * A / J + 2.0 * float(np.diff(pr.t).max())  # the cruise a little longer than the window
+        V = A * (math.sqrt(w**2 + 4.0 * float(pr.s[-1] - pr.s[0]) / A) - w) / 2.0
+        cap[i0 + 1 : i1] = V * V
+    return cap
+
+
+def _jerk_run(p: _Path, labels, vmax, amax, jmax, names, dt, max_step, min_pieces) -> JointTrajectory:
+    """Jerk-limited trajectory of one prepared path (module docstring, "Jerk limit")."""
+    s0 = _initial_s(p, max_step, min_pieces)
+    base = [_grid(p, s0, vmax, amax * c) for c in _JERK_ACCEL_SCALES]
+    # candidates: each acceleration scale, without and with the cruise-making speed cap; the shortest
+    # filtered profile wins
+    free = _profile(base)
+    caps = [_speed_caps(g, x, jmax) for g, x in zip(base, free)]
+    capped = _profile([_capped(g, c) for g, c in zip(base, caps)])
+    cands = [(i, np.full(len(s0), np.inf), x) for i, x in enumerate(free)] + [(i, caps[i], x) for i, x in enumerate(capped)]
+    choice, xcap, x = min(cands, key=lambda c: _filtered_duration(base[0], c[2], jmax))
+    xcap = np.minimum(base[choice].xmax, xcap)
+    for rnd in range(_JERK_ROUNDS):
+        if rnd:
+            x = _profile([_capped(base[choice], xcap)])[0]
+        s_out, t_out, v_out, _, tau = _filter_path(p, base[0], x, jmax, dt)
+        g_out = _grid(p, s_out, vmax, amax)
+        traj = _build_timed(g_out, v_out, t_out, names, labels)
+        r = _limit_ratios(traj, vmax, amax, jmax)
+        worst = float(r.max())
+        if worst <= _RATIO_TOL:
+            return traj
+        # slow the unfiltered profile down around each violation (where the window averages it): there
+        # its σ² is divided by the ratio
+        bad = np.flatnonzero(r > _RATIO_TOL)
+        x_ref = np.maximum(v_out, np.maximum(np.r_[v_out[1:], 0.0], np.r_[0.0, v_out[:-1]]))[bad] ** 2
+        reach = np.sqrt(x_ref) * tau * _JERK_REACH + max_step
+        near = np.abs(base[0].s[:, None] - s_out[bad][None]) <= reach[None]
+        shrink = np.where(near, 1.0 / (1.02 * r[bad])[None], 1.0).min(axis=1)
+        xcap = np.minimum(xcap, np.where(shrink < 1.0, x * shrink, np.inf))
+    # uniform time scaling by k = sqrt(worst) fixes every limit exactly
+    k = math.sqrt(worst) * (1.0 + 1e-12)
+    return _build_timed(g_out, v_out / k, t_out * k, names, labels)

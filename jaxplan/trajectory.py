@@ -78,6 +78,22 @@ class JointTrajectory:
         frac = np.clip(frac, 0.0, 1.0)[..., None]
         return P[i] + frac * (P[i + 1] - P[i])
 
+    def jerks(self) -> np.ndarray:
+        """``(N, dof)`` joint jerks [rad/s³]: the slopes of the acceleration profile that passes through
+        each interval's acceleration at the interval's midpoint and through 0 at both ends (at rest).
+
+        Row ``0`` is the slope from ``t = 0`` to the first midpoint, row ``i`` the slope between the
+        midpoints of intervals ``i − 1`` and ``i``, the last row the slope from the last midpoint to the
+        end. This is the jerk a limit refers to in :func:`jaxplan.timing.parameterize`.
+        """
+        if len(self) < 2:
+            return np.zeros_like(self.positions)
+        dt = np.diff(self.time_from_start)
+        nodes_t = np.concatenate([[0.0], self.time_from_start[:-1] + dt / 2, self.time_from_start[-1:]])
+        zero = np.zeros((1, self.positions.shape[1]))
+        nodes_a = np.concatenate([zero, self.accelerations[:-1], zero])
+        return np.diff(nodes_a, axis=0) / np.diff(nodes_t)[:, None]
+
     def to_dict(self) -> dict:
         """A dict shaped like a control_msgs/FollowJointTrajectory goal, plus ``segments``."""
         points = []
