@@ -1,5 +1,9 @@
 """Time parameterisation of geometric joint paths (thesis §2.2.3.3), corner blends and a jerk limit.
 
+Public: :func:`parameterize`, :func:`parameterize_batch` (velocity/acceleration, optional jerk limits →
+:class:`jaxplan.trajectory.JointTrajectory`), :func:`blend` (corner rounding within a deviation bound →
+:class:`Blend`).
+
 A geometric path is a polyline in joint space, waypoints ``(T, dof)``. It is turned into a
 :class:`JointTrajectory` — points with positions, velocities, accelerations and ``time_from_start`` —
 that respects per-joint velocity and acceleration limits, starts and ends at rest and lies on the
@@ -8,7 +12,8 @@ polyline.
 Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on a polyline)
 -----------------------------------------------------------------------------------------
 * **Path parameter.** ``s`` is the joint-space arc length (Euclidean norm) along the polyline; edge ``k``
-  has unit direction ``u_k``. Consecutive duplicate waypoints (< 1e-12 rad apart) are dropped.
+  has unit direction ``u_k``. Consecutive duplicate waypoints (< 1e-12 rad apart) are dropped, and so are
+  interior waypoints where the direction does not change (< 1e-9 rad; a densified straight edge).
 * **Corners.** At an interior waypoint whose direction change ``angle(u_{k-1}, u_k)`` exceeds
   ``corner_angle`` (default 10°) the motion **stops** (zero velocity), so the executed motion turns the
   corner exactly. Nearly collinear corners (the dense ≤ 1° paths jaxplan produces) are **passed at speed**:
@@ -39,12 +44,49 @@ Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on 
   ``x_{i+1}``. The result satisfies every limit exactly (up to float rounding) and is time-optimal on a
   straight segment up to the grid (the switch intervals are chords).
 
+Blends (:func:`blend`)
+---------------------
+Sharp corners stop the arm. :func:`blend` replaces each corner of a polyline (direction change above
+``min_angle``) by a quintic Bézier from ``A`` (arc ``d`` before the corner ``P``) to ``C`` (``d`` after)
+with control points on the legs ``A→P`` and ``P→C`` (three collinear at each end: G2, the curvature
+starts from zero, so acceleration stays continuous at speed). ``d`` is chosen so that the blend stays
+within ``max_deviation`` of the input polyline, and blends of neighbouring corners do not overlap. The
+result is a dense polyline (≤ ``max_step`` per joint, ≤ ``max_turn`` of turning between samples) plus a
+*guaranteed* deviation bound: the distance to one segment is convex, so on a chord ``[x_m, x_{m+1}]`` it
+is at most ``max(d(x_m, e), d(x_{m+1}, e))`` for any input edge ``e``; the bound is the largest over
+chords of the best ``e``. Blending in joint space leaves a non-linear constraint manifold (the OPW
+tool-vertical chart) by up to the deviation, so the caller re-checks the blend windows
+(``Blend.windows``) for collision and tool tilt and falls back to the unblended path if that fails.
+Every sample of the blended path is then passed at speed by :func:`parameterize` (no needless stops,
+also where a stored and an online segment meet).
+
+Jerk limit (``parameterize(..., jerk=...)``)
+--------------------------------------------
+The jerk of a trajectory is :meth:`JointTrajectory.jerks` (the slope of the acceleration through the
+interval midpoints). With a limit, the velocity/acceleration profile above is computed per rest-to-rest
+portion and its path parameter is passed through a moving-average (FIR) filter of length ``τ``:
+``s_f(t) = (1/τ) ∫_{t−τ}^{t} s``. An average of feasible speeds and accelerations is feasible on a
+straight portion, and the path jerk becomes ``(α(t) − α(t − τ)) / τ``; ``τ`` is the shortest window on
+a ladder that keeps ``|t_j| |α(t) − α(t − τ)| / τ ≤ jmax_j``. On a straight rest-to-rest move whose
+unfiltered profile cruises for at least ``τ`` this is the time-optimal S-curve (``L/V + V/A + A/J``,
+Biagiotti & Melchiorri 2012); a speed cap that creates such a cruise, and gentler accelerations for
+short moves, are tried as candidates and the shortest filtered profile wins. The output points are exact
+samples of the filtered motion (every waypoint at the time it is passed, plus samples about every
+``τ/8``). Where the path curves, the average can exceed a limit (the curvature terms ``3 κ σ α`` and
+``κ' σ³`` of the joint jerk, ``κ σ²`` of the acceleration); every limit is checked on the output, the
+unfiltered profile is slowed down around each violation and filtered again (a few rounds), and a
+remaining excess is removed by a uniform time scaling ``k`` (velocities ``/k``, accelerations ``/k²``,
+jerks ``/k³``), so the result always keeps all three limits. Ruckig (time-optimal, phase-synchronised)
+is the reference on straight segments; ``scripts/bench_timing.py`` compares.
+
 Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
 passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two
 length so that few shapes compile) — and vectorised over the batch: :func:`parameterize_batch` runs all
 paths through one pair of passes.
 
-Limitations: at a passed corner the executed direction (along the edge) and the reported tangent differ
+Limitations: the jerk option is a check-and-correct scheme, not a third-order time-optimal solver: on
+curved (blended) paths it is conservative, and it costs tens of milliseconds (offline use).
+At a passed corner the executed direction (along the edge) and the reported tangent differ
 by at most half the corner angle, so ``sample``'s derivative and the reported velocity differ by up to
 ``σ · 2 sin(angle / 4)`` near it; a controller interpolating splines through the points (positions and
 velocities) deviates from the polyline between points by roughly ``ℓ · angle / 8`` — with
@@ -68,6 +110,9 @@ __all__ = ["Blend", "blend", "parameterize", "parameterize_batch"]
 
 _DUP_TOL = 1e-12
 """Consecutive waypoints closer than this [rad] are one waypoint."""
+_COLLINEAR = 1e-9
+"""Interior waypoints where the direction changes by less than this [rad] are dropped (the path is
+unchanged; a densified straight edge is timed as one edge)."""
 _CHUNK = 2048
 
 
@@ -141,6 +186,12 @@ def _prepare(W: np.ndarray, starts: np.ndarray, corner_angle: float) -> _Path:
         seg = np.full(int(keep.sum()), -1, dtype=np.int64)
         np.maximum.at(seg, new_index, seg_of_wp)
         W, seg_of_wp = W[keep], seg
+    if len(W) > 2:  # collinear interior waypoints (e.g. a densified straight edge) that start no segment
+        D = np.diff(W, axis=0)
+        U = D / np.linalg.norm(D, axis=1, keepdims=True)
+        keep = np.ones(len(W), dtype=bool)
+        keep[1:-1] = (np.linalg.norm(U[1:] - U[:-1], axis=1) > _COLLINEAR) | (seg_of_wp[1:-1] != seg_of_wp[:-2])
+        W, seg_of_wp = W[keep], seg_of_wp[keep]
     D = np.diff(W, axis=0)
     L = np.linalg.norm(D, axis=1)
     S = np.concatenate([[0.0], np.cumsum(L)])
@@ -529,8 +580,14 @@ class Blend(NamedTuple):
     segments: list[tuple[int, str]]
     """The input ``segments`` as ``(first sample index, label)``; a join inside a blend moves to the
     sample where the blend passes it."""
-    corners: int
-    """Corners rounded."""
+    windows: list[tuple[int, int]]
+    """``(first, last)`` sample index of each blend; outside them ``path`` lies on the input polyline, so
+    a caller that has checked the input need only re-check ``path[first : last + 1]`` of each."""
+
+    @property
+    def corners(self) -> int:
+        """Corners rounded."""
+        return len(self.windows)
 
 
 # Quintic Bézier blend A → P → C with control points at these fractions of the legs: three collinear
@@ -650,17 +707,17 @@ def blend(
         raise ValueError(f"max_step must be positive and finite, got {max_step}")
     p = _prepare(W, starts, min_angle)
     if len(p.W) < 2:
-        return Blend(W[:1].copy(), 0.0, [(0, lab) for lab in labels], 0)
+        return Blend(W[:1].copy(), 0.0, [(0, lab) for lab in labels], [])
     S_start = p.S[np.searchsorted(p.seg_of_wp, np.arange(len(labels)))]  # arc at each segment start
     corners = np.flatnonzero(p.stop[1:-1]) + 1 if len(p.W) > 2 else np.zeros(0, np.int64)
-    arcs, pieces, s_pieces, bound, rounded = [], [], [], 0.0, 0
+    arcs, pieces, windows, bound = [], [], [], 0.0
     prev_end = p.S[0]
     if len(corners) and max_deviation > 0:
         theta = np.arccos(np.clip(np.einsum("kj,kj->k", p.U[corners - 1], p.U[corners]), -1.0, 1.0))
         gaps = np.diff(np.concatenate([[p.S[0]], p.S[corners], [p.S[-1]]]))
         room = gaps * 0.5
         room[0], room[-1] = gaps[0], gaps[-1]  # a blend may reach a path end, but shares the arc between corners
-        avail = np.minimum(room[:-1], room[1:]) * (1.0 - 1e-9)
+        avail = np.minimum(room[:-1], room[1:])
         for k, d, th in zip(corners, avail, theta):
             for _ in range(8):
                 X, s_in, b = _blend_corner(p, int(k), float(d), max_step, max_turn, float(th))
@@ -669,27 +726,28 @@ def blend(
                 d *= min(0.98 * max_deviation / b, 0.9)
             else:  # pragma: no cover - the bound scales with d, so a few shrinks always suffice
                 continue
-            s_line = _dense_arcs(p, np.concatenate([[prev_end], p.S[(p.S > prev_end) & (p.S < s_in[0])], s_in[:1]]),
-                                 max_step)
+            s_line = _dense_arcs(p, np.unique(np.r_[prev_end, p.S[(p.S > prev_end) & (p.S < s_in[0])], s_in[0]]), max_step)
             arcs.append(s_line[:-1])
             pieces.append(_at_arc(p, s_line[:-1]))
+            i0 = sum(len(a) for a in arcs)
+            windows.append((i0, i0 + len(X) - 1))
             arcs.append(s_in[:-1])
             pieces.append(X[:-1])
-            bound, rounded, prev_end = max(bound, b), rounded + 1, s_in[-1]
-    s_line = _dense_arcs(p, np.concatenate([[prev_end], p.S[(p.S > prev_end) & (p.S < p.S[-1])], p.S[-1:]]), max_step)
+            bound, prev_end = max(bound, b), s_in[-1]
+    s_line = _dense_arcs(p, np.unique(np.r_[prev_end, p.S[(p.S > prev_end) & (p.S < p.S[-1])], p.S[-1]]), max_step)
     arcs.append(s_line)
     pieces.append(_at_arc(p, s_line))
     out, s_out = np.concatenate(pieces), np.concatenate(arcs)
     out[0], out[-1] = W[0], W[-1]
     first = np.minimum(np.searchsorted(s_out, S_start, side="left"), len(out) - 1)
     first[0] = 0
-    return Blend(out, bound, [(int(i), lab) for i, lab in zip(np.maximum.accumulate(first), labels)], rounded)
+    return Blend(out, bound, [(int(i), lab) for i, lab in zip(np.maximum.accumulate(first), labels)], windows)
 
 
 # ----------------------------------------------------------------------------------------------
 # jerk limit: the path-parameter profile through a moving-average (FIR) filter, checked and corrected
 
-_JERK_ACCEL_SCALES = (1.0, 0.6, 0.35)
+_JERK_ACCEL_SCALES = (0.98, 0.6, 0.35)
 """Fractions of ``amax`` tried for the unfiltered profile: for short moves a gentler acceleration needs a
 shorter filter, and the shortest result wins."""
 _JERK_ROUNDS = 8
@@ -764,12 +822,16 @@ def _limit_ratios(traj: JointTrajectory, vmax, amax, jmax) -> np.ndarray:
     1/k, accelerations by 1/k², jerks by 1/k³)."""
     r = (np.abs(traj.velocities) / vmax).max(axis=1) ** 2
     r = np.maximum(r, (np.abs(traj.accelerations) / amax).max(axis=1))
-    if len(traj) > 1:
+    if len(traj) > 1:  # JointTrajectory.sample: cubic along the chord, acceleration linear in time
         sig = np.linalg.norm(traj.velocities, axis=1)
         dt = np.diff(traj.time_from_start)
-        chord = np.abs(np.diff(traj.positions, axis=0))
-        a_exec = chord * (2.0 * np.abs(np.diff(sig)) / ((sig[:-1] + sig[1:]) * dt**2))[:, None]
+        D = np.diff(traj.positions, axis=0)
+        ell = np.linalg.norm(D, axis=1)
+        mean = ell / dt
+        ends = np.abs(np.stack([6 * mean - 4 * sig[:-1] - 2 * sig[1:], 4 * sig[1:] + 2 * sig[:-1] - 6 * mean])) / dt
+        a_exec = (np.abs(D) / ell[:, None]) * ends.max(axis=0)[:, None]
         r[:-1] = np.maximum(r[:-1], (a_exec / amax).max(axis=1))
+        r[1:] = np.maximum(r[1:], (a_exec / amax).max(axis=1))
     return np.maximum(r, (np.abs(traj.jerks()) / jmax).max(axis=1) ** (2.0 / 3.0))
 
 

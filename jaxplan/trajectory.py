@@ -59,8 +59,10 @@ class JointTrajectory:
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Positions ``t.shape + (dof,)`` at times ``t`` [s] (clipped to ``[0, duration]``).
 
-        Between two points the motion is along the straight chord with constant path acceleration
-        (the model used to compute the times); the path speed at a point is ``|velocity|``.
+        Between two points the motion is along the straight chord; the fraction covered is the cubic
+        Hermite in time with the path speeds ``|velocity|`` at both points (so the speed is continuous).
+        For intervals timed by the constant-acceleration model (``Δt = 2ℓ / (σ0 + σ1)``) this cubic is
+        that model's quadratic, i.e. constant path acceleration.
         """
         t = np.asarray(t, dtype=np.float64)
         P = self.positions
@@ -70,11 +72,11 @@ class JointTrajectory:
         tc = np.clip(t, 0.0, T[-1])
         i = np.clip(np.searchsorted(T, tc, side="right") - 1, 0, len(T) - 2)
         dt = T[i + 1] - T[i]
-        tau = tc - T[i]
+        u = (tc - T[i]) / dt
         sig = np.linalg.norm(self.velocities, axis=-1)
-        s0, s1 = sig[i], sig[i + 1]
-        # chord fraction covered: (σ0 τ + ½ α τ²) / ℓ, ℓ = (σ0 + σ1) Δt / 2, α = (σ1 − σ0) / Δt
-        frac = (s0 * tau + 0.5 * (s1 - s0) * tau**2 / dt) / (0.5 * (s0 + s1) * dt)
+        ell = np.linalg.norm(P[1:] - P[:-1], axis=-1)[i]
+        m0, m1 = sig[i] * dt / ell, sig[i + 1] * dt / ell  # end slopes of the fraction in unit time
+        frac = (u**3 - 2 * u**2 + u) * m0 + (3 - 2 * u) * u**2 + (u**3 - u**2) * m1
         frac = np.clip(frac, 0.0, 1.0)[..., None]
         return P[i] + frac * (P[i + 1] - P[i])
 

@@ -2,6 +2,7 @@
 
     python scripts/benchmark.py kinematics --json benchmarks/kinematics.json
     python scripts/benchmark.py grid --json benchmarks/grid.json
+    python scripts/benchmark.py timing --json benchmarks/timing.json
 """
 
 from __future__ import annotations
@@ -263,8 +264,8 @@ def bench_grid(workers: int = 2, ompl_sample: int = 20) -> dict:
 
 @dataclasses.dataclass
 class Args:
-    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "thesis", "scaling"]]
-    """Which benchmark (online, thesis and scaling live in scripts/bench_<name>.py)."""
+    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "thesis", "scaling", "timing"]]
+    """Which benchmark (online, thesis, scaling and timing live in scripts/bench_<name>.py)."""
     json: Path | None = None
     """Where to write the figures."""
     workers: int = 2
@@ -277,6 +278,8 @@ class Args:
     """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
     obstacles: int = 10
     """Random boxes per scene (thesis with --targets)."""
+    deviation: float = 0.02
+    """Largest blend deviation from the path [rad] (timing)."""
 
 
 def main(args: Args) -> None:

@@ -1,0 +1,220 @@
+"""Timing: limits from sampling (with and without a jerk limit), blends within their bound, no stop at a
+blended corner, stops without blends, agreement with toppra and Ruckig on straight segments."""
+
+import math
+
+import numpy as np
+import pytest
+
+import jaxplan
+from jaxplan.timing import Blend, blend, parameterize, parameterize_batch
+
+TOL = 1e-6
+
+
+@pytest.fixture(scope="module", params=("ur10", "fanuc_m20ia20m"))
+def limits(request):
+    r = jaxplan.load_robot(request.param)
+    vmax, amax = np.asarray(r.velocity, np.float64), np.asarray(r.acceleration, np.float64)
+    return vmax, amax, 5.0 * amax, r.joint_names
+
+
+def corner_path(angle_deg: float, legs=(0.6, 0.5), dof: int = 6) -> np.ndarray:
+    """Three waypoints with one corner turning by ``angle_deg`` (in the plane of joints 0 and 1)."""
+    a = math.radians(angle_deg)
+    q0 = np.array([0.1, -1.2, 0.4, 0.2, 1.0, -0.3])[:dof]
+    u1 = np.zeros(dof)
+    u1[0] = 1.0
+    u2 = np.zeros(dof)
+    u2[0], u2[1] = math.cos(a), math.sin(a)
+    q1 = q0 + legs[0] * u1
+    return np.stack([q0, q1, q1 + legs[1] * u2])
+
+
+def poly_distance(X, W):
+    """Distance of each point ``X`` to the polyline ``W`` (independent of the library's helper)."""
+    out = []
+    for x in X:
+        best = np.inf
+        for a, b in zip(W[:-1], W[1:]):
+            d = b - a
+            t = np.clip(np.dot(x - a, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
+            best = min(best, np.linalg.norm(x - a - t * d))
+        out.append(best)
+    return np.asarray(out)
+
+
+def sampled_limits(traj, h=1e-4, n=4000):
+    """Largest |velocity| and |acceleration| per joint from central differences of ``sample``."""
+    t = np.linspace(h, traj.duration - h, n)
+    q0, q1, q2 = traj.sample(t - h), traj.sample(t), traj.sample(t + h)
+    return np.abs(q2 - q0).max(axis=0) / (2 * h), np.abs(q2 - 2 * q1 + q0).max(axis=0) / h**2
+
+
+def check_limits(traj, vmax, amax, jmax=None, sampled=True):
+    t = traj.time_from_start
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    np.testing.assert_array_equal(traj.velocities[[0, -1]], 0.0)
+    assert np.all(np.abs(traj.velocities) <= vmax * (1 + TOL))
+    assert np.all(np.abs(traj.accelerations) <= amax * (1 + TOL))
+    np.testing.assert_allclose(traj.velocities[:-1] + traj.accelerations[:-1] * np.diff(t)[:, None],
+                               traj.velocities[1:], atol=1e-9)
+    if jmax is not None:
+        assert np.all(np.abs(traj.jerks()) <= jmax * (1 + TOL))
+    if sampled:  # the executed motion (JointTrajectory.sample), differentiated numerically
+        v, a = sampled_limits(traj)
+        assert np.all(v <= vmax * (1 + 1e-4)), v / vmax
+        assert np.all(a <= amax * (1 + 1e-3)), a / amax
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_random_polylines_keep_limits(limits, seed):
+    vmax, amax, jmax, names = limits
+    path = np.random.default_rng(seed).uniform(-1.5, 1.5, (4, 6))
+    check_limits(parameterize(path, vmax, amax, names), vmax, amax)
+    traj = parameterize(path, vmax, amax, names, jerk=jmax)
+    check_limits(traj, vmax, amax, jmax)
+    np.testing.assert_allclose(traj.positions[[0, -1]], path[[0, -1]], atol=1e-12)
+    assert poly_distance(traj.positions, path).max() < TOL  # on the path
+
+
+def test_jerks_definition():
+    """Slopes of the acceleration through the interval midpoints, zero acceleration at both ends."""
+    from jaxplan.trajectory import JointTrajectory
+
+    t = np.array([0.0, 1.0, 3.0, 4.0])
+    acc = np.array([[2.0], [-1.0], [4.0], [0.0]])
+    z = np.zeros((4, 1))
+    traj = JointTrajectory(("j",), z, z, acc, t, np.zeros(4, np.int64), ("path",))
+    # nodes: (0, 0), (0.5, 2), (2, -1), (3.5, 4), (4, 0)
+    np.testing.assert_allclose(traj.jerks()[:, 0], [4.0, -2.0, 5.0 / 1.5, -8.0])
+
+
+def test_blend_within_bound_endpoints_exact(limits):
+    vmax, amax, _, names = limits
+    rng = np.random.default_rng(3)
+    path = rng.uniform(-1.0, 1.0, (6, 6))
+    for dev in (0.005, 0.05):
+        b = blend(path, dev)
+        assert isinstance(b, Blend) and b.corners == 4 and 0 < b.deviation <= dev
+        np.testing.assert_array_equal(b.path[[0, -1]], path[[0, -1]])
+        assert np.abs(np.diff(b.path, axis=0)).max() <= math.radians(1.0) + 1e-12  # dense: ≤ 1° per joint
+        # every point of the dense polyline, chords included, within the bound (independently measured)
+        f = np.linspace(0.0, 1.0, 5)[:, None, None]
+        chords = (b.path[:-1] + f * np.diff(b.path, axis=0)).reshape(-1, 6)
+        assert poly_distance(chords, path).max() <= b.deviation + 1e-12
+        # outside the windows the samples lie on the input polyline
+        inside = np.zeros(len(b.path), bool)
+        for i0, i1 in b.windows:
+            inside[i0 + 1 : i1] = True
+        assert poly_distance(b.path[~inside], path).max() < 1e-12
+        check_limits(parameterize(b.path, vmax, amax, names), vmax, amax, sampled=False)
+
+
+def test_no_stop_at_blended_30deg_corner(limits):
+    vmax, amax, jmax, names = limits
+    path = corner_path(30.0)
+    raw = parameterize(path, vmax, amax, names)
+    i = int(np.flatnonzero(np.all(raw.positions == path[1], axis=1))[0])
+    np.testing.assert_array_equal(raw.velocities[i], 0.0)  # without blends: at rest at the corner
+    b = blend(path, 0.01)
+    (i0, i1), = b.windows
+    for traj in (parameterize(b.path, vmax, amax, names), parameterize(b.path, vmax, amax, names, jerk=jmax)):
+        speed = np.linalg.norm(traj.velocities, axis=1)
+        # the trajectory points inside the blend window: all passed at speed
+        lo, hi = (np.flatnonzero(np.all(traj.positions == b.path[k], axis=1))[0] for k in (i0, i1))
+        assert speed[lo : hi + 1].min() > 0.05
+        assert np.all(speed[1:-1] > 0)
+    assert parameterize(b.path, vmax, amax, names).duration < raw.duration
+
+
+@pytest.mark.parametrize("angle", [12.0, 45.0, 120.0])
+def test_sharp_corners_stop_without_blends(limits, angle):
+    vmax, amax, _, names = limits
+    path = corner_path(angle)
+    traj = parameterize(path, vmax, amax, names)
+    i = np.flatnonzero(np.all(traj.positions == path[1], axis=1))
+    assert len(i) == 1 and np.all(traj.velocities[i[0]] == 0.0)
+    check_limits(traj, vmax, amax)
+
+
+def test_blend_keeps_segments_and_falls_back_cleanly(ur10):
+    from jaxplan.trajectory import concatenate_paths
+
+    stored = corner_path(90.0)[:2]
+    online = np.stack([stored[-1], stored[-1] + np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])])
+    path, segments = concatenate_paths([(stored, "stored"), (online, "online")])
+    b = blend(path, 0.02, segments)
+    (i0, i1), = b.windows
+    assert [lab for _, lab in b.segments] == ["stored", "online"] and b.segments[0][0] == 0
+    assert i0 < b.segments[1][0] < i1  # the join moves to where the blend passes it
+    traj = parameterize(b.path, np.asarray(ur10.velocity), np.asarray(ur10.acceleration), ur10.joint_names,
+                        b.segments)
+    assert traj.segment_labels == ("stored", "online") and traj.segment[0] == 0 and traj.segment[-1] == 1
+    # nothing to round: the path comes back densified, no windows, zero deviation
+    straight = np.stack([stored[0], stored[0] + 0.5])
+    b0 = blend(straight, 0.02)
+    assert b0.windows == [] and b0.deviation == 0.0 and poly_distance(b0.path, straight).max() < 1e-12
+    assert blend(path, 0.0).windows == []
+    with pytest.raises(ValueError, match=r"max_deviation must be >= 0 and finite, got -1"):
+        blend(path, -1)
+    with pytest.raises(ValueError, match=r"jerk must be positive and finite, got jerk\[2\] = 0.0"):
+        parameterize(path, np.asarray(ur10.velocity), np.asarray(ur10.acceleration), ur10.joint_names,
+                     jerk=[1.0, 1.0, 0.0, 1.0, 1.0, 1.0])
+
+
+@pytest.mark.parametrize("d", [[1.0, -0.5, 0.3, 0.0, 0.0, 0.2], [0.05, 0.02, 0, 0, 0, 0], [0, 0, 0, 3.0, -6.0, 0.5]])
+def test_straight_segment_agrees_with_toppra(limits, d):
+    toppra = pytest.importorskip("toppra")
+    import toppra.algorithm as ta
+    import toppra.constraint as tc
+
+    vmax, amax, _, names = limits
+    q0 = np.array([0.1, -1.2, 0.4, 0.0, 1.0, -0.3])
+    W = np.stack([q0, q0 + np.asarray(d)])
+    ours = parameterize(W, vmax, amax, names).duration
+    spline = toppra.SplineInterpolator([0.0, 1.0], W)
+    cons = [tc.JointVelocityConstraint(np.c_[-vmax, vmax]), tc.JointAccelerationConstraint(np.c_[-amax, amax])]
+    theirs = ta.TOPPRA(cons, spline, parametrizer="ParametrizeConstAccel").compute_trajectory().duration
+    assert 0.9 < ours / theirs < 1.1
+
+
+@pytest.mark.parametrize("d", [[1.0, -0.5, 0.3, 0.0, 0.0, 0.2], [0.3, 0, 0, 0, 0, 0], [0, 0, 0, 3.0, -6.0, 0.5]])
+def test_jerk_straight_segment_near_ruckig(limits, d):
+    ruckig = pytest.importorskip("ruckig")
+    vmax, amax, jmax, names = limits
+    q0 = np.array([0.1, -1.2, 0.4, 0.0, 1.0, -0.3])
+    q1 = q0 + np.asarray(d)
+    traj = parameterize(np.stack([q0, q1]), vmax, amax, names, jerk=jmax)
+    check_limits(traj, vmax, amax, jmax)
+    inp = ruckig.InputParameter(6)
+    inp.current_position, inp.target_position = q0.tolist(), q1.tolist()
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = vmax.tolist(), amax.tolist(), jmax.tolist()
+    inp.synchronization = ruckig.Synchronization.Phase  # straight line, time-optimal
+    ref = ruckig.Trajectory(6)
+    ruckig.Ruckig(6).calculate(inp, ref)
+    assert 0.99 < traj.duration / ref.duration < 1.1
+
+
+def test_jerk_on_blended_path_and_batch(limits):
+    vmax, amax, jmax, names = limits
+    path = corner_path(60.0)
+    b = blend(path, 0.02)
+    traj = parameterize(b.path, vmax, amax, names, jerk=jmax)
+    check_limits(traj, vmax, amax, jmax, sampled=False)
+    assert poly_distance(traj.positions, b.path).max() < TOL
+    paths = [path, corner_path(20.0)[:2], np.zeros((1, 6))]
+    padded = np.zeros((3, 3, 6))
+    for k, p in enumerate(paths):
+        padded[k, : len(p)], padded[k, len(p) :] = p, p[-1]
+    batch = parameterize_batch(padded, np.array([3, 2, 1]), vmax, amax, names, jerk=jmax)
+    for p, tb in zip(paths, batch):
+        tl = parameterize(p, vmax, amax, names, jerk=jmax)
+        np.testing.assert_allclose(tb.time_from_start, tl.time_from_start, rtol=1e-12, atol=1e-12)
+
+
+def test_trajectory_module_still_exports_parameterize():
+    from jaxplan import timing
+    from jaxplan.trajectory import parameterize as old
+
+    assert old is timing.parameterize
