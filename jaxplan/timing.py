@@ -232,10 +232,10 @@ class _Grid:
     xmax: np.ndarray  # (N,) velocity bound on σ²
     seg: np.ndarray  # (N,) segment index
     # constraint rows  a x' <= b + c x  (b > 0) of each interval, split by the sign of a:
-    up_a: np.ndarray  # (N-1, 3 dof) a > 0 (or a dummy row a = c = 0)
+    up_a: np.ndarray  # (N-1, 2 dof + 1) a > 0 (or a dummy row a = c = 0)
     up_b: np.ndarray
     up_c: np.ndarray
-    lo_a: np.ndarray  # (N-1, 2 dof) a < 0 (or a dummy row)
+    lo_a: np.ndarray  # (N-1, dof + 1) a < 0 (or a dummy row)
     lo_b: np.ndarray
     lo_c: np.ndarray
     F0: np.ndarray  # (N-1,) bounds on x from rows with a == 0 and from the velocity limit
@@ -272,25 +272,25 @@ def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     d = np.abs(t1 - t0)
     rhs = (2.0 * ell)[:, None] * amax
-    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2) and ±executed rows (a = c = ±|u|).
-    # a of the two discrete rows sums to d >= 0, so at most one is negative.
+    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2, b = 2ℓ amax); a of the two sums to d >= 0,
+    # so at most one is negative. The executed rows |u_j| |x' − x| <= 2ℓ amax_j all have the form
+    # e |x' − x| <= 2ℓ with e = |u_j| / amax_j: only the largest e binds, so one row each way (a = c = ±e).
     a1, c1 = t1 + d / 2, t0 - d / 2
     a2, c2 = -t1 + d / 2, -t0 - d / 2
     zero = np.zeros_like(a1)
-    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), u], axis=1)
-    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), u], axis=1)
-    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -u], axis=1)
-    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -u], axis=1)
-    up_a = np.where(up_a > 0, up_a, 0.0)  # executed rows of joints that do not move: dummies
-    lo_a = np.where(lo_a < 0, lo_a, 0.0)
-    up_c = np.where(up_a > 0, up_c, 0.0)
-    lo_c = np.where(lo_a < 0, lo_c, 0.0)
+    e = (u / amax).max(axis=1, keepdims=True)
+    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), e], axis=1)
+    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), e], axis=1)
+    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -e], axis=1)
+    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -e], axis=1)
+    two_ell = 2.0 * ell[:, None]
     with np.errstate(divide="ignore"):
         # rows with a == 0 exactly: 0 <= b + c x
         z = np.where((a1 == 0) & (c1 < 0), rhs / -c1, np.inf).min(axis=1)
         z = np.minimum(z, np.where((a2 == 0) & (c2 < 0), rhs / -c2, np.inf).min(axis=1))
     F0 = np.minimum(z, xmax[:-1])
-    return _Grid(q, t, s, xmax, seg, up_a, np.tile(rhs, 3), up_c, lo_a, np.tile(rhs, 2), lo_c, F0)
+    return _Grid(q, t, s, xmax, seg, up_a, np.concatenate([rhs, rhs, two_ell], axis=1), up_c, lo_a,
+                 np.concatenate([rhs, two_ell], axis=1), lo_c, F0)
 
 
 def _pass_coefficients(g: _Grid, lo: int, hi: int):
@@ -441,7 +441,8 @@ def _run(
     if jmax is not None:
         return [
             _jerk_run(p, lab, vmax, amax, jmax, names, dt, max_step, min_pieces) if len(p.W) > 1
-            else _run([p.W], [np.zeros(1, np.int64)], [lab], vmax, amax, names, None, corner_angle, max_step, min_pieces)[0]
+            else _run([p.W], [np.zeros(1, np.int64)], [lab], vmax, amax, names, None, corner_angle, max_step,
+                      min_pieces)[0]
             for p, lab in zip(prepared, labels)
         ]
     svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
@@ -726,7 +727,8 @@ def blend(
                 d *= min(0.98 * max_deviation / b, 0.9)
             else:  # pragma: no cover - the bound scales with d, so a few shrinks always suffice
                 continue
-            s_line = _dense_arcs(p, np.unique(np.r_[prev_end, p.S[(p.S > prev_end) & (p.S < s_in[0])], s_in[0]]), max_step)
+            between = p.S[(p.S > prev_end) & (p.S < s_in[0])]
+            s_line = _dense_arcs(p, np.unique(np.r_[prev_end, between, s_in[0]]), max_step)
             arcs.append(s_line[:-1])
             pieces.append(_at_arc(p, s_line[:-1]))
             i0 = sum(len(a) for a in arcs)
@@ -780,7 +782,8 @@ class _Profile:
 
     def filtered(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Arc length and speed of the moving average of ``s`` over ``[t − τ, t]`` (``s`` held at its end
-        values outside ``[0, T]``): ``(S(t) − S(t − τ)) / τ`` with ``S = ∫ s``, and ``(s(t) − s(t − τ)) / τ``.
+        values outside ``[0, T]``): ``(S(t) − S(t − τ)) / τ`` with ``S = ∫ s``, and
+        ``(s(t) − s(t − τ)) / τ``.
         The average keeps speed and acceleration bounds (a mean of feasible values) and bounds the path
         jerk by ``max |α(t) − α(t − τ)| / τ``."""
         u = np.stack([t, t - tau])
@@ -929,7 +932,8 @@ def _jerk_run(p: _Path, labels, vmax, amax, jmax, names, dt, max_step, min_piece
     free = _profile(base)
     caps = [_speed_caps(g, x, jmax) for g, x in zip(base, free)]
     capped = _profile([_capped(g, c) for g, c in zip(base, caps)])
-    cands = [(i, np.full(len(s0), np.inf), x) for i, x in enumerate(free)] + [(i, caps[i], x) for i, x in enumerate(capped)]
+    cands = [(i, np.full(len(s0), np.inf), x) for i, x in enumerate(free)]
+    cands += [(i, caps[i], x) for i, x in enumerate(capped)]
     choice, xcap, x = min(cands, key=lambda c: _filtered_duration(base[0], c[2], jmax))
     xcap = np.minimum(base[choice].xmax, xcap)
     for rnd in range(_JERK_ROUNDS):

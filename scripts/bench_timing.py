@@ -114,9 +114,10 @@ def _small_spec(robot):
     from jaxplan.workspace import WorkspaceSpec
 
     if robot.name == "ur10":  # the 48-pose test grid (tests/conftest.py)
-        return WorkspaceSpec(name="bench_timing", min=(0.35, -0.8, 0.0), max=(0.56, -0.66, 0.14), step_xy=0.07, step_z=0.14)
-    # FANUC: the same box scaled by 1.4 (as its default workspace is the UR10's scaled)
-    return WorkspaceSpec(name="bench_timing", min=(0.49, -1.12, 0.0), max=(0.70, -0.98, 0.14), step_xy=0.07, step_z=0.14)
+        lo, hi = (0.35, -0.8, 0.0), (0.56, -0.66, 0.14)
+    else:  # FANUC: the same box scaled by 1.4 (as its default workspace is the UR10's scaled)
+        lo, hi = (0.49, -1.12, 0.0), (0.70, -0.98, 0.14)
+    return WorkspaceSpec(name="bench_timing", min=lo, max=hi, step_xy=0.07, step_z=0.14)
 
 
 def _valid(robot, scene, path: np.ndarray, check) -> bool:
@@ -125,6 +126,19 @@ def _valid(robot, scene, path: np.ndarray, check) -> bool:
 
     P = np.asarray(path, np.float32)[None]
     return bool(paths_valid(robot, scene, P, np.array([len(path)], np.int32), check)[0])
+
+
+def _windows_valid(robot, scene, b, check) -> bool:
+    """Re-check only the blend windows (outside them the blended path is the already checked input)."""
+    from jaxplan.planning.checker import paths_valid
+
+    if not b.windows:
+        return True
+    parts = [b.path[i0 : i1 + 1] for i0, i1 in b.windows]
+    P = np.zeros((len(parts), max(len(q) for q in parts), b.path.shape[1]), np.float32)
+    for k, q in enumerate(parts):
+        P[k, : len(q)], P[k, len(q) :] = q, q[-1]
+    return bool(paths_valid(robot, scene, P, np.array([len(q) for q in parts], np.int32), check).all())
 
 
 def _paths(robot, n_pick: int, n_multi: int, seed: int):
@@ -176,6 +190,13 @@ def _paths(robot, n_pick: int, n_multi: int, seed: int):
 # --------------------------------------------------------------------------------------------------
 
 
+def _blend_and_time(W, seg, delta, vmax, amax, names, online):
+    from jaxplan.timing import blend, parameterize
+
+    b = blend(W, delta, seg)
+    return parameterize(b.path, vmax, amax, names, b.segments, **online)
+
+
 def _bench_robot(robot, args) -> tuple[dict, list]:
     from jaxplan.planning.checker import path_tilt_deg
     from jaxplan.timing import blend, parameterize
@@ -190,13 +211,15 @@ def _bench_robot(robot, args) -> tuple[dict, list]:
     rows = []
     for kind, W, seg, scene in paths:
         b = blend(W, delta, seg)
-        t = time.perf_counter()
-        accepted = _valid(robot, scene, b.path, pp.params.check())  # re-check: collision + tilt
-        recheck_ms = (time.perf_counter() - t) * 1e3
+        check = pp.params.check()
+        accepted, recheck_ms = _timed(lambda: _windows_valid(robot, scene, b, check), args.repeats)  # collision + tilt
+        full_ok = _valid(robot, scene, b.path, check)  # the whole blended path, for the record
+        if full_ok != accepted:
+            raise RuntimeError("re-checking the blend windows and the whole blended path disagree")
         Pb, Sb = (b.path, b.segments) if accepted else (W, seg)
         fns = {
             "ours": lambda: parameterize(W, vmax, amax, names, seg, **online),
-            "blend": lambda: (lambda bb: parameterize(bb.path, vmax, amax, names, bb.segments, **online))(blend(W, delta, seg)),
+            "blend": lambda: _blend_and_time(W, seg, delta, vmax, amax, names, online),
             "toppra": lambda: _toppra(W, vmax, amax),
             "toppra_blend": lambda: _toppra(b.path, vmax, amax),
         }
@@ -255,7 +278,8 @@ def _summary(rows: list[dict], straight: list[dict], args) -> dict:
         "compute_ms_blend": _med(rows, lambda r: r["ms_blend"]),
         "compute_ms_toppra": _med(rows, lambda r: r["ms_toppra"]),
         "compute_ms_toppra_blend": _med(rows, lambda r: r["ms_toppra_blend"]),
-        "recheck_ms": _med(rows, lambda r: r["recheck_ms"]),
+        "recheck_ms_windows": _med(rows, lambda r: r["recheck_ms"]),
+        "compute_ms_blend_with_recheck": _med(rows, lambda r: r["ms_blend"] + r["recheck_ms"]),
         "max_deviation_rad": max(r["bound"] for r in rows),
         "requested_deviation_rad": args.deviation,
         "max_deviation_measured_rad": max(r["measured"] for r in rows),
@@ -338,7 +362,8 @@ def run(args) -> dict:
     fig.update(per_robot)
     fig["decision"] = _decide(per_robot)
     keys = ("traj_duration_ratio", "traj_duration_ratio_blend", "traj_duration_ratio_blend_vs_toppra_same_path",
-            "blend_over_unblended", "compute_ms_ours", "compute_ms_blend", "compute_ms_toppra", "max_deviation_rad",
+            "blend_over_unblended", "compute_ms_ours", "compute_ms_blend", "compute_ms_blend_with_recheck",
+            "compute_ms_toppra", "max_deviation_rad",
             "blend_accepted", "toppra_spline_deviation_rad_median", "jerk_over_nojerk", "jerk_blend_over_nojerk",
             "jerk_duration_ratio_vs_ruckig", "compute_ms_jerk", "compute_ms_ruckig")
     print(f"{'figure':46s} " + " ".join(f"{n:>16s}" for n in per_robot))
