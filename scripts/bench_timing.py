@@ -32,6 +32,8 @@ import time
 import numpy as np
 
 REPEATS = 5
+SWEEP = (0.005, 0.01, 0.02, 0.05)
+"""Blend deviations [rad] of the sweep (duration gain and re-check acceptance)."""
 
 
 def _timed(fn, repeats: int = REPEATS) -> tuple[object, float]:
@@ -237,7 +239,13 @@ def _bench_robot(robot, args) -> tuple[dict, list]:
         jr = max(float((np.abs(tr.jerks()) / jmax).max()) for tr in (tr_j, tr_jb))
         lim = max(float((np.abs(tr.velocities) / vmax).max()) for tr in (tr_ours, tr_blend, tr_j, tr_jb))
         lim = max(lim, max(float((np.abs(tr.accelerations) / amax).max()) for tr in (tr_ours, tr_blend, tr_j, tr_jb)))
-        rows.append(dict(
+        sweep = {}
+        for dev in SWEEP:
+            bs = blend(W, dev, seg)
+            ok = _windows_valid(robot, scene, bs, check)
+            sweep[dev] = (ok, parameterize(bs.path, vmax, amax, names, bs.segments, **online).duration if ok else
+                          tr_ours.duration)
+        rows.append(dict(sweep=sweep,
             kind=kind, waypoints=len(W), dense=len(b.path), corners=b.corners, accepted=accepted, recheck_ms=recheck_ms,
             d_ours=tr_ours.duration, d_blend=tr_blend.duration, d_toppra=d_top, d_toppra_blend=d_top_b,
             ms_ours=ms["ours"], ms_blend=ms["blend"], ms_toppra=ms["toppra"], ms_toppra_blend=ms["toppra_blend"],
@@ -302,6 +310,11 @@ def _summary(rows: list[dict], straight: list[dict], args) -> dict:
         "compute_ms_jerk_straight": _med(straight, lambda s: s["ms_ours"]),
         "compute_ms_ruckig": _med(straight, lambda s: s["ms_ruckig"]),
     }
+    fig["blend_sweep"] = {
+        f"{dev:g}": {"blend_over_unblended": _med(rows, lambda r: r["sweep"][dev][1] / r["d_ours"]),
+                     "accepted": float(np.mean([r["sweep"][dev][0] for r in rows]))}
+        for dev in SWEEP
+    }
     for kind in ("pick", "multi"):
         sub = [r for r in rows if r["kind"] == kind]
         if sub:
@@ -322,23 +335,30 @@ def _summary(rows: list[dict], straight: list[dict], args) -> dict:
 
 def _decide(per_robot: dict, budget_ms: float = 1.0) -> dict:
     """Who wins where, from the figures."""
-    dur = {n: f["traj_duration_ratio_blend"] for n, f in per_robot.items()}
-    same = {n: f["traj_duration_ratio_blend_vs_toppra_same_path"] for n, f in per_robot.items()}
-    ours_ms = max(f["compute_ms_ours"] for f in per_robot.values())
-    blend_ms = max(f["compute_ms_blend"] for f in per_robot.values())
-    top_ms = min(f["compute_ms_toppra"] for f in per_robot.values())
-    faster = all(v <= 1.0 for v in dur.values())
-    text = []
-    if faster:
-        text.append("duration: ours with blends is shorter than toppra on every robot (median "
-                    + ", ".join(f"{n} {v:.3f}" for n, v in dur.items()) + ")")
-    else:
-        text.append("duration: toppra is shorter on " + ", ".join(n for n, v in dur.items() if v > 1.0))
-    text.append("same smooth path: ours / toppra = " + ", ".join(f"{n} {v:.3f}" for n, v in same.items()))
-    text.append(f"compute: ours {ours_ms:.2f} ms, ours + blend {blend_ms:.2f} ms, toppra >= {top_ms:.2f} ms "
-                f"(online budget ~{budget_ms:g} ms)")
-    winner = "ours" if faster or top_ms > budget_ms else "toppra"
-    return {"winner_offline": "ours" if faster else "toppra", "winner_online": winner, "why": "; ".join(text)}
+    f = per_robot
+    dur = {n: v["traj_duration_ratio_blend"] for n, v in f.items()}
+    same = {n: v["traj_duration_ratio_blend_vs_toppra_same_path"] for n, v in f.items()}
+    ours_ms = {n: v["compute_ms_ours"] for n, v in f.items()}
+    blend_ms = {n: v["compute_ms_blend_with_recheck"] for n, v in f.items()}
+    top_ms = {n: v["compute_ms_toppra"] for n, v in f.items()}
+    dev = max(v["toppra_spline_deviation_rad_max"] for v in f.values())
+    over = max(v["toppra_max_limit_ratio"] for v in f.values())
+    same_win = all(v < 1.0 for v in same.values())
+    lines = [
+        "same smooth (blended) path: ours / toppra duration = " + ", ".join(f"{n} {v:.3f}" for n, v in same.items()),
+        "returned paths, ours with blends / toppra on a spline through the waypoints = "
+        + ", ".join(f"{n} {v:.3f}" for n, v in dur.items())
+        + f"; but that spline leaves the checked polyline by up to {dev:.3f} rad and toppra's output exceeds "
+        f"the limits between its grid points by up to {over:.2f}x, so its duration is not for the same motion",
+        "compute [ms]: ours " + ", ".join(f"{n} {v:.2f}" for n, v in ours_ms.items())
+        + "; ours + blend + window re-check " + ", ".join(f"{n} {v:.2f}" for n, v in blend_ms.items())
+        + "; toppra " + ", ".join(f"{n} {v:.2f}" for n, v in top_ms.items()) + f" (online budget ~{budget_ms:g} ms)",
+    ]
+    return {
+        "winner_offline": "ours" if same_win else "toppra",
+        "winner_online": "ours" if same_win or min(top_ms.values()) > budget_ms else "toppra",
+        "why": "; ".join(lines),
+    }
 
 
 def run(args) -> dict:
