@@ -92,9 +92,53 @@ def scaling(d: dict) -> str:
     return "\n".join(out)
 
 
+def timing(d: dict) -> str:
+    u, f = d["ur10"], d["fanuc_m20ia20m"]
+    r3 = lambda k: (f"{u[k]:.3f}", f"{f[k]:.3f}")  # noqa: E731
+    ms = lambda k: (f"{u[k]:.2f}", f"{f[k]:.2f}")  # noqa: E731
+    rows = [
+        ("paths (pick + OMPL-like multi-corner)", f"{u['paths']}", f"{f['paths']}"),
+        ("traj_duration_ratio (ours, stops at sharp corners / toppra)", *r3("traj_duration_ratio")),
+        ("traj_duration_ratio_blend (ours with blends / toppra)", *r3("traj_duration_ratio_blend")),
+        ("ours / toppra on the same blended path", *r3("traj_duration_ratio_blend_vs_toppra_same_path")),
+        ("blended / unblended duration", *r3("blend_over_unblended")),
+        ("compute_ms_ours", *ms("compute_ms_ours")),
+        ("compute_ms_blend (blend + timing; + window re-check)",
+         f"{u['compute_ms_blend']:.2f} (+{u['recheck_ms_windows']:.2f})", f"{f['compute_ms_blend']:.2f} (+{f['recheck_ms_windows']:.2f})"),
+        ("compute_ms_toppra", *ms("compute_ms_toppra")),
+        ("max_deviation_rad (guaranteed; requested)", f"{u['max_deviation_rad']:.4f} ({u['requested_deviation_rad']:g})",
+         f"{f['max_deviation_rad']:.4f} ({f['requested_deviation_rad']:g})"),
+        ("blends accepted by the collision + tilt re-check (max tilt)", f"{u['blend_accepted']:.0%} ({u['blend_max_tilt_deg']:.3f}°)",
+         f"{f['blend_accepted']:.0%} ({f['blend_max_tilt_deg']:.3f}°)"),
+        ("toppra spline: deviation from the polyline, median / max [rad]",
+         f"{u['toppra_spline_deviation_rad_median']:.3f} / {u['toppra_spline_deviation_rad_max']:.3f}",
+         f"{f['toppra_spline_deviation_rad_median']:.4f} / {f['toppra_spline_deviation_rad_max']:.4f}"),
+        ("toppra output: worst limit ratio between its grid points (ours)",
+         f"{u['toppra_max_limit_ratio']:.3f} ({u['ours_max_limit_ratio']:.3f})", f"{f['toppra_max_limit_ratio']:.3f} ({f['ours_max_limit_ratio']:.3f})"),
+        (f"jerk ({u['jerk_limit_assumed']}): jerk-limited / unlimited, raw; blended", f"{u['jerk_over_nojerk']:.3f}; {u['jerk_blend_over_nojerk']:.3f}",
+         f"{f['jerk_over_nojerk']:.3f}; {f['jerk_blend_over_nojerk']:.3f}"),
+        ("jerk, straight segments: ours / Ruckig (median, max)", f"{u['jerk_duration_ratio_vs_ruckig']:.3f}, {u['jerk_duration_ratio_vs_ruckig_max']:.3f}",
+         f"{f['jerk_duration_ratio_vs_ruckig']:.3f}, {f['jerk_duration_ratio_vs_ruckig_max']:.3f}"),
+        ("compute_ms jerk (path; straight) / Ruckig", f"{u['compute_ms_jerk']:.1f}; {u['compute_ms_jerk_straight']:.1f} / {u['compute_ms_ruckig']:.3f}",
+         f"{f['compute_ms_jerk']:.1f}; {f['compute_ms_jerk_straight']:.1f} / {f['compute_ms_ruckig']:.3f}"),
+    ]
+    out = ["| figure | UR10 | FANUC /20M |", "|---|---|---|"] + [f"| {' | '.join(r)} |" for r in rows]
+    sweep = " · ".join(
+        f"δ {k}: UR10 {u['blend_sweep'][k]['blend_over_unblended']:.3f} ({u['blend_sweep'][k]['accepted']:.0%}), "
+        f"FANUC {f['blend_sweep'][k]['blend_over_unblended']:.3f} ({f['blend_sweep'][k]['accepted']:.0%})"
+        for k in u.get("blend_sweep", {}))
+    if sweep:
+        out += ["", f"Blend deviation sweep, blended / unblended duration (accepted): {sweep}"]
+    dec = d["decision"]
+    out += ["", f"Decision: offline {dec['winner_offline']}, online {dec['winner_online']} — {dec['why']}.",
+            "", f"(toppra {d['versions']['toppra']}, ruckig {d['versions']['ruckig']}, commit {d['commit']})"]
+    return "\n".join(out)
+
+
 def tables() -> dict[str, str]:
     out = {}
-    for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling)):
+    for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
+                     ("timing", timing)):
         d = _load(name)
         if d is not None:
             out[name] = fn(d)
