@@ -751,7 +751,8 @@ def blend(
 
 _JERK_ACCEL_SCALES = (0.98, 0.6, 0.35)
 """Fractions of ``amax`` tried for the unfiltered profile: for short moves a gentler acceleration needs a
-shorter filter, and the shortest result wins."""
+shorter filter, and the shortest result wins (0.98, not 1: the cubic motion between samples overshoots
+the sampled acceleration slightly where the filtered profile reaches its plateau)."""
 _JERK_ROUNDS = 8
 _JERK_REACH = 0.75
 """Around a violation, σ² of the unfiltered profile is lowered within this many filter windows of travel."""
