@@ -33,7 +33,8 @@ from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.trajectory import JointTrajectory, concatenate_paths, parameterize
+from jaxplan.timing import parameterize
+from jaxplan.trajectory import JointTrajectory, concatenate_paths
 
 CANDIDATES = 8  # stored paths re-checked per query (padded: one compiled shape)
 

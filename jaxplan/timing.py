@@ -1,0 +1,960 @@
+"""Time parameterisation of geometric joint paths (thesis §2.2.3.3), corner blends and a jerk limit.
+
+Public: :func:`parameterize`, :func:`parameterize_batch` (velocity/acceleration, optional jerk limits →
+:class:`jaxplan.trajectory.JointTrajectory`), :func:`blend` (corner rounding within a deviation bound →
+:class:`Blend`).
+
+A geometric path is a polyline in joint space, waypoints ``(T, dof)``. It is turned into a
+:class:`JointTrajectory` — points with positions, velocities, accelerations and ``time_from_start`` —
+that respects per-joint velocity and acceleration limits, starts and ends at rest and lies on the
+polyline.
+
+Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on a polyline)
+-----------------------------------------------------------------------------------------
+* **Path parameter.** ``s`` is the joint-space arc length (Euclidean norm) along the polyline; edge ``k``
+  has unit direction ``u_k``. Consecutive duplicate waypoints (< 1e-12 rad apart) are dropped, and so are
+  interior waypoints where the direction does not change (< 1e-9 rad; a densified straight edge).
+* **Corners.** At an interior waypoint whose direction change ``angle(u_{k-1}, u_k)`` exceeds
+  ``corner_angle`` (default 10°) the motion **stops** (zero velocity), so the executed motion turns the
+  corner exactly. Nearly collinear corners (the dense ≤ 1° paths jaxplan produces) are **passed at speed**:
+  the reported velocity there points along the bisector of ``u_{k-1}`` and ``u_k``, and along each edge the
+  reported tangent rotates linearly (then normalised) from the bisector at one end to the bisector at the
+  other, so the direction change is spread over the edge (as a smooth curve would, acceleration ≈
+  speed² · curvature) instead of being a velocity jump. A corner where a "stored" and an "online"
+  segment meet is treated like any other corner: passed at speed if nearly collinear, else a stop;
+  either way it is one point with one velocity.
+* **Grid.** Output points are the waypoints plus subdivisions of each edge (edges longer than ``max_step``
+  are split, edges ending in a stop or the path ends get at least ``min_pieces`` pieces so the
+  accelerate/cruise/brake profile is resolved). Every point lies on the polyline.
+* **Discrete model.** Point ``i`` has path speed ``σ_i ≥ 0`` and reported velocity ``v_i = σ_i t_i``
+  (``t_i`` unit tangent). Between points ``i`` and ``i+1`` (always inside one edge, length ``ℓ_i``) the
+  path acceleration is constant, so ``Δt_i = 2 ℓ_i / (σ_i + σ_{i+1})`` and the reported (piecewise
+  constant) joint acceleration is ``a_i = (v_{i+1} − v_i) / Δt_i``; the executed motion moves along the
+  edge, ``q(τ) = p_i + (p_{i+1} − p_i) · (σ_i τ + ½ α_i τ²) / ℓ_i``, which :meth:`JointTrajectory.sample`
+  evaluates. Hence velocities are continuous at every point (including segment joins) by construction:
+  ``v_i + a_i Δt_i = v_{i+1}``.
+* **Constraints** in ``x_i = σ_i²`` (linear, TOPP-RA style): velocity ``x_i ≤ min_j (vmax_j / w_j)²`` over the
+  reported tangent and the adjacent edge directions; acceleration per joint
+  ``|σ' t'_j − σ t_j| (σ + σ') ≤ 2 ℓ amax_j`` is enforced through the sufficient linear condition
+  ``|t'_j x' − t_j x| + |t'_j − t_j| (x + x') / 2 ≤ 2 ℓ amax_j`` (since ``σσ' ≤ (x + x')/2``; exact on
+  straight edges and at constant speed), plus the executed along-edge acceleration
+  ``|u_j| |x' − x| ≤ 2 ℓ amax_j``. Each interval's constraints are a convex polygon containing
+  ``(0, 0)``, so the controllable sets are intervals ``[0, X_i]``: a **backward pass** computes ``X_i``
+  in closed form (pairwise elimination of ``x'``), a **forward pass** takes the greedy maximum
+  ``x_{i+1}``. The result satisfies every limit exactly (up to float rounding) and is time-optimal on a
+  straight segment up to the grid (the switch intervals are chords).
+
+Blends (:func:`blend`)
+---------------------
+Sharp corners stop the arm. :func:`blend` replaces each corner of a polyline (direction change above
+``min_angle``) by a quintic Bézier from ``A`` (arc ``d`` before the corner ``P``) to ``C`` (``d`` after)
+with control points on the legs ``A→P`` and ``P→C`` (three collinear at each end: G2, the curvature
+starts from zero, so acceleration stays continuous at speed). ``d`` is chosen so that the blend stays
+within ``max_deviation`` of the input polyline, and blends of neighbouring corners do not overlap. The
+result is a dense polyline (≤ ``max_step`` per joint, ≤ ``max_turn`` of turning between samples) plus a
+*guaranteed* deviation bound: the distance to one segment is convex, so on a chord ``[x_m, x_{m+1}]`` it
+is at most ``max(d(x_m, e), d(x_{m+1}, e))`` for any input edge ``e``; the bound is the largest over
+chords of the best ``e``. Blending in joint space leaves a non-linear constraint manifold (the OPW
+tool-vertical chart) by up to the deviation, so the caller re-checks the blend windows
+(``Blend.windows``) for collision and tool tilt and falls back to the unblended path if that fails.
+Every sample of the blended path is then passed at speed by :func:`parameterize` (no needless stops,
+also where a stored and an online segment meet).
+
+Jerk limit (``parameterize(..., jerk=...)``)
+--------------------------------------------
+The jerk of a trajectory is :meth:`JointTrajectory.jerks` (the slope of the acceleration through the
+interval midpoints). With a limit, the velocity/acceleration profile above is computed per rest-to-rest
+portion and its path parameter is passed through a moving-average (FIR) filter of length ``τ``:
+``s_f(t) = (1/τ) ∫_{t−τ}^{t} s``. An average of feasible speeds and accelerations is feasible on a
+straight portion, and the path jerk becomes ``(α(t) − α(t − τ)) / τ``; ``τ`` is the shortest window on
+a ladder that keeps ``|t_j| |α(t) − α(t − τ)| / τ ≤ jmax_j``. On a straight rest-to-rest move whose
+unfiltered profile cruises for at least ``τ`` this is the time-optimal S-curve (``L/V + V/A + A/J``,
+Biagiotti & Melchiorri 2012); a speed cap that creates such a cruise, and gentler accelerations for
+short moves, are tried as candidates and the shortest filtered profile wins. The output points are exact
+samples of the filtered motion (every waypoint at the time it is passed, plus samples about every
+``τ/8``). Where the path curves, the average can exceed a limit (the curvature terms ``3 κ σ α`` and
+``κ' σ³`` of the joint jerk, ``κ σ²`` of the acceleration); every limit is checked on the output, the
+unfiltered profile is slowed down around each violation and filtered again (a few rounds), and a
+remaining excess is removed by a uniform time scaling ``k`` (velocities ``/k``, accelerations ``/k²``,
+jerks ``/k³``), so the result always keeps all three limits. Ruckig (time-optimal, phase-synchronised)
+is the reference on straight segments; ``scripts/bench_timing.py`` compares.
+
+Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
+passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two
+length so that few shapes compile) — and vectorised over the batch: :func:`parameterize_batch` runs all
+paths through one pair of passes.
+
+Limitations: the jerk option is a check-and-correct scheme, not a third-order time-optimal solver: on
+curved (blended) paths it is conservative, and it costs tens of milliseconds (offline use).
+At a passed corner the executed direction (along the edge) and the reported tangent differ
+by at most half the corner angle, so ``sample``'s derivative and the reported velocity differ by up to
+``σ · 2 sin(angle / 4)`` near it; a controller interpolating splines through the points (positions and
+velocities) deviates from the polyline between points by roughly ``ℓ · angle / 8`` — with
+``max_step = 0.02`` rad and the 10° default at most ~3.5e-4 rad; lower ``corner_angle`` (or ``max_step``)
+to tighten it, at the price of more stops. Speeds are limited only by joint velocity and acceleration
+limits (no torque or Cartesian limits).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from jaxplan.trajectory import JointTrajectory, check_waypoints
+
+__all__ = ["Blend", "blend", "parameterize", "parameterize_batch"]
+
+_DUP_TOL = 1e-12
+"""Consecutive waypoints closer than this [rad] are one waypoint."""
+_COLLINEAR = 1e-9
+"""Interior waypoints where the direction changes by less than this [rad] are dropped (the path is
+unchanged; a densified straight edge is timed as one edge)."""
+_CHUNK = 2048
+
+
+def _limits(value, dof: int, name: str) -> np.ndarray:
+    x = np.asarray(value, dtype=np.float64)
+    if x.shape != (dof,):
+        raise ValueError(f"{name} must have shape (dof,) = ({dof},), got shape {x.shape}")
+    bad = np.flatnonzero(~(np.isfinite(x) & (x > 0)))
+    if len(bad):
+        raise ValueError(f"{name} must be positive and finite, got {name}[{bad[0]}] = {x[bad[0]]}")
+    return x
+
+
+def _names(joint_names, dof: int) -> tuple[str, ...]:
+    names = tuple(joint_names)
+    if len(names) != dof or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"joint_names must be {dof} strings (one per path column), got {names!r}")
+    return names
+
+
+def _segments(segments, T: int) -> tuple[np.ndarray, tuple[str, ...]]:
+    if segments is None:
+        return np.zeros(1, dtype=np.int64), ("path",)
+    segments = list(segments)
+    if not segments:
+        raise ValueError("segments must not be empty (omit it for a single segment)")
+    starts, labels = [], []
+    for k, item in enumerate(segments):
+        try:
+            start, label = item
+        except (TypeError, ValueError):
+            raise ValueError(f"segments[{k}] must be a (start waypoint index, label) pair, got {item!r}") from None
+        if not isinstance(label, str):
+            raise ValueError(f"segments[{k}] label must be a string, got {label!r}")
+        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < T:
+            raise ValueError(f"segments[{k}] start must be a waypoint index in [0, {T - 1}], got {start!r}")
+        starts.append(int(start))
+        labels.append(label)
+    if starts[0] != 0:
+        raise ValueError(f"segments[0] must start at waypoint 0, got {starts[0]}")
+    if any(b < a for a, b in zip(starts, starts[1:])):
+        raise ValueError(f"segment starts must be non-decreasing, got {starts}")
+    return np.asarray(starts, dtype=np.int64), tuple(labels)
+
+
+# ----------------------------------------------------------------------------------------------
+# grid and constraints (numpy over all points of one path)
+
+
+@dataclasses.dataclass
+class _Path:
+    """One cleaned polyline and its corner decisions."""
+
+    W: np.ndarray  # (K+1, dof) waypoints without consecutive duplicates
+    S: np.ndarray  # (K+1,) arc length at waypoints
+    U: np.ndarray  # (K, dof) unit edge directions
+    T0: np.ndarray  # (K, dof) tangent at the start of each edge
+    T1: np.ndarray  # (K, dof) tangent at the end of each edge
+    stop: np.ndarray  # (K+1,) bool, zero velocity at this waypoint
+    seg_of_wp: np.ndarray  # (K+1,) segment index of each waypoint
+
+
+def _prepare(W: np.ndarray, starts: np.ndarray, corner_angle: float) -> _Path:
+    T = len(W)
+    seg_of_wp = np.searchsorted(starts, np.arange(T), side="right") - 1
+    if T > 1:
+        keep = np.ones(T, dtype=bool)
+        keep[1:] = np.linalg.norm(np.diff(W, axis=0), axis=1) >= _DUP_TOL
+        # a dropped duplicate hands its segment start to the kept waypoint it duplicates
+        new_index = np.cumsum(keep) - 1
+        seg = np.full(int(keep.sum()), -1, dtype=np.int64)
+        np.maximum.at(seg, new_index, seg_of_wp)
+        W, seg_of_wp = W[keep], seg
+    if len(W) > 2:  # collinear interior waypoints (e.g. a densified straight edge) that start no segment
+        D = np.diff(W, axis=0)
+        U = D / np.linalg.norm(D, axis=1, keepdims=True)
+        keep = np.ones(len(W), dtype=bool)
+        keep[1:-1] = (np.linalg.norm(U[1:] - U[:-1], axis=1) > _COLLINEAR) | (seg_of_wp[1:-1] != seg_of_wp[:-2])
+        W, seg_of_wp = W[keep], seg_of_wp[keep]
+    D = np.diff(W, axis=0)
+    L = np.linalg.norm(D, axis=1)
+    S = np.concatenate([[0.0], np.cumsum(L)])
+    U = D / L[:, None] if len(L) else D
+    stop = np.ones(len(W), dtype=bool)
+    T0, T1 = U.copy(), U.copy()
+    if len(U) >= 2:
+        cosang = np.clip(np.einsum("kj,kj->k", U[:-1], U[1:]), -1.0, 1.0)
+        passing = np.arccos(cosang) <= corner_angle
+        stop[1:-1] = ~passing
+        B = U[:-1] + U[1:]
+        B /= np.linalg.norm(B, axis=1, keepdims=True)
+        T1[:-1] = np.where(passing[:, None], B, U[:-1])
+        T0[1:] = np.where(passing[:, None], B, U[1:])
+    return _Path(W, S, U, T0, T1, stop, seg_of_wp)
+
+
+def _initial_s(p: _Path, max_step: float, min_pieces: int) -> np.ndarray:
+    L = np.diff(p.S)
+    n = np.maximum(np.ceil(L / max_step), 1).astype(np.int64)
+    n = np.where(p.stop[:-1] | p.stop[1:], np.maximum(n, min_pieces), n)
+    return _subdivide(p.S, n)
+
+
+def _subdivide(s: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Split interval ``[s_i, s_{i+1}]`` into ``n_i`` equal pieces (keeps every ``s_i``)."""
+    seg = np.repeat(np.arange(len(n)), n)
+    k = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n)
+    out = s[seg] + (s[seg + 1] - s[seg]) * (k / n[seg])
+    return np.concatenate([out, s[-1:]])
+
+
+@dataclasses.dataclass
+class _Grid:
+    q: np.ndarray  # (N, dof) points on the polyline
+    t: np.ndarray  # (N, dof) unit reported tangents
+    s: np.ndarray  # (N,) arc length
+    xmax: np.ndarray  # (N,) velocity bound on σ²
+    seg: np.ndarray  # (N,) segment index
+    # constraint rows  a x' <= b + c x  (b > 0) of each interval, split by the sign of a:
+    up_a: np.ndarray  # (N-1, 2 dof + 1) a > 0 (or a dummy row a = c = 0)
+    up_b: np.ndarray
+    up_c: np.ndarray
+    lo_a: np.ndarray  # (N-1, dof + 1) a < 0 (or a dummy row)
+    lo_b: np.ndarray
+    lo_c: np.ndarray
+    F0: np.ndarray  # (N-1,) bounds on x from rows with a == 0 and from the velocity limit
+
+
+def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
+    K = len(p.U)
+    k = np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, K - 1)  # edge of each point
+    f = (s - p.S[k]) / (p.S[k + 1] - p.S[k])
+    is_wp = np.isin(s, p.S)
+    wp = np.searchsorted(p.S, s)  # waypoint index where is_wp
+    q = p.W[k] + f[:, None] * (p.W[k + 1] - p.W[k])
+    q[is_wp] = p.W[wp[is_wp]]
+    t = (1.0 - f)[:, None] * p.T0[k] + f[:, None] * p.T1[k]
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    # velocity bound: reported tangent, this edge, and the previous edge at a waypoint
+    w = np.maximum(np.abs(t), np.abs(p.U[k]))
+    prev = np.clip(wp - 1, 0, K - 1)
+    w = np.where(is_wp[:, None], np.maximum(w, np.abs(p.U[prev])), w)
+    with np.errstate(divide="ignore"):
+        xmax = np.min((vmax / w) ** 2, axis=1)
+    xmax[is_wp & p.stop[np.clip(wp, 0, K)]] = 0.0
+    xmax[0] = xmax[-1] = 0.0
+    seg = np.where(is_wp, p.seg_of_wp[np.clip(wp, 0, K)], p.seg_of_wp[k])
+
+    ell = np.diff(s)
+    e = np.minimum(k[:-1], K - 1)  # edge of each interval (its start point's edge)
+    u = np.abs(p.U[e])
+    # tangents at both ends of each interval as seen from its edge (differs from ``t`` only at the far end
+    # of an edge that stops there, where σ = 0 anyway)
+    f1 = (s[1:] - p.S[e]) / (p.S[e + 1] - p.S[e])
+    t0 = t[:-1]
+    t1 = (1.0 - f1)[:, None] * p.T0[e] + f1[:, None] * p.T1[e]
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    d = np.abs(t1 - t0)
+    rhs = (2.0 * ell)[:, None] * amax
+    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2, b = 2ℓ amax); a of the two sums to d >= 0,
+    # so at most one is negative. The executed rows |u_j| |x' − x| <= 2ℓ amax_j all have the form
+    # e |x' − x| <= 2ℓ with e = |u_j| / amax_j: only the largest e binds, so one row each way (a = c = ±e).
+    a1, c1 = t1 + d / 2, t0 - d / 2
+    a2, c2 = -t1 + d / 2, -t0 - d / 2
+    zero = np.zeros_like(a1)
+    e = (u / amax).max(axis=1, keepdims=True)
+    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), e], axis=1)
+    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), e], axis=1)
+    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -e], axis=1)
+    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -e], axis=1)
+    two_ell = 2.0 * ell[:, None]
+    with np.errstate(divide="ignore"):
+        # rows with a == 0 exactly: 0 <= b + c x
+        z = np.where((a1 == 0) & (c1 < 0), rhs / -c1, np.inf).min(axis=1)
+        z = np.minimum(z, np.where((a2 == 0) & (c2 < 0), rhs / -c2, np.inf).min(axis=1))
+    F0 = np.minimum(z, xmax[:-1])
+    return _Grid(q, t, s, xmax, seg, up_a, np.concatenate([rhs, rhs, two_ell], axis=1), up_c, lo_a,
+                 np.concatenate([rhs, two_ell], axis=1), lo_c, F0)
+
+
+def _pass_coefficients(g: _Grid, lo: int, hi: int):
+    """Closed-form pass coefficients of intervals ``lo:hi`` of one grid.
+
+    For interval ``i`` with rows ``a x' <= b + c x`` (``b > 0``) and ``0 <= x' <= X'``, ``x'`` exists iff
+    every lower bound ``−(b_r + c_r x)/|a_r|`` (rows ``a_r < 0``) and ``0`` lies below every upper bound
+    ``(b_m + c_m x)/a_m`` (rows ``a_m > 0``) and ``X'``; each such pair is linear in ``x`` and holds at
+    ``x = 0``, so it is either always true or an upper bound on ``x``. Hence
+    backward ``X_i = min(F_i, min_r (p_r + q_r X'))``; forward ``x' = min(X', min_m (P_m + Q_m x))``.
+    """
+    am, bm, cm = g.up_a[lo:hi], g.up_b[lo:hi], g.up_c[lo:hi]
+    ar, br, cr = -g.lo_a[lo:hi], g.lo_b[lo:hi], g.lo_c[lo:hi]  # ar = |a_r|
+    up, low = am > 0, ar > 0
+    inf = np.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = np.where(up & (cm < 0), bm / -cm, inf).min(axis=1)  # pairs (0, m)
+        K = am[:, None, :] * cr[:, :, None] + ar[:, :, None] * cm[:, None, :]  # pairs (r, m)
+        num = am[:, None, :] * br[:, :, None] + ar[:, :, None] * bm[:, None, :]
+        pair = low[:, :, None] & up[:, None, :] & (K < 0)
+        Fp = np.where(pair, num / -K, inf).min(axis=(1, 2))
+        F = np.minimum(np.minimum(F, Fp), g.F0[lo:hi])
+        back = low & (cr < 0)  # pairs (r, X')
+        p = np.where(back, br / -cr, inf)
+        qq = np.where(back, ar / -cr, 0.0)
+        P = np.where(up, bm / am, inf)
+        Q = np.where(up, cm / am, 0.0)
+    return F, p, qq, P, Q
+
+
+def _passes(F, p, q, P, Q, n):
+    """The backward and forward passes as one compiled `lax.scan` each (float64), on arrays padded to a
+    power-of-two length so that few shapes are compiled. Semantics of the plain loops::
+
+        X[N-1] = 0;  X[i] = max(0, min(F[i], min_r p[i,r] + q[i,r] X[i+1]))   for i < n-1, else 0
+        x[0] = 0;    x[i+1] = max(0, min(X[i+1], min_m P[i,m] + Q[i,m] x[i]))
+    """
+    import jax
+
+    B, M = F.shape
+    N = M + 1
+    L = 1 << max(4, (M - 1).bit_length())  # padded interval count
+
+    def padded(a, fill):
+        out = np.full((a.shape[0], L) + a.shape[2:], fill, np.float64)
+        out[:, :M] = a
+        return out
+
+    with jax.enable_x64(True):
+        Xs, xs = _passes_jit(padded(F, 0.0), padded(p, np.inf), padded(q, 0.0), padded(P, np.inf), padded(Q, 0.0),
+                             (n - 1).astype(np.int64))
+        X, x = np.asarray(Xs), np.asarray(xs)
+    return X[:, :N], x[:, :N]
+
+
+def _passes_impl(F, p, q, P, Q, m):
+    import jax
+    import jax.numpy as jnp
+
+    L = F.shape[1]
+    idx = jnp.arange(L)
+
+    def back(Xn, inp):
+        Fi, pi, qi, i = inp
+        cand = jnp.minimum(Fi, jnp.min(pi + qi * Xn[:, None], axis=1))
+        Xi = jnp.where(i < m, jnp.maximum(cand, 0.0), 0.0)
+        return Xi, Xi
+
+    zero = jnp.zeros(F.shape[0], F.dtype)
+    _, Xb = jax.lax.scan(back, zero, (F.T, jnp.moveaxis(p, 1, 0), jnp.moveaxis(q, 1, 0), idx), reverse=True)
+    X = jnp.concatenate([Xb.T, zero[:, None]], axis=1)  # (B, L + 1)
+
+    def fwd(xi, inp):
+        Xn, Pi, Qi = inp
+        nxt = jnp.maximum(jnp.minimum(Xn, jnp.min(Pi + Qi * xi[:, None], axis=1)), 0.0)
+        return nxt, nxt
+
+    _, xf = jax.lax.scan(fwd, zero, (X[:, 1:].T, jnp.moveaxis(P, 1, 0), jnp.moveaxis(Q, 1, 0)))
+    x = jnp.concatenate([zero[:, None], xf.T], axis=1)
+    return X, x
+
+
+def _jit_passes():
+    import jax
+
+    return jax.jit(_passes_impl)
+
+
+class _Lazy:
+    fn = None
+
+    def __call__(self, *a):
+        if _Lazy.fn is None:
+            _Lazy.fn = _jit_passes()
+        return _Lazy.fn(*a)
+
+
+_passes_jit = _Lazy()
+
+
+def _profile(grids: list[_Grid]) -> list[np.ndarray]:
+    """σ² at every point of every grid: one backward and one forward pass over the padded batch."""
+    B = len(grids)
+    n = np.array([len(g.s) for g in grids])
+    N = int(n.max())
+    grids_ = [g for g in grids if len(g.s) > 1]
+    Rl = grids_[0].lo_a.shape[1] if grids_ else 1
+    Ru = grids_[0].up_a.shape[1] if grids_ else 1
+    M = max(N - 1, 1)
+    F = np.full((B, M), np.inf)
+    p, q = np.full((B, M, Rl), np.inf), np.zeros((B, M, Rl))
+    P, Q = np.full((B, M, Ru), np.inf), np.zeros((B, M, Ru))
+    for i, g in enumerate(grids):
+        for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, Rl, Ru) pair arrays
+            hi = min(lo + _CHUNK, n[i] - 1)
+            F[i, lo:hi], p[i, lo:hi], q[i, lo:hi], P[i, lo:hi], Q[i, lo:hi] = _pass_coefficients(g, lo, hi)
+    X, x = _passes(F, p, q, P, Q, n)
+    return [x[i, : n[i]] for i in range(B)]
+
+
+def _build(g: _Grid, x: np.ndarray, names, labels) -> tuple[JointTrajectory, np.ndarray]:
+    sig = np.sqrt(x)
+    V = sig[:, None] * g.t
+    if len(g.s) == 1:
+        z = np.zeros_like(g.q)
+        return JointTrajectory(names, g.q, z, z.copy(), np.zeros(1), g.seg.astype(np.int64), labels), np.zeros(0)
+    dt = 2.0 * np.diff(g.s) / (sig[:-1] + sig[1:])
+    A = np.zeros_like(V)
+    A[:-1] = (V[1:] - V[:-1]) / dt[:, None]
+    time = np.concatenate([[0.0], np.cumsum(dt)])
+    return JointTrajectory(names, g.q, V, A, time, g.seg.astype(np.int64), labels), dt
+
+
+def _run(
+    paths: list[np.ndarray],
+    starts: list[np.ndarray],
+    labels: list[tuple[str, ...]],
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    names: tuple[str, ...],
+    dt: float | None,
+    corner_angle: float,
+    max_step: float,
+    min_pieces: int,
+    jmax: np.ndarray | None = None,
+) -> list[JointTrajectory]:
+    prepared = [_prepare(W, st, corner_angle) for W, st in zip(paths, starts)]
+    if jmax is not None:
+        return [
+            _jerk_run(p, lab, vmax, amax, jmax, names, dt, max_step, min_pieces) if len(p.W) > 1
+            else _run([p.W], [np.zeros(1, np.int64)], [lab], vmax, amax, names, None, corner_angle, max_step,
+                      min_pieces)[0]
+            for p, lab in zip(prepared, labels)
+        ]
+    svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
+    for _ in range(64):
+        grids = []
+        for p, s in zip(prepared, svals):
+            if len(p.W) > 1:
+                grids.append(_grid(p, s, vmax, amax))
+            else:
+                e = np.zeros((0, 1))
+                rest = (p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp)
+                grids.append(_Grid(*rest, e, e, e, e, e, e, e[:, 0]))
+        xs = _profile(grids)
+        out = [_build(g, x, names, lab) for g, x, lab in zip(grids, xs, labels)]
+        if dt is None:
+            return [o[0] for o in out]
+        done = True
+        for i, (traj, steps) in enumerate(out):
+            long = steps > dt * (1 + 1e-9)
+            if long.any():
+                done = False
+                x = xs[i]
+                ratio = steps / dt
+                # near rest the step time grows like sqrt(length): split more there
+                rest = (x[:-1] == 0) | (x[1:] == 0)
+                m = np.where(rest, np.ceil(ratio**2), np.ceil(ratio)).astype(np.int64)
+                svals[i] = _subdivide(svals[i], np.where(long, np.minimum(m, 4096), 1))
+        if done:
+            return [o[0] for o in out]
+    raise RuntimeError(f"could not reach dt = {dt} s between points")  # pragma: no cover
+
+
+def _check_options(dt, corner_angle, max_step, min_pieces):
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite (or None), got {dt}")
+    if not (np.isfinite(corner_angle) and 0 <= corner_angle < np.pi):
+        raise ValueError(f"corner_angle must be in [0, pi) rad, got {corner_angle}")
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be positive and finite, got {max_step}")
+    if not (isinstance(min_pieces, (int, np.integer)) and min_pieces >= 2):
+        raise ValueError(f"min_pieces must be an integer >= 2, got {min_pieces!r}")
+
+
+def parameterize(
+    path: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    segments: Sequence[tuple[int, str]] | None = None,
+    dt: float | None = None,
+    *,
+    corner_angle: float = math.radians(10.0),
+    max_step: float = 0.02,
+    min_pieces: int = 64,
+    jerk: np.ndarray | None = None,
+) -> JointTrajectory:
+    """Time-parameterise a polyline ``path (T, dof)`` under ``vmax (dof,)`` [rad/s], ``amax (dof,)`` [rad/s²].
+
+    Args:
+        segments: ``[(start waypoint index, label), ...]`` of concatenated pieces (see
+            :func:`concatenate_paths`); default one segment ``"path"``.
+        dt: if given, the largest time [s] between consecutive points (intervals are subdivided and the
+            profile recomputed until it holds).
+        corner_angle: direction changes [rad] above this stop the motion at the waypoint.
+        max_step: longest interval [rad of arc length] between points.
+        min_pieces: fewest intervals on an edge that starts or ends at rest.
+        jerk: optional ``(dof,)`` jerk limits [rad/s³] (see "Jerk limit" in the module docstring; the
+            jerk is :meth:`JointTrajectory.jerks`). With it, ``dt`` is the spacing of the time samples
+            added between waypoints (default: an eighth of the filter window, at most 0.02 s).
+    """
+    W = check_waypoints(path)
+    dof = W.shape[1]
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
+    names = _names(joint_names, dof)
+    starts, labels = _segments(segments, len(W))
+    _check_options(dt, corner_angle, max_step, min_pieces)
+    return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)[0]
+
+
+def parameterize_batch(
+    paths: np.ndarray,
+    lengths: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    dt: float | None = None,
+    *,
+    corner_angle: float = math.radians(10.0),
+    max_step: float = 0.02,
+    min_pieces: int = 64,
+    jerk: np.ndarray | None = None,
+) -> list[JointTrajectory]:
+    """:func:`parameterize` for padded ``paths (B, T, dof)``; path ``b`` is ``paths[b, :lengths[b]]``.
+
+    Grids are built per path (numpy over its points); the backward/forward passes run once over the
+    whole padded batch. Padding beyond ``lengths[b]`` is ignored (it may hold anything, even NaN).
+    """
+    P = np.asarray(paths, dtype=np.float64)
+    if P.ndim != 3 or P.shape[1] < 1 or P.shape[2] < 1:
+        raise ValueError(f"paths must have shape (B, T, dof) with T >= 1, got shape {P.shape}")
+    B, T, dof = P.shape
+    n = np.asarray(lengths)
+    if n.shape != (B,) or not np.issubdtype(n.dtype, np.integer):
+        raise ValueError(f"lengths must be integers of shape (B,) = ({B},), got shape {n.shape} dtype {n.dtype}")
+    bad = np.flatnonzero((n < 1) | (n > T))
+    if len(bad):
+        raise ValueError(f"lengths must be in [1, {T}], got lengths[{bad[0]}] = {n[bad[0]]}")
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
+    names = _names(joint_names, dof)
+    _check_options(dt, corner_angle, max_step, min_pieces)
+    if B == 0:
+        return []
+    paths_ = [check_waypoints(P[b, : n[b]], f"paths[{b}]") for b in range(B)]
+    starts = [np.zeros(1, dtype=np.int64)] * B
+    labels = [("path",)] * B
+    return _run(paths_, starts, labels, vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)
+
+
+# ----------------------------------------------------------------------------------------------
+# corner blends within a deviation bound
+
+
+class Blend(NamedTuple):
+    """A smoothed path from :func:`blend` (re-check it for collision and tilt before using it)."""
+
+    path: np.ndarray
+    """(M, dof) dense samples (≤ ``max_step`` per joint apart); first and last equal the input's."""
+    deviation: float
+    """Guaranteed bound [rad]: every point of the polyline through ``path`` (samples and the chords
+    between them) lies within this Euclidean joint-space distance — hence also within it per joint — of
+    the input polyline. At most the requested ``max_deviation``."""
+    segments: list[tuple[int, str]]
+    """The input ``segments`` as ``(first sample index, label)``; a join inside a blend moves to the
+    sample where the blend passes it."""
+    windows: list[tuple[int, int]]
+    """``(first, last)`` sample index of each blend; outside them ``path`` lies on the input polyline, so
+    a caller that has checked the input need only re-check ``path[first : last + 1]`` of each."""
+
+    @property
+    def corners(self) -> int:
+        """Corners rounded."""
+        return len(self.windows)
+
+
+# Quintic Bézier blend A → P → C with control points at these fractions of the legs: three collinear
+# control points at each end make the curvature zero there (G2 joins with the straight legs, so the
+# acceleration stays continuous when the corner is passed at speed). a = 0.2, b = 0.7 gives about the
+# same peak-curvature × deviation product as a parabolic (quadratic) blend for 30°–150° corners.
+_BLEND_A, _BLEND_B = 0.2, 0.7
+_BEZ5 = np.array([math.comb(5, k) for k in range(6)], np.float64)
+
+
+def _bezier5(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Quintic Bézier ``ctrl (6, dof)`` at parameters ``t (n,)`` → ``(n, dof)``."""
+    k = np.arange(6)
+    basis = _BEZ5 * t[:, None] ** k * (1.0 - t[:, None]) ** (5 - k)
+    return basis @ ctrl
+
+
+def _blend_ctrl(A: np.ndarray, P: np.ndarray, C: np.ndarray) -> np.ndarray:
+    a, b = _BLEND_A, _BLEND_B
+    return np.stack([A, A + a * (P - A), A + b * (P - A), C + b * (P - C), C + a * (P - C), C])
+
+
+def _segment_distance(X: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
+    """Euclidean distances ``(M, E)`` of points ``X (M, dof)`` to segments ``[P0_e, P1_e]`` (``(E, dof)``)."""
+    D = P1 - P0
+    L2 = np.einsum("ej,ej->e", D, D)
+    R = X[:, None, :] - P0[None]
+    t = np.clip(np.einsum("mej,ej->me", R, D) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(R - t[..., None] * D[None], axis=-1)
+
+
+def _chord_bound(X: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> float:
+    """Largest distance of the polyline through ``X (M, dof)`` to the union of segments ``[P0_e, P1_e]``.
+
+    The distance to one segment is convex, so on the chord ``[x_m, x_{m+1}]`` it is at most
+    ``max(d(x_m, e), d(x_{m+1}, e))`` for every segment ``e``; the bound takes the best ``e`` per chord.
+    """
+    d = _segment_distance(X, P0, P1)
+    return float(np.maximum(d[:-1], d[1:]).min(axis=1).max()) if len(X) > 1 else float(d.min())
+
+
+def _at_arc(p: _Path, s: np.ndarray) -> np.ndarray:
+    """Points ``(n, dof)`` of the cleaned polyline at arc lengths ``s (n,)``."""
+    k = np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, len(p.U) - 1)
+    return p.W[k] + (s - p.S[k])[:, None] * p.U[k]
+
+
+def _dense_arcs(p: _Path, s: np.ndarray, max_step: float) -> np.ndarray:
+    """Arc positions ``s (n,)`` (sorted, containing every waypoint between ``s[0]`` and ``s[-1]``) plus
+    uniform subdivisions so that no joint moves more than ``max_step`` between consecutive ones."""
+    if len(s) < 2:
+        return s.copy()
+    X = _at_arc(p, s)
+    n = np.maximum(np.ceil(np.abs(np.diff(X, axis=0)).max(axis=1) / max_step - 1e-9), 1).astype(np.int64)
+    return _subdivide(s, n)
+
+
+def _blend_corner(p: _Path, k: int, d: float, max_step: float, max_turn: float, theta: float):
+    """Blend of waypoint ``k`` over arc ``[S_k − d, S_k + d]``: samples ``(n, dof)`` from A to C inclusive,
+    their input arc positions, and the deviation bound against the input edges of the window."""
+    sA, sC = p.S[k] - d, p.S[k] + d
+    A, C = _at_arc(p, np.array([sA, sC]))
+    ctrl = _blend_ctrl(A, p.W[k], C)
+    fine_t = np.linspace(0.0, 1.0, 257)
+    fine = _bezier5(ctrl, fine_t)
+    step = np.abs(np.diff(fine, axis=0))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
+    n = max(int(math.ceil(1.1 * step.sum(axis=0).max() / max_step)), int(math.ceil(theta / max_turn)), 2)
+    while True:
+        t = np.interp(np.linspace(0.0, arc[-1], n + 1), arc, fine_t)
+        X = _bezier5(ctrl, t)
+        X[0], X[-1] = A, C
+        if np.abs(np.diff(X, axis=0)).max() <= max_step:
+            break
+        n *= 2
+    e0 = max(int(np.searchsorted(p.S, sA, side="right")) - 1, 0)
+    e1 = min(int(np.searchsorted(p.S, sC, side="left")), len(p.U))
+    bound = _chord_bound(X, p.W[e0:e1], p.W[e0 + 1 : e1 + 1])
+    s_in = sA + (sC - sA) * np.interp(t, fine_t, arc) / arc[-1]
+    return X, s_in, bound
+
+
+def blend(
+    path: np.ndarray,
+    max_deviation: float,
+    segments: Sequence[tuple[int, str]] | None = None,
+    *,
+    min_angle: float = math.radians(1.0),
+    max_step: float = math.radians(1.0),
+    max_turn: float = math.radians(2.0),
+) -> Blend:
+    """Round the corners of a joint polyline ``path (T, dof)`` within ``max_deviation`` [rad].
+
+    Every interior waypoint whose direction change exceeds ``min_angle`` is replaced by a quintic Bézier
+    blend (G2: curvature zero where it leaves the polyline) over an arc ``±d`` around it; ``d`` is the
+    largest that keeps the blend within ``max_deviation`` of the input and the windows of neighbouring
+    corners apart (each takes at most half the arc between two rounded corners, and at most the arc to
+    a path end). Samples are at most ``max_step`` apart per joint and turn by about ``max_turn`` at most,
+    so :func:`parameterize` passes every sample at speed.
+
+    Pure geometry, no collision knowledge: the caller re-checks ``Blend.path`` (collision, tool tilt)
+    with its own checker and falls back to ``path`` if that fails. Deviation is the Euclidean joint-space
+    distance to the input polyline (so also a per-joint bound); ``Blend.deviation`` is the guaranteed
+    value (see :class:`Blend`). Endpoints are exact; corners at or below ``min_angle`` are kept.
+
+    Args:
+        segments: ``[(start waypoint index, label), ...]`` as for :func:`parameterize`; returned remapped.
+    """
+    W = check_waypoints(path)
+    starts, labels = _segments(segments, len(W))
+    if not (np.isfinite(max_deviation) and max_deviation >= 0):
+        raise ValueError(f"max_deviation must be >= 0 and finite, got {max_deviation}")
+    for name, v in (("min_angle", min_angle), ("max_turn", max_turn)):
+        if not (np.isfinite(v) and 0 < v < np.pi):
+            raise ValueError(f"{name} must be in (0, pi) rad, got {v}")
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be positive and finite, got {max_step}")
+    p = _prepare(W, starts, min_angle)
+    if len(p.W) < 2:
+        return Blend(W[:1].copy(), 0.0, [(0, lab) for lab in labels], [])
+    S_start = p.S[np.searchsorted(p.seg_of_wp, np.arange(len(labels)))]  # arc at each segment start
+    corners = np.flatnonzero(p.stop[1:-1]) + 1 if len(p.W) > 2 else np.zeros(0, np.int64)
+    arcs, pieces, windows, bound = [], [], [], 0.0
+    prev_end = p.S[0]
+    if len(corners) and max_deviation > 0:
+        theta = np.arccos(np.clip(np.einsum("kj,kj->k", p.U[corners - 1], p.U[corners]), -1.0, 1.0))
+        gaps = np.diff(np.concatenate([[p.S[0]], p.S[corners], [p.S[-1]]]))
+        room = gaps * 0.5
+        room[0], room[-1] = gaps[0], gaps[-1]  # a blend may reach a path end, but shares the arc between corners
+        avail = np.minimum(room[:-1], room[1:])
+        for k, d, th in zip(corners, avail, theta):
+            for _ in range(8):
+                X, s_in, b = _blend_corner(p, int(k), float(d), max_step, max_turn, float(th))
+                if b <= max_deviation:
+                    break
+                d *= min(0.98 * max_deviation / b, 0.9)
+            else:  # pragma: no cover - the bound scales with d, so a few shrinks always suffice
+                continue
+            between = p.S[(p.S > prev_end) & (p.S < s_in[0])]
+            s_line = _dense_arcs(p, np.unique(np.r_[prev_end, between, s_in[0]]), max_step)
+            arcs.append(s_line[:-1])
+            pieces.append(_at_arc(p, s_line[:-1]))
+            i0 = sum(len(a) for a in arcs)
+            windows.append((i0, i0 + len(X) - 1))
+            arcs.append(s_in[:-1])
+            pieces.append(X[:-1])
+            bound, prev_end = max(bound, b), s_in[-1]
+    s_line = _dense_arcs(p, np.unique(np.r_[prev_end, p.S[(p.S > prev_end) & (p.S < p.S[-1])], p.S[-1]]), max_step)
+    arcs.append(s_line)
+    pieces.append(_at_arc(p, s_line))
+    out, s_out = np.concatenate(pieces), np.concatenate(arcs)
+    out[0], out[-1] = W[0], W[-1]
+    first = np.minimum(np.searchsorted(s_out, S_start, side="left"), len(out) - 1)
+    first[0] = 0
+    return Blend(out, bound, [(int(i), lab) for i, lab in zip(np.maximum.accumulate(first), labels)], windows)
+
+
+# ----------------------------------------------------------------------------------------------
+# jerk limit: the path-parameter profile through a moving-average (FIR) filter, checked and corrected
+
+_JERK_ACCEL_SCALES = (0.98, 0.6, 0.35)
+"""Fractions of ``amax`` tried for the unfiltered profile: for short moves a gentler acceleration needs a
+shorter filter, and the shortest result wins (0.98, not 1: the cubic motion between samples overshoots
+the sampled acceleration slightly where the filtered profile reaches its plateau)."""
+_JERK_ROUNDS = 8
+_JERK_REACH = 0.75
+"""Around a violation, σ² of the unfiltered profile is lowered within this many filter windows of travel."""
+_RATIO_TOL = 1.0 + 1e-9
+"""Limit ratios up to this count as kept (a limit that is active comes out at 1 ± rounding)."""
+
+
+class _Profile:
+    """A piecewise constant path-acceleration profile of one rest-to-rest portion, times from 0:
+    node times ``t (n+1,)``, arc lengths ``s``, speeds ``v``, interval accelerations ``a (n,)``."""
+
+    def __init__(self, s: np.ndarray, x: np.ndarray):
+        self.s, self.v = s, np.sqrt(x)
+        dt = 2.0 * np.diff(s) / (self.v[:-1] + self.v[1:])
+        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+        self.a = np.diff(self.v) / dt
+        seg = s[:-1] * dt + self.v[:-1] * dt**2 / 2 + self.a * dt**3 / 6
+        self.I = np.concatenate([[0.0], np.cumsum(seg)])  # ∫ s dt at the nodes
+        self.T = float(self.t[-1])
+
+    def _at(self, t: np.ndarray):
+        i = np.minimum(np.maximum(np.searchsorted(self.t, t, side="right") - 1, 0), len(self.a) - 1)
+        return i, np.minimum(np.maximum(t, 0.0), self.T) - self.t[i]
+
+    def accel(self, t: np.ndarray) -> np.ndarray:
+        i, _ = self._at(t)
+        return np.where((t < 0.0) | (t >= self.T), 0.0, self.a[i])
+
+    def filtered(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and speed of the moving average of ``s`` over ``[t − τ, t]`` (``s`` held at its end
+        values outside ``[0, T]``): ``(S(t) − S(t − τ)) / τ`` with ``S = ∫ s``, and
+        ``(s(t) − s(t − τ)) / τ``.
+        The average keeps speed and acceleration bounds (a mean of feasible values) and bounds the path
+        jerk by ``max |α(t) − α(t − τ)| / τ``."""
+        u = np.stack([t, t - tau])
+        i, h = self._at(u)
+        s = self.s[i] + self.v[i] * h + 0.5 * self.a[i] * h**2
+        S = self.I[i] + self.s[i] * h + self.v[i] * h**2 / 2 + self.a[i] * h**3 / 6
+        S = np.where(u < 0.0, self.s[0] * u, np.where(u > self.T, self.I[-1] + self.s[-1] * (u - self.T), S))
+        return (S[0] - S[1]) / tau, (s[0] - s[1]) / tau
+
+
+def _tangent_at(g: _Grid, s: np.ndarray) -> np.ndarray:
+    """|reported tangent| ``(*n, dof)`` of the grid point at or before arc ``s``."""
+    i = np.clip(np.searchsorted(g.s, s, side="right") - 1, 0, len(g.s) - 1)
+    return np.abs(g.t[i])
+
+
+def _filter_length(pr: _Profile, g: _Grid, jmax: np.ndarray) -> float:
+    """Shortest window τ (from a geometric ladder) for which the filter's path-jerk term
+    ``|t_j| |α(t) − α(t − τ)| / τ`` stays within ``jmax_j``; checked just after every time where the
+    difference changes (the nodes and the nodes + τ), for all rungs at once."""
+    amax_s = float(np.abs(pr.a).max()) if len(pr.a) else 0.0
+    if amax_s == 0.0:
+        return 1e-3
+    js = float(np.min(jmax / np.maximum(np.abs(g.t).max(axis=0), 1e-12)))
+    taus = np.unique(np.concatenate([np.geomspace(0.5, 2.0001, 25), [1.0001]])) * (amax_s / js)  # (R,)
+    eps = 1e-9 * max(pr.T, 1.0)
+    tt = np.concatenate([np.broadcast_to(pr.t + eps, (len(taus), len(pr.t))), pr.t[None] + taus[:, None] + eps], axis=1)
+    d = np.abs(pr.accel(tt) - pr.accel(tt - taus[:, None]))  # (R, m)
+    s_f, _ = pr.filtered(tt, taus[:, None])
+    ok = np.all(d[..., None] * _tangent_at(g, s_f) <= jmax * taus[:, None, None], axis=(1, 2))
+    return float(taus[np.argmax(ok)] if ok.any() else taus[-1])
+
+
+def _limit_ratios(traj: JointTrajectory, vmax, amax, jmax) -> np.ndarray:
+    """Per point, the worst limit ratio ``(N,)`` of a trajectory in units of σ²: ``max(v², a, j^(2/3))``
+    over joints, with ``a`` both the reported and the executed (:meth:`JointTrajectory.sample`, along
+    the chord) acceleration. Dividing σ² by it around a point fixes that point; dividing every σ² by
+    the maximum — a uniform time scaling by its square root — fixes every limit (velocities scale by
+    1/k, accelerations by 1/k², jerks by 1/k³)."""
+    r = (np.abs(traj.velocities) / vmax).max(axis=1) ** 2
+    r = np.maximum(r, (np.abs(traj.accelerations) / amax).max(axis=1))
+    if len(traj) > 1:  # JointTrajectory.sample: cubic along the chord, acceleration linear in time
+        sig = np.linalg.norm(traj.velocities, axis=1)
+        dt = np.diff(traj.time_from_start)
+        D = np.diff(traj.positions, axis=0)
+        ell = np.linalg.norm(D, axis=1)
+        mean = ell / dt
+        ends = np.abs(np.stack([6 * mean - 4 * sig[:-1] - 2 * sig[1:], 4 * sig[1:] + 2 * sig[:-1] - 6 * mean])) / dt
+        a_exec = (np.abs(D) / ell[:, None]) * ends.max(axis=0)[:, None]
+        r[:-1] = np.maximum(r[:-1], (a_exec / amax).max(axis=1))
+        r[1:] = np.maximum(r[1:], (a_exec / amax).max(axis=1))
+    return np.maximum(r, (np.abs(traj.jerks()) / jmax).max(axis=1) ** (2.0 / 3.0))
+
+
+def _filter_path(p: _Path, g: _Grid, x: np.ndarray, jmax: np.ndarray, dt: float | None):
+    """Filter each rest-to-rest portion of the profile ``x (N,)`` on grid ``g`` and sample it exactly.
+
+    Returns arc positions, times and path speeds of the output points (every waypoint, at the time the
+    filtered motion passes it, plus samples every ``h`` of time), the duration and the longest window.
+    """
+    stops = np.flatnonzero(x == 0.0)
+    s_parts, t_parts, v_parts = [g.s[:1]], [np.zeros(1)], [np.zeros(1)]
+    start, tau_max = 0.0, 0.0
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        tau = _filter_length(pr, g, jmax)
+        T = pr.T + tau
+        h = min(max(tau / 8.0, T / 4000.0), 0.02, dt if dt is not None else np.inf)
+        ts = np.linspace(0.0, T, max(int(math.ceil(T / h)), 2) + 1)
+        ss, _ = pr.filtered(ts, tau)
+        ss = np.maximum.accumulate(ss)
+        # waypoints inside the portion: the time the filtered motion passes them (Newton)
+        wp = p.S[(p.S > pr.s[0]) & (p.S < pr.s[-1])]
+        k = np.clip(np.searchsorted(ss, wp), 1, len(ts) - 1)
+        lo, hi = ts[k - 1], ts[k]
+        tw = lo + (hi - lo) * (wp - ss[k - 1]) / np.maximum(ss[k] - ss[k - 1], 1e-300)
+        for _ in range(6):  # Newton on s_f(t) = wp (s_f' = v_f > 0 inside), kept in the bracket
+            sw, vw = pr.filtered(tw, tau)
+            tw = np.clip(tw - (sw - wp) / np.maximum(vw, 1e-300), lo, hi)
+        inner = ts[1:-1]
+        if len(tw):  # time samples only where the waypoints are sparser than h (no tiny intervals)
+            inner = inner[np.abs(inner[:, None] - np.r_[tw, T][None]).min(axis=1) > 0.5 * h]
+        t_all = np.concatenate([inner, tw, ts[-1:]])
+        order = np.argsort(t_all, kind="stable")
+        t_all = t_all[order]
+        s_all, v_all = pr.filtered(t_all, tau)
+        is_wp = np.concatenate([np.zeros(len(inner), bool), np.ones(len(tw), bool), [True]])[order]
+        s_all[is_wp] = np.concatenate([wp, pr.s[-1:]])  # exactly on the waypoints (sorted alike)
+        v_all[-1] = 0.0
+        s_parts.append(s_all)
+        t_parts.append(start + t_all)
+        v_parts.append(v_all)
+        start += T
+        tau_max = max(tau_max, tau)
+    return np.concatenate(s_parts), np.concatenate(t_parts), np.concatenate(v_parts), start, tau_max
+
+
+def _filtered_duration(g: _Grid, x: np.ndarray, jmax: np.ndarray) -> float:
+    """Duration [s] of the filtered profile ``x`` (each portion's time plus its window)."""
+    stops = np.flatnonzero(x == 0.0)
+    total = 0.0
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        total += pr.T + _filter_length(pr, g, jmax)
+    return total
+
+
+def _build_timed(g: _Grid, sig: np.ndarray, time: np.ndarray, names, labels) -> JointTrajectory:
+    """Trajectory through the grid points at the given times with path speeds ``sig``; accelerations
+    are the interval differences of the reported velocities (so ``v_i + a_i Δt_i = v_{i+1}``)."""
+    V = sig[:, None] * g.t
+    A = np.zeros_like(V)
+    A[:-1] = np.diff(V, axis=0) / np.diff(time)[:, None]
+    return JointTrajectory(names, g.q, V, A, time, g.seg.astype(np.int64), labels)
+
+
+def _capped(g: _Grid, xcap: np.ndarray) -> _Grid:
+    return dataclasses.replace(g, xmax=np.minimum(g.xmax, xcap), F0=np.minimum(g.F0, xcap[:-1]))
+
+
+def _speed_caps(g: _Grid, x: np.ndarray, jmax: np.ndarray) -> np.ndarray:
+    """σ² caps ``(N,)`` that give each rest-to-rest portion of ``x`` a cruise of at least one filter
+    window: for a straight move of length ``L`` with path limits ``A``, ``J`` the peak speed
+    ``V = A (√(w² + 4L/A) − w) / 2``, ``w = A/J``, makes the filtered (S-curve) profile time-optimal
+    (Biagiotti & Melchiorri 2012, FIR filters for online trajectory planning)."""
+    cap = np.full(len(x), np.inf)
+    stops = np.flatnonzero(x == 0.0)
+    for i0, i1 in zip(stops[:-1], stops[1:]):
+        if i1 - i0 < 2:
+            continue
+        pr = _Profile(g.s[i0 : i1 + 1], x[i0 : i1 + 1])
+        A = float(np.abs(pr.a).max())
+        J = float(np.min(jmax / np.maximum(np.abs(g.t[i0 : i1 + 1]).max(axis=0), 1e-12)))
+        w = 1.02 * A / J + 2.0 * float(np.diff(pr.t).max())  # the cruise a little longer than the window
+        V = A * (math.sqrt(w**2 + 4.0 * float(pr.s[-1] - pr.s[0]) / A) - w) / 2.0
+        cap[i0 + 1 : i1] = V * V
+    return cap
+
+
+def _jerk_run(p: _Path, labels, vmax, amax, jmax, names, dt, max_step, min_pieces) -> JointTrajectory:
+    """Jerk-limited trajectory of one prepared path (module docstring, "Jerk limit")."""
+    s0 = _initial_s(p, max_step, min_pieces)
+    base = [_grid(p, s0, vmax, amax * c) for c in _JERK_ACCEL_SCALES]
+    # candidates: each acceleration scale, without and with the cruise-making speed cap; the shortest
+    # filtered profile wins
+    free = _profile(base)
+    caps = [_speed_caps(g, x, jmax) for g, x in zip(base, free)]
+    capped = _profile([_capped(g, c) for g, c in zip(base, caps)])
+    cands = [(i, np.full(len(s0), np.inf), x) for i, x in enumerate(free)]
+    cands += [(i, caps[i], x) for i, x in enumerate(capped)]
+    choice, xcap, x = min(cands, key=lambda c: _filtered_duration(base[0], c[2], jmax))
+    xcap = np.minimum(base[choice].xmax, xcap)
+    for rnd in range(_JERK_ROUNDS):
+        if rnd:
+            x = _profile([_capped(base[choice], xcap)])[0]
+        s_out, t_out, v_out, _, tau = _filter_path(p, base[0], x, jmax, dt)
+        g_out = _grid(p, s_out, vmax, amax)
+        traj = _build_timed(g_out, v_out, t_out, names, labels)
+        r = _limit_ratios(traj, vmax, amax, jmax)
+        worst = float(r.max())
+        if worst <= _RATIO_TOL:
+            return traj
+        # slow the unfiltered profile down around each violation (where the window averages it): there
+        # its σ² is divided by the ratio
+        bad = np.flatnonzero(r > _RATIO_TOL)
+        x_ref = np.maximum(v_out, np.maximum(np.r_[v_out[1:], 0.0], np.r_[0.0, v_out[:-1]]))[bad] ** 2
+        reach = np.sqrt(x_ref) * tau * _JERK_REACH + max_step
+        near = np.abs(base[0].s[:, None] - s_out[bad][None]) <= reach[None]
+        shrink = np.where(near, 1.0 / (1.02 * r[bad])[None], 1.0).min(axis=1)
+        xcap = np.minimum(xcap, np.where(shrink < 1.0, x * shrink, np.inf))
+    # uniform time scaling by k = sqrt(worst) fixes every limit exactly
+    k = math.sqrt(worst) * (1.0 + 1e-12)
+    return _build_timed(g_out, v_out / k, t_out * k, names, labels)
