@@ -18,6 +18,9 @@ Importing the package loads neither OMPL, Ray nor Rerun; they are imported where
 from jaxplan import collision as collision
 from jaxplan import ik as ik
 from jaxplan import kinematics as kinematics
+from jaxplan.cell import Cell as Cell
+from jaxplan.cell import load_cell as load_cell
+from jaxplan.cell_planner import CellPlanner as CellPlanner
 from jaxplan.description import available_robots as available_robots
 from jaxplan.description import default_workspace as default_workspace
 from jaxplan.description import load_robot as load_robot
@@ -47,8 +50,10 @@ from jaxplan.trajectory import JointTrajectory as JointTrajectory
 from jaxplan.workspace import WorkspaceSpec as WorkspaceSpec
 
 __all__ = [
+    "Cell",
     "CellError",
     "CellGrid",
+    "CellPlanner",
     "CheckParams",
     "GridFileError",
     "GridParams",
@@ -72,6 +77,7 @@ __all__ = [
     "ik",
     "kinematics",
     "link_poses",
+    "load_cell",
     "load_robot",
     "solve_ik",
     "solve_ik_numeric",

@@ -90,6 +90,18 @@ def scene_hits_soa(scene: Scene, x: jax.Array, y: jax.Array, z: jax.Array, r: ja
     ex, ey, ez = ax - t * _e(u[:, 0], nd), ay - t * _e(u[:, 1], nd), az - t * _e(u[:, 2], nd)
     rr = Rr + _e(scene.capsule_radius, nd)
     hit |= jnp.any((ex * ex + ey * ey + ez * ez < rr * rr) & _e(scene.capsule_mask, nd), axis=(0, 1))
+    # Cylinders: squared distance to the solid (radial and axial excess).
+    if scene.cylinder_mask.shape[0]:
+        q0 = scene.cylinder_p0
+        u = scene.cylinder_p1 - q0
+        L = jnp.sqrt(jnp.maximum(jnp.sum(u * u, -1), 1e-12))
+        u = u / L[:, None]
+        ax, ay, az = X - _e(q0[:, 0], nd), Y - _e(q0[:, 1], nd), Z - _e(q0[:, 2], nd)
+        a = ax * _e(u[:, 0], nd) + ay * _e(u[:, 1], nd) + az * _e(u[:, 2], nd)
+        rho2 = jnp.maximum(ax * ax + ay * ay + az * az - a * a, 0.0)
+        dr = jnp.maximum(jnp.sqrt(rho2) - _e(scene.cylinder_radius, nd), 0.0)
+        da = jnp.maximum(jnp.maximum(-a, a - _e(L, nd)), 0.0)
+        hit |= jnp.any((dr * dr + da * da < Rr * Rr) & _e(scene.cylinder_mask, nd), axis=(0, 1))
     return hit
 
 
@@ -173,6 +185,16 @@ def point_distances(scene: Scene, c: jax.Array) -> jax.Array:
     t = jnp.clip(jnp.sum(a * u[None], -1) / jnp.maximum(jnp.sum(u * u, -1), 1e-12)[None], 0.0, 1.0)
     dc = _safe_norm(jnp.sum((a - t[..., None] * u[None]) ** 2, -1)) - scene.capsule_radius[None]
     d = jnp.minimum(d, jnp.min(jnp.where(scene.capsule_mask[None], dc, inf), -1, initial=inf))
+    u = scene.cylinder_p1 - scene.cylinder_p0
+    L = _safe_norm(jnp.sum(u * u, -1))
+    u = u / jnp.maximum(L, 1e-12)[:, None]
+    w = c[:, None] - scene.cylinder_p0[None]
+    a = jnp.sum(w * u[None], -1)
+    dr = _safe_norm(jnp.maximum(jnp.sum(w * w, -1) - a * a, 0.0)) - scene.cylinder_radius[None]
+    da = jnp.maximum(-a, a - L[None])
+    dy = jnp.where((dr <= 0) & (da <= 0), jnp.maximum(dr, da),
+                   _safe_norm(jnp.maximum(dr, 0.0) ** 2 + jnp.maximum(da, 0.0) ** 2))
+    d = jnp.minimum(d, jnp.min(jnp.where(scene.cylinder_mask[None], dy, inf), -1, initial=inf))
     return d
 
 

@@ -9,7 +9,7 @@ how to add a robot.
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -17,11 +17,10 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from jaxplan._pytree import tree_fingerprint
 from jaxplan._toml import read_toml
 from jaxplan.errors import RobotDescriptionError, where
 from jaxplan.ik import IK_FAMILIES, IK_FRAMES, check_ik_fits, params_from_spec
-from jaxplan.robot import Robot
+from jaxplan.robot import Robot, with_model_hash
 from jaxplan.workspace import WorkspaceSpec
 
 ROBOT_KEYS = {"name", "urdf", "spheres", "base_link", "tool_link", "ik", "configurations", "restrictions", "limits",
@@ -379,16 +378,43 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     )
     if family != "numeric":
         check_ik_fits(robot, where(toml, "ik.family"))
-    return _with_hash(robot)
+    return with_model_hash(robot)
 
 
-def _with_hash(robot: Robot) -> Robot:
-    """The robot with ``model_hash`` = a digest of everything the planner uses (not of file bytes, so a
-    comment in a file does not invalidate grids, and not of paths, so a wheel and a checkout agree)."""
-    import dataclasses
-
-    h = hashlib.sha256(tree_fingerprint(dataclasses.replace(robot, urdf_path="", model_hash="")).encode())
-    return dataclasses.replace(robot, model_hash=h.hexdigest())
+def mount(robot: Robot, T_world_base: np.ndarray) -> Robot:
+    """The robot standing at ``T_world_base (4, 4)`` in a work cell: its root link (and everything fixed to it)
+    moved there, so FK, IK, spheres and charts all work in the cell frame. Gripper-down stays world −z, so
+    the base may only turn about the vertical (checked)."""
+    T = np.asarray(T_world_base, np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)) or np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)).max() > 1e-6:
+        raise RobotDescriptionError(f"mount pose must be a finite rigid transform (4, 4), got {T.tolist()}")
+    if abs(T[2, 2] - 1.0) > 1e-9:
+        raise RobotDescriptionError("the robot base may only be turned about the vertical axis (roll = pitch = 0)")
+    R, p = T[:3, :3], T[:3, 3]
+    C_R, C_p = np.asarray(robot.C_R, np.float64).copy(), np.asarray(robot.C_p, np.float64).copy()
+    C_R[0], C_p[0] = R @ C_R[0], R @ C_p[0] + p
+    code0, snapped = _pattern(np.concatenate([C_R[0].ravel(), C_p[0]]))
+    C_R[0], C_p[0] = snapped[:9].reshape(3, 3), snapped[9:]
+    C_pattern = (code0,) + robot.C_pattern[1:]
+    links = np.asarray(robot.T_frame_link, np.float64).copy()
+    link_pattern = list(robot.link_pattern)
+    for i, f in enumerate(robot.link_frame):
+        if f == 0:
+            code, s = _pattern(np.concatenate([(T @ links[i])[:3, :3].ravel(), (T @ links[i])[:3, 3]]))
+            links[i] = np.block([[s[:9].reshape(3, 3), s[9:, None]], [np.array([[0, 0, 0, 1.0]])]])
+            link_pattern[i] = code
+    centers = np.asarray(robot.sphere_center, np.float64).copy()
+    sphere_pattern = list(robot.sphere_pattern)
+    for k, f in enumerate(robot.sphere_frame):
+        if f == 0:
+            sphere_pattern[k], centers[k] = _pattern(R @ centers[k] + p, unit=False)
+    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    out = dataclasses.replace(
+        robot, C_R=f32(C_R), C_p=f32(C_p), C_pattern=C_pattern, T_frame_link=f32(links),
+        link_pattern=tuple(link_pattern), T_frame_tool=f32(links[-1]) if robot.link_frame[-1] == 0 else robot.T_frame_tool,
+        sphere_center=f32(centers), sphere_pattern=tuple(sphere_pattern),
+        T_world_ikbase=f32(T @ np.asarray(robot.T_world_ikbase, np.float64)))
+    return with_model_hash(out)
 
 
 def _coupled(rows: Any, dof: int, toml: Path | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -455,4 +481,4 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
     return centers, radii, links, float(bound)
 
 
-__all__ = ["available_robots", "default_workspace", "load_robot", "parse_urdf", "robot_file", "robots_dir"]
+__all__ = ["available_robots", "default_workspace", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir"]

@@ -92,7 +92,7 @@ def scene_geometry(scene: Scene) -> list[tuple[object, np.ndarray]]:
     """The scene's primitives as (coal geometry, world pose)."""
     import coal
 
-    planes, boxes, spheres, capsules = primitive_lists(scene)
+    planes, boxes, spheres, capsules, cylinders = primitive_lists(scene)
     out = []
     for n, d in planes:
         out.append((coal.Halfspace(np.asarray(n, np.float64), float(d)), np.eye(4)))
@@ -104,26 +104,28 @@ def scene_geometry(scene: Scene) -> list[tuple[object, np.ndarray]]:
         T = np.eye(4)
         T[:3, 3] = c
         out.append((coal.Sphere(float(r)), T))
-    for a, b, r in capsules:
-        a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-        L = float(np.linalg.norm(b - a))
-        z = (b - a) / L if L > 1e-12 else np.array([0.0, 0.0, 1.0])
-        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-        x /= np.linalg.norm(x)
-        T = np.eye(4)
-        T[:3, :3] = np.stack([x, np.cross(z, x), z], 1)
-        T[:3, 3] = (a + b) / 2
-        out.append((coal.Capsule(float(r), L), T))
+    for shape, items in ((coal.Capsule, capsules), (coal.Cylinder, cylinders)):
+        for a, b, r in items:
+            a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+            L = float(np.linalg.norm(b - a))
+            z = (b - a) / L if L > 1e-12 else np.array([0.0, 0.0, 1.0])
+            x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+            x /= np.linalg.norm(x)
+            T = np.eye(4)
+            T[:3, :3] = np.stack([x, np.cross(z, x), z], 1)
+            T[:3, 3] = (a + b) / 2
+            out.append((shape(float(r), L), T))
     return out
 
 
-def object_geometry(diameter: float, height: float, gap: float) -> tuple[object, np.ndarray]:
-    """The picked object as a coal cylinder in the tool frame (tool z points down into it, top ``gap`` below)."""
+def object_geometry(geometry) -> tuple[object, np.ndarray]:
+    """The grasped object of a `TaskGeometry` as a coal cylinder in the tool frame (tool z points down into
+    it; its top ``grasp_depth`` above the TCP)."""
     import coal
 
     T = np.eye(4)
-    T[2, 3] = gap + height / 2
-    return coal.Cylinder(diameter / 2, height), T
+    T[2, 3] = geometry.object_height / 2 - geometry.grasp_depth
+    return coal.Cylinder(geometry.object_diameter / 2, geometry.object_height), T
 
 
 class ExactChecker:

@@ -74,6 +74,10 @@ class PickResult:
     cell: int
     """The grid cell used, -1 if none."""
     timings: dict[str, float]
+    task: str = ""
+    """The work cell's task that served the pick (`jaxplan.cell_planner.CellPlanner`), ``""`` otherwise."""
+    work_cell: str = ""
+    """The work cell's name, ``""`` outside a work cell."""
 
 
 class PickPlanner:

@@ -11,11 +11,12 @@ centre point (TCP): the end effector's TCP when one is mounted, otherwise the UR
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from typing import Any
 
 import jax.numpy as jnp
 
-from jaxplan._pytree import pytree_dataclass, static
+from jaxplan._pytree import pytree_dataclass, static, tree_fingerprint
 
 
 @pytree_dataclass
@@ -112,9 +113,18 @@ class Robot:
         return len(self.sphere_frame)
 
 
+def with_model_hash(robot: Robot) -> Robot:
+    """``robot`` with ``model_hash`` = a digest of everything the planner uses: not of file bytes (a comment
+    in a file does not invalidate grids) and not of paths (a wheel and a checkout agree)."""
+    h = hashlib.sha256(tree_fingerprint(dataclasses.replace(robot, urdf_path="", model_hash="")).encode())
+    return dataclasses.replace(robot, model_hash=h.hexdigest())
+
+
 def replace(robot: Robot, **changes: Any) -> Robot:
-    """A copy of ``robot`` with some fields replaced (e.g. a task's restrictions or configurations)."""
-    return dataclasses.replace(robot, **changes)
+    """A copy of ``robot`` with some fields replaced (e.g. a task's restrictions or configurations); the
+    model hash follows the change (unless ``model_hash`` itself is given)."""
+    out = dataclasses.replace(robot, **changes)
+    return out if "model_hash" in changes else with_model_hash(out)
 
 
-__all__ = ["Robot", "replace"]
+__all__ = ["Robot", "replace", "with_model_hash"]

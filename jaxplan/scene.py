@@ -62,6 +62,13 @@ class Scene:
     capsule_radius: jax.Array
     """(C,)."""
     capsule_mask: jax.Array
+    cylinder_p0: jax.Array
+    """(Y, 3) centre of one end face."""
+    cylinder_p1: jax.Array
+    """(Y, 3) centre of the other end face."""
+    cylinder_radius: jax.Array
+    """(Y,)."""
+    cylinder_mask: jax.Array
 
     @staticmethod
     def build(
@@ -69,13 +76,15 @@ class Scene:
         boxes: Sequence[tuple[Sequence[float], Sequence[Sequence[float]] | None, Sequence[float]]] = (),
         spheres: Sequence[tuple[Sequence[float], float]] = (),
         capsules: Sequence[tuple[Sequence[float], Sequence[float], float]] = (),
+        cylinders: Sequence[tuple[Sequence[float], Sequence[float], float]] = (),
         *,
         capacity: dict[str, int] | None = None,
     ) -> "Scene":
         """Build a scene from plain lists.
 
         planes: ``(normal, d)``; boxes: ``(center, R or None, half_extents)``; spheres: ``(center, r)``;
-        capsules: ``(p0, p1, r)``. ``capacity`` forces bucket sizes per kind (``"box"`` etc.).
+        capsules and cylinders: ``(p0, p1, r)`` (axis endpoints, radius). ``capacity`` forces bucket sizes
+        per kind (``"box"`` etc.).
         """
         cap = capacity or {}
 
@@ -120,6 +129,16 @@ class Scene:
             if r < 0:
                 raise SceneError(f"capsule #{i} radius must be >= 0, got {r}")
             cr.append(r)
+        y0, y1, yr = [], [], []
+        for i, (a, b, r) in enumerate(cylinders):
+            y0.append(arr(a, (3,), f"cylinder #{i} p0"))
+            y1.append(arr(b, (3,), f"cylinder #{i} p1"))
+            if np.linalg.norm(y1[-1] - y0[-1]) < 1e-9:
+                raise SceneError(f"cylinder #{i} has zero length (p0 == p1)")
+            r = float(arr(r, (), f"cylinder #{i} radius"))
+            if r < 0:
+                raise SceneError(f"cylinder #{i} radius must be >= 0, got {r}")
+            yr.append(r)
 
         def pad(rows, n, fill, shape):
             out = np.broadcast_to(np.asarray(fill, np.float64), (n, *shape)).copy()
@@ -134,7 +153,9 @@ class Scene:
         nB = cap.get("box", bucket(len(bc)))
         nS = cap.get("sphere", bucket(len(sc)))
         nC = cap.get("capsule", bucket(len(c0)))
-        for kind, k, n in (("plane", len(pn), nP), ("box", len(bc), nB), ("sphere", len(sc), nS), ("capsule", len(c0), nC)):
+        nY = cap.get("cylinder", bucket(len(y0)))
+        for kind, k, n in (("plane", len(pn), nP), ("box", len(bc), nB), ("sphere", len(sc), nS), ("capsule", len(c0), nC),
+                           ("cylinder", len(y0), nY)):
             if k > n:  # guard: scene capacity
                 raise SceneError(f"{k} {kind}s do not fit the requested capacity {n}")
         return Scene(
@@ -152,6 +173,10 @@ class Scene:
             capsule_p1=pad(c1, nC, [FAR, FAR, FAR], (3,)),
             capsule_radius=pad(cr, nC, 0.0, ()),
             capsule_mask=mask(len(c0), nC),
+            cylinder_p0=pad(y0, nY, [FAR, FAR, FAR], (3,)),
+            cylinder_p1=pad(y1, nY, [FAR, FAR, FAR + 1.0], (3,)),
+            cylinder_radius=pad(yr, nY, 0.0, ()),
+            cylinder_mask=mask(len(y0), nY),
         )
 
     def counts(self) -> dict[str, int]:
@@ -161,6 +186,7 @@ class Scene:
             "box": int(self.box_mask.sum()),
             "sphere": int(self.sphere_mask.sum()),
             "capsule": int(self.capsule_mask.sum()),
+            "cylinder": int(self.cylinder_mask.sum()),
         }
 
     def capacity(self) -> dict[str, int]:
@@ -169,22 +195,28 @@ class Scene:
             "box": self.box_mask.shape[0],
             "sphere": self.sphere_mask.shape[0],
             "capsule": self.capsule_mask.shape[0],
+            "cylinder": self.cylinder_mask.shape[0],
         }
 
     def merge(self, other: "Scene") -> "Scene":
         """Both scenes' primitives in one scene (re-bucketed)."""
         a, b = primitive_lists(self), primitive_lists(other)
-        return Scene.build(planes=a[0] + b[0], boxes=a[1] + b[1], spheres=a[2] + b[2], capsules=a[3] + b[3])
+        return Scene.build(planes=a[0] + b[0], boxes=a[1] + b[1], spheres=a[2] + b[2], capsules=a[3] + b[3],
+                           cylinders=a[4] + b[4])
 
 
-def primitive_lists(s: Scene) -> tuple[list, list, list, list]:
+def primitive_lists(s: Scene) -> tuple[list, list, list, list, list]:
+    """The real primitives of a scene as the lists `Scene.build` takes: planes, boxes, spheres, capsules,
+    cylinders."""
     g = lambda x: np.asarray(x, np.float64)  # noqa: E731
-    pm, bm, sm, cm = (np.asarray(m) for m in (s.plane_mask, s.box_mask, s.sphere_mask, s.capsule_mask))
+    pm, bm, sm, cm, ym = (np.asarray(m) for m in (s.plane_mask, s.box_mask, s.sphere_mask, s.capsule_mask,
+                                                  s.cylinder_mask))
     planes = [(g(n), float(d)) for n, d, m in zip(s.plane_n, s.plane_d, pm) if m]
     boxes = [(g(c), g(R), g(h)) for c, R, h, m in zip(s.box_center, s.box_R, s.box_half, bm) if m]
     spheres = [(g(c), float(r)) for c, r, m in zip(s.sphere_center, s.sphere_radius, sm) if m]
     caps = [(g(a), g(b), float(r)) for a, b, r, m in zip(s.capsule_p0, s.capsule_p1, s.capsule_radius, cm) if m]
-    return planes, boxes, spheres, caps
+    cyls = [(g(a), g(b), float(r)) for a, b, r, m in zip(s.cylinder_p0, s.cylinder_p1, s.cylinder_radius, ym) if m]
+    return planes, boxes, spheres, caps, cyls
 
 
 def empty_scene() -> Scene:

@@ -1,12 +1,17 @@
 """Rerun recordings (.rrd): the robot from its URDF meshes, the pose grid coloured by status (thesis
-Figs 4.7/4.8) and selectable trajectories. Quaternions are converted to Rerun's xyzw here only."""
+Figs 4.7/4.8), selectable trajectories, work cells' fixed environments and pick results. Quaternions are
+converted to Rerun's xyzw here only."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from jaxplan.cell import rpy_matrix
 from jaxplan.description import parse_urdf
 from jaxplan.grid.store import STATUS, CellGrid
 from jaxplan.kinematics import link_poses, tool_pose
@@ -108,46 +113,120 @@ def log_trajectories(robot: Robot, grid: CellGrid, cells: list[int], entity: str
             rr.log(f"{entity}/cell_{c:05d}/{kind}", rr.LineStrips3D([strip], colors=color, radii=0.004), static=True)
 
 
-def record_grid(robot: Robot, grid: CellGrid, path: str | Path, n_trajectories: int = 12, animate: int = 2) -> Path:
-    """Write a recording of a grid to ``path`` (.rrd), atomically. Animates ``animate`` ok cells'
-    approach + retract on the ``step`` timeline."""
-    import os
-    import tempfile
-
+@contextlib.contextmanager
+def _recording(path: str | Path, name: str):
+    """A recording written to a temporary file beside ``path`` and renamed to it when complete (atomic)."""
     import rerun as rr
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".rrd.tmp")
     os.close(fd)
-    rec = rr.RecordingStream(f"jaxplan_{grid.name}")
-    with rec:
-        rr.save(tmp)
-        rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec = rr.RecordingStream(name)
+    try:
+        with rec:
+            rr.save(tmp)
+            rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            yield
+        rec.flush()
+        del rec
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _sample_cells(grid: CellGrid, n: int) -> list[int]:
+    ok = np.nonzero(grid.ok)[0]
+    return [int(c) for c in ok[np.linspace(0, len(ok) - 1, min(n, len(ok))).astype(int)]] if len(ok) else []
+
+
+def _animate(robot: Robot, grid: CellGrid, cells: list[int], links: list[str], step0: int = 0,
+             entity: str = "world/robot") -> int:
+    """Approach + retract of ``cells`` on the ``step`` timeline from ``step0``; returns the next step."""
+    import rerun as rr
+
+    qs = [densify(paths[c, : lengths[c]], np.radians(3.0)) for c in cells
+          for paths, lengths in ((grid.approach, grid.approach_len), (grid.retract, grid.retract_len))]
+    if not qs:
+        return step0
+    qs = np.concatenate(qs).astype(np.float32)
+    Ts = np.asarray(link_poses(robot, qs))
+    for k, (q, T) in enumerate(zip(qs, Ts)):
+        rr.set_time("step", sequence=step0 + k)
+        log_robot_state(robot, q, entity=entity, links=links, Ts=T)
+    return step0 + len(qs)
+
+
+def record_grid(robot: Robot, grid: CellGrid, path: str | Path, n_trajectories: int = 12, animate: int = 2,
+                scene=None) -> Path:
+    """Write a recording of a grid to ``path`` (.rrd), atomically: the robot, the poses coloured by status,
+    ``n_trajectories`` stored motions, and ``animate`` ok cells' approach + retract on the ``step`` timeline."""
+    import rerun as rr
+
+    with _recording(path, f"jaxplan_{grid.name}"):
         links = log_robot_model(robot)
+        if scene is not None:
+            log_scene(scene)
         log_grid(grid)
-        ok = np.nonzero(grid.ok)[0]
-        pick = ok[np.linspace(0, len(ok) - 1, min(n_trajectories, len(ok))).astype(int)] if len(ok) else []
-        log_trajectories(robot, grid, [int(c) for c in pick])
-        qs = [
-            densify(paths[c, : lengths[c]], np.radians(3.0))
-            for c in list(pick)[:animate]
-            for paths, lengths in ((grid.approach, grid.approach_len), (grid.retract, grid.retract_len))
-        ]
-        step = 0
-        if qs:
-            qs = np.concatenate(qs).astype(np.float32)
-            Ts = np.asarray(link_poses(robot, qs))
-            for step, (q, T) in enumerate(zip(qs, Ts)):
-                rr.set_time("step", sequence=step)
-                log_robot_state(robot, q, links=links, Ts=T)
-        else:
+        pick = _sample_cells(grid, n_trajectories)
+        log_trajectories(robot, grid, pick)
+        if _animate(robot, grid, pick[:animate], links) == 0:
             rr.set_time("step", sequence=0)
             log_robot_state(robot, np.asarray(robot.q_initial), links=links)
-    rec.flush()
-    del rec
-    os.replace(tmp, path)
-    return path
+    return Path(path)
+
+
+def log_environment(cell, entity: str = "world/cell") -> None:
+    """A work cell's fixed environment, each object under its own name (meshes as their mesh files)."""
+    import rerun as rr
+
+    color = (150, 150, 160)
+    for o in cell.environment:
+        p, e = o.params, f"{entity}/{o.name}"
+        if o.kind == "box":
+            R = rpy_matrix(p.get("rpy", (0, 0, 0)))
+            rr.log(e, rr.Boxes3D(centers=[p["center"]], half_sizes=[np.asarray(p["size"]) / 2],
+                                 quaternions=[_quat_xyzw(R)], colors=color, fill_mode="solid"), static=True)
+        elif o.kind == "sphere":
+            rr.log(e, rr.Ellipsoids3D(centers=[p["center"]], half_sizes=[[p["radius"]] * 3], colors=color), static=True)
+        elif o.kind in ("capsule", "cylinder"):
+            a, b = np.asarray(p["p0"]), np.asarray(p["p1"])
+            L = float(np.linalg.norm(b - a))
+            z = (b - a) / L
+            x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+            x /= np.linalg.norm(x)
+            q = _quat_xyzw(np.stack([x, np.cross(z, x), z], 1))
+            if o.kind == "capsule":
+                rr.log(e, rr.Capsules3D(lengths=[L], radii=[p["radius"]], translations=[a], quaternions=[q],
+                                        colors=color), static=True)
+            else:
+                rr.log(e, rr.Cylinders3D(lengths=[L], radii=[p["radius"]], centers=[(a + b) / 2], quaternions=[q],
+                                         colors=color, fill_mode="solid"), static=True)
+        elif o.kind == "mesh":
+            R = rpy_matrix(p.get("rpy", (0, 0, 0)))
+            rr.log(e, rr.Transform3D(translation=p.get("xyz", [0, 0, 0]), quaternion=_quat_xyzw(R),
+                                     scale=p.get("scale", 1.0)), static=True)
+            rr.log(e, rr.Asset3D(path=p["file"]), static=True)
+        elif o.kind == "plane" and np.allclose(np.abs(p["normal"]), [0, 0, 1]):
+            rr.log(e, rr.Boxes3D(centers=[[0, 0, p["offset"] - 0.005]], half_sizes=[[2.5, 2.5, 0.005]],
+                                 colors=(200, 200, 200)), static=True)
+
+
+def record_cell(cell, grids: dict, path: str | Path, n_trajectories: int = 6, animate: int = 1) -> Path:
+    """A recording of a work cell: its fixed environment, and per task the pose grid coloured by status,
+    ``n_trajectories`` stored motions and ``animate`` animated pick cycles (``step`` timeline)."""
+    with _recording(path, f"jaxplan_{cell.name}"):
+        log_environment(cell)
+        step = 0
+        for name, grid in grids.items():
+            robot = cell.task_robot(name)
+            links = log_robot_model(robot, f"world/robot_{name}")
+            log_grid(grid, f"world/tasks/{name}/grid")
+            pick = _sample_cells(grid, n_trajectories)
+            log_trajectories(robot, grid, pick, f"world/tasks/{name}/trajectories")
+            step = _animate(robot, grid, pick[:animate], links, step, entity=f"world/robot_{name}")
+    return Path(path)
 
 
 SEGMENT_COLORS = {"stored": (40, 110, 255), "online": (235, 50, 50)}  # thesis Fig 4.9: pre-computed blue, online red
@@ -168,24 +247,18 @@ def log_scene(scene, entity: str = "world/scene") -> None:
                                                colors=(150, 150, 150)), static=True)
 
 
-def record_pick(robot: Robot, scene, results: list, path: str | Path, target_poses: list[np.ndarray] = ()) -> Path:
-    """A recording of pick results: scene, targets, each segment's tool path coloured by provenance
-    (stored blue, online red), and the time-parameterized motion on the ``time`` timeline (seconds)."""
-    import os
-    import tempfile
-
+def record_pick(robot: Robot, scene, results: list, path: str | Path, target_poses: list[np.ndarray] = (),
+                cell=None) -> Path:
+    """A recording of pick results: scene (and a work cell's environment), targets, each segment's tool path
+    coloured by provenance (stored blue, online red), and the time-parameterized motion on the ``time``
+    timeline (seconds)."""
     import rerun as rr
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".rrd.tmp")
-    os.close(fd)
-    rec = rr.RecordingStream("jaxplan_pick")
-    with rec:
-        rr.save(tmp)
-        rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    with _recording(path, "jaxplan_pick"):
         links = log_robot_model(robot)
         log_scene(scene)
+        if cell is not None:
+            log_environment(cell)
         for i, T in enumerate(target_poses):
             rr.log(f"world/targets/{i}", rr.Transform3D(translation=T[:3, 3], quaternion=_quat_xyzw(T[:3, :3])), static=True)
             rr.log(f"world/targets/{i}", rr.TransformAxes3D(0.1) if hasattr(rr, "TransformAxes3D") else rr.Points3D([[0, 0, 0]]), static=True)
@@ -207,7 +280,4 @@ def record_pick(robot: Robot, scene, results: list, path: str | Path, target_pos
                 rr.set_time("time", duration=t0 + float(t))
                 log_robot_state(robot, q, links=links, Ts=T)
             t0 += tr.duration + 0.5
-    rec.flush()
-    del rec
-    os.replace(tmp, path)
-    return path
+    return Path(path)

@@ -2,7 +2,8 @@
 
 Positions are sampled on a regular lattice (horizontal step, vertical step) inside a box, a vertical
 cylinder or a sphere; orientations are gripper-down (tool z = world −z, roll and pitch locked) with
-``yaw_samples`` yaws spread over [0, π) (a parallel gripper is symmetric under a half turn).
+``yaw_samples`` yaws spread over one period of the gripper's symmetry (a parallel gripper grasps the same at
+yaw and yaw + π, so by default [0, π)).
 """
 
 from __future__ import annotations
@@ -23,69 +24,138 @@ Shape = Literal["box", "cylinder", "sphere"]
 R_DOWN = np.diag([1.0, -1.0, -1.0])
 
 
-@dataclasses.dataclass(frozen=True)
-class WorkspaceSpec:
-    """Where the pick poses lie and how densely they are sampled."""
+def _vec3(owner: str, f: str, v) -> None:
+    if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+        raise WorkspaceError(f"{owner}: {f} must be 3 finite numbers, got {v!r}")
 
-    name: str = "workspace"
-    """Grid name (also the default output directory under ``grids/``)."""
-    frame: str = "base_link"
-    """Reference frame of the coordinates (the robot's root link)."""
+
+@dataclasses.dataclass(frozen=True)
+class Region:
+    """One pick region: a box, a vertical cylinder or a sphere."""
+
+    name: str = "region"
     shape: Shape = "box"
     """``box`` (min/max), ``cylinder`` (vertical: centre xy + radius, z from min/max) or ``sphere``."""
     min: tuple[float, float, float] = (0.2, -1.0, 0.0)
-    """Lower corner [m] (box; cylinder z range; also bounds the lattice of the other shapes)."""
+    """Lower corner [m] (box; cylinder z range)."""
     max: tuple[float, float, float] = (0.9, -0.3, 0.6)
     """Upper corner [m]."""
     center: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Centre of a cylinder (x, y used) or sphere [m]."""
     radius: float = 0.0
     """Radius of a cylinder or sphere [m]."""
+
+    def __post_init__(self) -> None:
+        owner = f"region {self.name!r}"
+        for f in ("min", "max", "center"):
+            _vec3(owner, f, getattr(self, f))
+        if self.shape not in ("box", "cylinder", "sphere"):
+            raise WorkspaceError(f"{owner}: unknown shape {self.shape!r} (box, cylinder, sphere)")
+        for i, ax in enumerate("xyz"):
+            if (self.shape == "box" or (self.shape == "cylinder" and i == 2)) and self.min[i] > self.max[i]:
+                raise WorkspaceError(f"{owner}: min {ax} = {self.min[i]} > max {ax} = {self.max[i]}")
+        if self.shape != "box" and not (isinstance(self.radius, (int, float)) and math.isfinite(self.radius)
+                                        and self.radius > 0):
+            raise WorkspaceError(f"{owner}: a {self.shape} needs radius > 0, got {self.radius}")
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The region's axis-aligned bounding box ``(lo, hi)``."""
+        lo, hi = np.asarray(self.min, float), np.asarray(self.max, float)
+        if self.shape != "box":
+            c, r = np.asarray(self.center, float), self.radius
+            lo = np.array([c[0] - r, c[1] - r, lo[2] if self.shape == "cylinder" else c[2] - r])
+            hi = np.array([c[0] + r, c[1] + r, hi[2] if self.shape == "cylinder" else c[2] + r])
+        return lo, hi
+
+    def contains(self, p: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """``(N,)``: points ``(N, 3)`` inside the region."""
+        P = np.atleast_2d(np.asarray(p, float))
+        lo, hi = self.bounds()
+        inside = np.all((P >= lo - tol) & (P <= hi + tol), axis=1)
+        if self.shape == "cylinder":
+            inside &= np.hypot(P[:, 0] - self.center[0], P[:, 1] - self.center[1]) <= self.radius + tol
+        elif self.shape == "sphere":
+            inside &= np.linalg.norm(P - np.asarray(self.center), axis=1) <= self.radius + tol
+        return inside
+
+    def positions(self, step_xy: float, step_z: float) -> np.ndarray:
+        """Lattice positions inside the region, ``(N, 3)``, z-major then y then x, from its low corner."""
+        lo, hi = self.bounds()
+        axes = [_axis(lo[i], hi[i], step_xy if i < 2 else step_z) for i in range(3)]
+        z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+        P = np.stack([x.ravel(), y.ravel(), z.ravel()], -1)
+        return P[self.contains(P)]
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkspaceSpec:
+    """Where the pick poses lie (one or more regions) and how densely they are sampled."""
+
+    name: str = "workspace"
+    """Grid name (also the default output directory under ``grids/``)."""
+    frame: str = "base_link"
+    """Reference frame of the coordinates (the robot's root link, or the cell frame of a work cell)."""
+    shape: Shape = "box"
+    """The single region's shape when ``regions`` is empty (``box``, ``cylinder``, ``sphere``)."""
+    min: tuple[float, float, float] = (0.2, -1.0, 0.0)
+    """The single region's lower corner [m] (box; cylinder z range)."""
+    max: tuple[float, float, float] = (0.9, -0.3, 0.6)
+    """The single region's upper corner [m]."""
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Centre of a single cylinder (x, y used) or sphere region [m]."""
+    radius: float = 0.0
+    """Radius of a single cylinder or sphere region [m]."""
+    regions: tuple[Region, ...] = ()
+    """Several named regions (a work cell's task); when given, the single-region fields above are unused."""
     step_xy: float = 0.07
     """Horizontal sampling step [m] (thesis: 7 cm)."""
     step_z: float = 0.14
     """Vertical sampling step [m] (thesis: 14 cm)."""
     yaw_samples: int = 2
-    """Yaws per position, spread over [0, π) (thesis: 2)."""
+    """Yaws per position, spread over one symmetry period (thesis: 2)."""
     yaw_offset: float = 0.0
     """First yaw [rad]."""
+    symmetry: int = 2
+    """How often the gripper grasps the same per turn about the tool axis: 2 for a parallel gripper (yaw and
+    yaw + π), 1 for none, 0 for any yaw (a suction cup). Yaw samples span one period, 2π / symmetry."""
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> None:
         """Raise `WorkspaceError` naming the first bad field."""
-        for f in ("min", "max", "center"):
-            v = getattr(self, f)
-            if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
-                raise WorkspaceError(f"workspace {self.name!r}: {f} must be 3 finite numbers, got {v!r}")
-        if self.shape not in ("box", "cylinder", "sphere"):
-            raise WorkspaceError(f"workspace {self.name!r}: unknown shape {self.shape!r} (box, cylinder, sphere)")
-        axes = "xyz"
-        for i in range(3):
-            if self.shape == "box" or (self.shape == "cylinder" and i == 2):
-                if self.min[i] > self.max[i]:
-                    raise WorkspaceError(
-                        f"workspace {self.name!r}: min {axes[i]} = {self.min[i]} > max {axes[i]} = {self.max[i]}"
-                    )
-        if self.shape != "box" and not (math.isfinite(self.radius) and self.radius > 0):
-            raise WorkspaceError(f"workspace {self.name!r}: a {self.shape} needs radius > 0, got {self.radius}")
+        if not self.name or "/" in self.name:
+            raise WorkspaceError(f"workspace name must be non-empty without '/', got {self.name!r}")
+        if not self.regions:
+            Region(self.name, self.shape, tuple(self.min), tuple(self.max), tuple(self.center), self.radius)
+        elif not all(isinstance(r, Region) for r in self.regions):
+            raise WorkspaceError(f"workspace {self.name!r}: regions must be Region objects")
         for f in ("step_xy", "step_z"):
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise WorkspaceError(f"workspace {self.name!r}: {f} must be > 0, got {v!r}")
-        if not (isinstance(self.yaw_samples, int) and self.yaw_samples >= 1):
+        if not (isinstance(self.yaw_samples, int) and not isinstance(self.yaw_samples, bool) and self.yaw_samples >= 1):
             raise WorkspaceError(f"workspace {self.name!r}: yaw_samples must be an integer >= 1, got {self.yaw_samples!r}")
-        if not self.name or "/" in self.name:
-            raise WorkspaceError(f"workspace name must be non-empty without '/', got {self.name!r}")
+        if not (isinstance(self.symmetry, int) and not isinstance(self.symmetry, bool) and self.symmetry >= 0):
+            raise WorkspaceError(f"workspace {self.name!r}: symmetry must be an integer >= 0, got {self.symmetry!r}")
+        if not (isinstance(self.yaw_offset, (int, float)) and math.isfinite(self.yaw_offset)):
+            raise WorkspaceError(f"workspace {self.name!r}: yaw_offset must be a finite number, got {self.yaw_offset!r}")
+
+    def region_list(self) -> tuple[Region, ...]:
+        """The regions (the single-region fields as one region when ``regions`` is empty)."""
+        if self.regions:
+            return self.regions
+        return (Region(self.name, self.shape, tuple(self.min), tuple(self.max), tuple(self.center), self.radius),)
 
     @staticmethod
     def from_toml(path: str | Path) -> "WorkspaceSpec":
-        """Load from a TOML file whose keys are the field names (lists for the 3-vectors)."""
+        """Load from a TOML file whose keys are the field names (lists for the 3-vectors), with optional
+        ``[[region]]`` tables."""
         p = Path(path)
         data = read_toml(p, "workspace", WorkspaceError)
         data = data.get("workspace", data)
-        known = {f.name for f in dataclasses.fields(WorkspaceSpec)}
+        known = {f.name for f in dataclasses.fields(WorkspaceSpec)} | {"region"}
         unknown = set(data) - known
         if unknown:
             raise WorkspaceError(f"workspace file {str(p)!r}: unknown keys {sorted(unknown)}; known {sorted(known)}")
@@ -98,36 +168,45 @@ class WorkspaceSpec:
     def from_dict(data: dict) -> "WorkspaceSpec":
         """From a plain dict (TOML table, stored manifest); 3-vectors may be lists."""
         data = dict(data)
-        for k in ("min", "max", "center"):
-            if k in data:
-                v = data[k]
-                if not isinstance(v, (list, tuple)) or not all(isinstance(x, (int, float)) for x in v):
-                    raise WorkspaceError(f"{k} = {v!r}: must be 3 finite numbers")
-                data[k] = tuple(float(x) for x in v)
-        return WorkspaceSpec(**data)
+
+        def vec(d: dict) -> dict:
+            for k in ("min", "max", "center"):
+                if k in d:
+                    v = d[k]
+                    if not isinstance(v, (list, tuple)) or not all(isinstance(x, (int, float)) for x in v):
+                        raise WorkspaceError(f"{k} = {v!r}: must be 3 finite numbers")
+                    d[k] = tuple(float(x) for x in v)
+            return d
+
+        regions = data.pop("regions", None) or data.pop("region", None) or ()
+        known = {f.name for f in dataclasses.fields(Region)}
+        out = []
+        for i, r in enumerate(regions):
+            if not isinstance(r, dict) or set(r) - known:
+                raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(known)}")
+            out.append(Region(**vec(dict(r))))
+        return WorkspaceSpec(**vec(data), regions=tuple(out))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     def positions(self) -> np.ndarray:
-        """Lattice positions inside the shape, ``(N, 3)``, z-major then y then x."""
-        lo, hi = np.asarray(self.min, float), np.asarray(self.max, float)
-        if self.shape != "box":
-            c, r = np.asarray(self.center, float), self.radius
-            lo = np.array([c[0] - r, c[1] - r, lo[2] if self.shape == "cylinder" else c[2] - r])
-            hi = np.array([c[0] + r, c[1] + r, hi[2] if self.shape == "cylinder" else c[2] + r])
-        axes = [_axis(lo[i], hi[i], self.step_xy if i < 2 else self.step_z) for i in range(3)]
-        z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
-        P = np.stack([x.ravel(), y.ravel(), z.ravel()], -1)
-        if self.shape == "cylinder":
-            P = P[np.hypot(P[:, 0] - self.center[0], P[:, 1] - self.center[1]) <= self.radius + 1e-9]
-        elif self.shape == "sphere":
-            P = P[np.linalg.norm(P - np.asarray(self.center), axis=1) <= self.radius + 1e-9]
+        """Lattice positions inside the regions, ``(N, 3)`` (each region's lattice from its low corner;
+        positions shared by two regions appear once)."""
+        P = np.concatenate([r.positions(self.step_xy, self.step_z) for r in self.region_list()])
+        if len(self.region_list()) > 1:
+            _, first = np.unique(np.round(P, 9), axis=0, return_index=True)
+            P = P[np.sort(first)]
         return P
 
+    @property
+    def yaw_period(self) -> float:
+        """The gripper's symmetry period about the tool axis [rad] (2π for symmetry 0 or 1)."""
+        return 2.0 * np.pi / max(self.symmetry, 1)
+
     def yaws(self) -> np.ndarray:
-        """``(yaw_samples,)`` yaws in [offset, offset + π)."""
-        return self.yaw_offset + np.pi * np.arange(self.yaw_samples) / self.yaw_samples
+        """``(yaw_samples,)`` yaws spread over one symmetry period from ``yaw_offset``."""
+        return self.yaw_offset + self.yaw_period * np.arange(self.yaw_samples) / self.yaw_samples
 
 
 def _axis(lo: float, hi: float, step: float) -> np.ndarray:
@@ -170,4 +249,4 @@ class PoseGrid:
         return len(self.yaws)
 
 
-__all__ = ["R_DOWN", "PoseGrid", "WorkspaceSpec", "gripper_down"]
+__all__ = ["R_DOWN", "PoseGrid", "Region", "WorkspaceSpec", "gripper_down"]

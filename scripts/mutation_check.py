@@ -30,8 +30,9 @@ MARK = re.compile(r"#\s*guard:\s*(.+?)\s*$")
 
 MUTANTS: dict[str, list[tuple[str, str]]] = {
     # name: (text on the guard line, replacement) — each pair is one mutant.
-    "robot spheres vs scene, with the margin": [("r + margin)", "r)"),
-                                                 ("scene_hits_soa(scene, x, y, z, r + margin)", "jnp.zeros(x.shape[1:], bool)")],
+    "robot spheres vs scene, with the margin": [("r[mv] + margin)", "r[mv])"),
+                                                 ("scene_hits_soa(scene, x[mv], y[mv], z[mv], r[mv] + margin)",
+                                                  "jnp.zeros(x.shape[1:], bool)")],
     "joint limits and restrictions": [("jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)", "True")],
     "restrictions (lower)": [("robot.restrict_lower if", "robot.lower if")],
     "restrictions (upper)": [("robot.restrict_upper if", "robot.upper if")],

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jaxplan import collision as C
+from jaxplan.exact import scene_geometry
 from jaxplan.scene import Scene
 
 
@@ -30,35 +31,20 @@ def _coal_distance(g1, p1, g2, T2):
 
 
 def _random_scene(rng):
-    boxes, spheres, capsules = [], [], []
+    boxes, spheres, capsules, cylinders = [], [], [], []
     for _ in range(3):
         boxes.append((rng.uniform(-1, 1, 3), _rot(rng), rng.uniform(0.05, 0.3, 3)))
         spheres.append((rng.uniform(-1, 1, 3), rng.uniform(0.05, 0.3)))
         a = rng.uniform(-1, 1, 3)
         capsules.append((a, a + rng.uniform(-0.4, 0.4, 3), rng.uniform(0.03, 0.2)))
+        b = rng.uniform(-1, 1, 3)
+        cylinders.append((b, b + rng.uniform(-0.4, 0.4, 3), rng.uniform(0.03, 0.2)))
     planes = [(np.array([0.0, 0.0, 1.0]), -0.8), (rng.normal(size=3), -1.0)]
-    return planes, boxes, spheres, capsules
+    return planes, boxes, spheres, capsules, cylinders
 
 
-def _coal_geoms(planes, boxes, spheres, capsules):
-    out = []
-    for n, d in planes:
-        n = np.asarray(n, float) / np.linalg.norm(n)
-        out.append((coal.Halfspace(n, d), coal.Transform3s()))
-    for c, R, h in boxes:
-        out.append((coal.Box(*(2 * np.asarray(h))), coal.Transform3s(R, np.asarray(c, float))))
-    for c, r in spheres:
-        out.append((coal.Sphere(r), coal.Transform3s(np.eye(3), np.asarray(c, float))))
-    for a, b, r in capsules:
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        axis = (b - a) / np.linalg.norm(b - a)
-        # rotation taking z to the segment axis
-        v = np.cross([0, 0, 1.0], axis)
-        s, c = np.linalg.norm(v), axis[2]
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        R = np.eye(3) + vx + vx @ vx * ((1 - c) / max(s * s, 1e-12))
-        out.append((coal.Capsule(r, np.linalg.norm(b - a)), coal.Transform3s(R, (a + b) / 2)))
-    return out
+def _coal_geoms(*prims):
+    return [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in scene_geometry(Scene.build(*prims))]
 
 
 def test_point_distances_match_coal():
@@ -70,8 +56,11 @@ def test_point_distances_match_coal():
     r = 0.05
     ours = np.asarray(C.point_distances(scene, jnp.asarray(pts, jnp.float32))) - r
     ref = np.array([min(_coal_distance(coal.Sphere(r), p, g, T) for g, T in geoms) for p in pts])
-    # coal's EPA is approximate for deep penetrations; compare where its answer is exact.
-    np.testing.assert_allclose(ours, ref, atol=2e-4)
+    # Separations are exact in both; coal's EPA only approximates penetration depths into curved shapes
+    # (cylinders), so inside an obstacle the two need only agree that it is a penetration.
+    sep = (ref > 0) | (ours > 0)
+    np.testing.assert_allclose(ours[sep], ref[sep], atol=2e-4)
+    assert np.all(ours[~sep] <= 1e-4) and sep.sum() > 100
 
 
 def test_robot_sphere_distances_match_coal(robot):

@@ -131,7 +131,9 @@ def test_virtual_boxes_and_the_attached_object(ur10, tiny):
     obj = geo.object_spheres()
     assert _valid(ur10, q, check, attached=obj).all()
     p = np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, :3, 3]
-    under = jaxplan.Scene.build(boxes=[(p - [0, 0, geo.approach_gap + geo.object_height + 0.03], None, [0.2, 0.2, 0.02])])
+    # A plate 5 mm under the grasped object's bottom (which hangs object_height - grasp_depth below the TCP).
+    bottom = p[2] - (geo.object_height - geo.grasp_depth)
+    under = jaxplan.Scene.build(boxes=[(np.array([p[0], p[1], bottom - 0.005 - 0.02]), None, [0.2, 0.2, 0.02])])
     assert _valid(ur10, q, check, scene=under).all()  # the robot clears the box under the object ...
     assert not _valid(ur10, q, check, scene=under, attached=obj).any()  # ... the attached object does not
     assert not _valid(ur10, q, check, attached=obj, vboxes_attached=boxes["storage"][c]).any()

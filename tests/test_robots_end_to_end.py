@@ -63,7 +63,7 @@ def test_main_job_stores_verified_motions(computed):
         assert grid.params["timings"]["ompl_jobs"] > 0 and (grid.source == 3).any(), "no OMPL fill-in was exercised"
     exact = ExactChecker(robot)
     geo = grid.grid_params.geometry
-    obj = object_geometry(geo.object_diameter, geo.object_height, geo.approach_gap)
+    obj = object_geometry(geo)
     empty = jaxplan.Scene.build()
     for c in np.nonzero(grid.ok)[0]:
         for paths, lengths, att in ((grid.approach, grid.approach_len, None), (grid.retract, grid.retract_len, obj)):

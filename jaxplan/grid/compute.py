@@ -21,6 +21,7 @@ from typing import Callable
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._pytree import tree_fingerprint
 from jaxplan.errors import GridFileError, WorkspaceError
 from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.params import GridParams
@@ -273,9 +274,7 @@ def fingerprint(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Sc
     h.update(robot.model_hash.encode())  # guard: resume fingerprint (robot)
     h.update(json.dumps(spec.to_dict(), sort_keys=True).encode())  # guard: resume fingerprint (workspace)
     h.update(json.dumps(params.to_dict(), sort_keys=True).encode())  # guard: resume fingerprint (parameters)
-    for leaf in (scene.box_center, scene.box_half, scene.box_R, scene.plane_n, scene.plane_d, scene.sphere_center,
-                 scene.sphere_radius, scene.capsule_p0, scene.capsule_p1, scene.capsule_radius, scene.box_mask):
-        h.update(np.asarray(leaf).tobytes())  # guard: resume fingerprint (scene)
+    h.update(tree_fingerprint(scene).encode())  # guard: resume fingerprint (scene)
     return h.hexdigest()[:16]
 
 

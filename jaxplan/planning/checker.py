@@ -48,7 +48,10 @@ def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vbox
     has_obj = attached.shape[0] > 0
     if has_obj:
         ax, ay, az, ar = attached_soa(tool, attached)
-    hit = scene_hits_soa(scene, x, y, z, r + margin)  # guard: robot spheres vs scene, with the margin
+    # The base (frame 0) never moves: an obstacle it touches (the platform it stands on) cannot be reached by a
+    # motion, so only the moving links' spheres are checked against the scene.
+    mv = np.asarray([f >= 1 for f in robot.sphere_frame])
+    hit = scene_hits_soa(scene, x[mv], y[mv], z[mv], r[mv] + margin)  # guard: robot spheres vs scene, with the margin
     if has_obj:
         hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)  # guard: attached object vs scene
     if scene_only:
@@ -193,7 +196,7 @@ def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution
 
 
 def scene_aabbs(scene: Scene) -> np.ndarray:
-    """AABB ``(K, 6)`` of every real box, sphere and capsule of a scene (half-spaces are handled apart)."""
+    """AABB ``(K, 6)`` of every real box, sphere, capsule and cylinder of a scene (half-spaces apart)."""
     parts = []
     m = np.asarray(scene.box_mask)
     if m.any():
@@ -208,6 +211,11 @@ def scene_aabbs(scene: Scene) -> np.ndarray:
     if m.any():
         a, b = np.asarray(scene.capsule_p0)[m], np.asarray(scene.capsule_p1)[m]
         r = np.asarray(scene.capsule_radius)[m][:, None]
+        parts.append(np.concatenate([np.minimum(a, b) - r, np.maximum(a, b) + r], 1))
+    m = np.asarray(scene.cylinder_mask)
+    if m.any():  # the capsule's box bounds the cylinder
+        a, b = np.asarray(scene.cylinder_p0)[m], np.asarray(scene.cylinder_p1)[m]
+        r = np.asarray(scene.cylinder_radius)[m][:, None]
         parts.append(np.concatenate([np.minimum(a, b) - r, np.maximum(a, b) + r], 1))
     return np.concatenate(parts) if parts else np.zeros((0, 6), np.float32)
 
