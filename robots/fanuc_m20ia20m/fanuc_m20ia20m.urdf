@@ -47,21 +47,21 @@
   <link name="link_3">
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><mesh filename="meshes/link_3.stl"/></geometry>
+      <geometry><mesh filename="meshes/link_3_20m.stl"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><mesh filename="meshes/link_3.stl"/></geometry>
+      <geometry><mesh filename="meshes/link_3_20m.stl"/></geometry>
     </collision>
   </link>
   <link name="link_4">
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><mesh filename="meshes/link_4.stl"/></geometry>
+      <geometry><mesh filename="meshes/link_4_20m.stl"/></geometry>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><mesh filename="meshes/link_4.stl"/></geometry>
+      <geometry><mesh filename="meshes/link_4_20m.stl"/></geometry>
     </collision>
   </link>
   <link name="link_5">
