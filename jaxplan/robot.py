@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,9 @@ from jaxplan._pytree import pytree_dataclass, static
 from jaxplan._toml import read_toml
 
 ROBOTS_DIR = Path(os.environ.get("JAXPLAN_ROBOTS", Path(__file__).resolve().parent.parent / "robots"))
+
+SPHERE_MARGIN_ALLOWANCE = 0.005
+"""[m] added to a sphere file's coverage bound to get the smallest check margin (`Robot.sphere_margin`)."""
 
 # Frames the analytic IK solvers work in, per family (URDF link names): (solver base, solver tip).
 IK_FRAMES = {"ur": ("base_link_inertia", "wrist_3_link"), "opw": ("base_link", "link_6")}
@@ -92,6 +96,9 @@ class Robot:
     """(4, 4) pose of the IK solver's base frame in the world (root link) frame."""
     T_iktip_tool: jnp.ndarray
     """(4, 4) tool pose in the IK solver's tip frame."""
+    sphere_bound: float | None = static(default=None)
+    """Stated coverage bound of the spheres [m] (``coverage_bound_m`` of spheres.toml): every point of every
+    link's collision mesh lies within this distance of its link's spheres. None if the file states none."""
 
     @property
     def dof(self) -> int:
@@ -100,6 +107,12 @@ class Robot:
     @property
     def num_spheres(self) -> int:
         return len(self.sphere_frame)
+
+    @property
+    def sphere_margin(self) -> float | None:
+        """Smallest scene-check margin the sphere model supports: ``sphere_bound`` + 5 mm (the allowance for
+        the meshes' deviation from the real arm, scripts/fit_spheres.py); None without a stated bound."""
+        return None if self.sphere_bound is None else self.sphere_bound + SPHERE_MARGIN_ALLOWANCE
 
 
 # --------------------------------------------------------------------------------------------------
@@ -260,7 +273,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | N
             raise ValueError(f"{name}: configurations.{label} violates the limit of {joint_names[bad[0]]}")
 
     # Collision spheres and self-collision pairs.
-    centers, radii, s_link = _load_spheres(spheres_path, link_names) if spheres_path else ([], [], [])
+    centers, radii, s_link, bound = _load_spheres(spheres_path, link_names) if spheres_path else ([], [], [], None)
     s_frame = [link_frame[i] for i in s_link]
     c_int = [(T_frame_link[li] @ np.append(c, 1.0))[:3] for c, li in zip(centers, s_link)]
     disabled = {frozenset(p) for p in spec.get("collision", {}).get("disabled_pairs", [])}
@@ -354,6 +367,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, tool_link: str | N
         ik_params=ik_params,
         T_world_ikbase=f32(T_world_ikbase),
         T_iktip_tool=f32(T_iktip_tool),
+        sphere_bound=bound,
     )
 
 
@@ -384,12 +398,21 @@ def _vector(value: Any, n: int, what: str) -> np.ndarray:
     return v
 
 
-def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], list[float], list[int]]:
-    """Typed loader for ``spheres.toml`` (``[[sphere]]`` tables with link, center, radius)."""
+def _load_spheres(
+    path: Path, link_names: list[str]
+) -> tuple[list[np.ndarray], list[float], list[int], float | None]:
+    """Typed loader for ``spheres.toml``: ``[[sphere]]`` tables with link, center, radius, and an optional
+    top-level ``coverage_bound_m`` (>= 0, returned last; None if absent)."""
     data = read_toml(path, "sphere")
-    extra = set(data) - {"sphere"}
+    extra = set(data) - {"sphere", "coverage_bound_m"}
     if extra:
         raise ValueError(f"sphere file {str(path)!r}: unknown top-level keys {sorted(extra)}")
+    bound = data.get("coverage_bound_m")
+    if bound is not None:
+        number = isinstance(bound, (int, float)) and not isinstance(bound, bool)
+        if not (number and math.isfinite(bound) and bound >= 0):
+            raise ValueError(f"sphere file {str(path)!r}: coverage_bound_m must be a number >= 0, got {bound!r}")
+        bound = float(bound)
     centers, radii, links = [], [], []
     for i, s in enumerate(data.get("sphere", [])):
         where = f"sphere file {str(path)!r}, sphere #{i}"
@@ -406,7 +429,7 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
         links.append(link_names.index(s["link"]))
     if not centers:
         raise ValueError(f"sphere file {str(path)!r} defines no [[sphere]]")
-    return centers, radii, links
+    return centers, radii, links, bound
 
 
 def replace(robot: Robot, **changes: Any) -> Robot:

@@ -13,7 +13,7 @@ def test_load_by_name_and_path(ur10):
     by_dir = jaxplan.load_robot(ROBOTS_DIR / "ur10")
     by_file = jaxplan.load_robot(ROBOTS_DIR / "ur10" / "robot.toml")
     assert by_dir.model_hash == by_file.model_hash == ur10.model_hash
-    assert ur10.dof == 6 and ur10.num_spheres <= 48
+    assert ur10.dof == 6 and ur10.num_spheres <= 64
     assert ur10.joint_names[0] == "shoulder_pan_joint"
     assert len(ur10.self_pairs[0]) > 0
 

@@ -154,10 +154,25 @@ def test_fanuc_wrist_and_flange_at_zero():
 
 
 # ---------------------------------------------------------------- spheres
+@lru_cache(None)
+def sphere_bound(robot):
+    return tomllib.loads((ROOT / robot / "spheres.toml").read_text())["coverage_bound_m"]
+
+
+def gripper_spheres(robot):
+    """Spheres of the end effector whose budget robot.toml [sphere_fit] reserves (0 if none)."""
+    ee = robot_toml(robot).get("sphere_fit", {}).get("end_effector")
+    if ee is None:
+        return 0
+    ee_dir = (ROOT / robot / ee).resolve()
+    ee_toml = tomllib.loads((ee_dir / "end_effector.toml").read_text())
+    return len(tomllib.loads((ee_dir / ee_toml["spheres"]).read_text())["sphere"])
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_sphere_budget_and_links(robot):
     S = spheres(robot)
-    assert sum(len(r) for _, r in S.values()) <= 48
+    assert sum(len(r) for _, r in S.values()) + gripper_spheres(robot) <= 64
     assert set(S) == set(link_meshes(robot)), "every link with a mesh (and only those) has spheres"
     for c, r in S.values():
         assert np.all(r > 0)
@@ -165,27 +180,45 @@ def test_sphere_budget_and_links(robot):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_spheres_cover_mesh_vertices(robot):
+    """Every mesh vertex (and, tests/test_spheres.py, every surface point) within the stated bound."""
     S = spheres(robot)
+    bound = sphere_bound(robot)
+    assert 0.0 <= bound <= 0.005
     for link, v in link_meshes(robot).items():
         c, r = S[link]
         ex = (np.linalg.norm(v[:, None] - c[None], axis=2) - r[None]).min(1)
-        assert ex.max() <= 0.01, f"{robot}/{link}: vertex {ex.max():.4f} m outside the spheres"
+        assert ex.max() <= bound + 1e-9, f"{robot}/{link}: vertex {ex.max():.4f} m outside the spheres"
 
 
-def test_fanuc_link4_covers_20m_forearm_capsule():
-    p0, p1, rad = np.array([0.271, 0, 0.004]), np.array([0.862, -0.018, 0.002]), 0.106
-    a = (p1 - p0) / np.linalg.norm(p1 - p0)
-    e1 = np.cross(a, [0, 0, 1.0]); e1 /= np.linalg.norm(e1)
-    e2 = np.cross(a, e1)
-    pts = [p0 + s * (p1 - p0) + rad * (math.cos(t) * e1 + math.sin(t) * e2)
-           for s in np.linspace(0, 1, 40) for t in np.linspace(0, 2 * PI, 36, endpoint=False)]
-    rng = np.random.default_rng(0)
-    d = rng.normal(size=(2000, 3)); d /= np.linalg.norm(d, axis=1, keepdims=True)
-    pts += [p0 + rad * x for x in d if x @ a <= 0] + [p1 + rad * x for x in d if x @ a >= 0]
-    pts = np.array(pts)
-    c, r = spheres("fanuc_m20ia20m")["link_4"]
-    ex = (np.linalg.norm(pts[:, None] - c[None], axis=2) - r[None]).min(1)
-    assert ex.max() <= 0.01
+def test_fanuc_meshes_match_20m_kinematics():
+    """link_3/link_4 meshes are the /20M ones: the J4 housing's flat front face is centred on the 20M J4 axis
+    (z = 0.150 in link_3, was 0.250) and the forearm's J5 end reaches 0.075 past the 20M wrist (x = 0.860,
+    was 0.835), i.e. the derived meshes (scripts/make_fanuc_20m_meshes.py) are what the URDF loads."""
+    meshes = ROOT / "fanuc_m20ia20m" / "meshes"
+    v3 = link_meshes("fanuc_m20ia20m")["link_3"]
+    front = v3[v3[:, 0] > v3[:, 0].max() - 0.003]
+    assert 0.5 * (front[:, 2].min() + front[:, 2].max()) == pytest.approx(0.150, abs=0.003)
+    std3 = trimesh.load(meshes / "m20ia_standard" / "link_3.stl").vertices
+    sf = std3[std3[:, 0] > std3[:, 0].max() - 0.003]
+    assert 0.5 * (sf[:, 2].min() + sf[:, 2].max()) == pytest.approx(0.250, abs=0.003)
+    v4 = link_meshes("fanuc_m20ia20m")["link_4"]
+    std4 = trimesh.load(meshes / "m20ia_standard" / "link_4.stl").vertices
+    assert v4[:, 0].max() - 0.860 == pytest.approx(std4[:, 0].max() - 0.835, abs=1e-6)
+    assert v4[:, 0].min() == pytest.approx(std4[:, 0].min(), abs=1e-9)
+
+
+def test_fanuc_derived_meshes_reproduce():
+    import sys
+    sys.path.insert(0, str(ROOT.parent / "scripts"))
+    import make_fanuc_20m_meshes as mk
+
+    meshes = ROOT / "fanuc_m20ia20m" / "meshes"
+    for name, fn in (("link_3", mk.map_link_3), ("link_4", mk.map_link_4)):
+        src = trimesh.load(meshes / "m20ia_standard" / f"{name}.stl", force="mesh")
+        new = trimesh.load(meshes / f"{name}_20m.stl", force="mesh")
+        expect = trimesh.Trimesh(fn(np.asarray(src.vertices, float)), src.faces)
+        np.testing.assert_allclose(np.sort(new.vertices, axis=0), np.sort(expect.vertices, axis=0), atol=1e-6)
+        assert new.is_watertight
 
 
 # ---------------------------------------------------------------- configurations
