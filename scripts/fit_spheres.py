@@ -6,7 +6,7 @@
 
 Writes ``<dir>/spheres.toml`` (``[[sphere]]`` tables in each link's frame, plus ``coverage_bound_m``) and
 ``<dir>/spheres_report.json`` (the metrics below; ``scripts/sphere_tables.py`` turns it into README tables).
-Deterministic (fixed seeds, numpy/scipy/coal on the CPU); a whole robot takes a few minutes on 2 cores.
+Deterministic (fixed seeds, numpy/scipy/coal on the CPU); a whole robot takes 6-9 min on 2 busy cores.
 
 Guarantee (checked before anything is written). Every mesh triangle is split by longest-edge bisection until
 each edge is <= ``edge`` (l, default 3 mm); every surface point is then within h = l/sqrt(3) of a vertex of
@@ -26,12 +26,16 @@ Fit, per link (link frame, metres):
      surface with such spheres gives the count n_link(e). One e for all links is found by bisection so that
      sum n_link(e) fills the budget: ``total`` (64) minus the end effector's spheres minus fixed per-link
      budgets. So links get spheres in proportion to how hard they are to cover tightly.
-  3. Refinement (scipy L-BFGS-B): minimise sum_k max(0, r_k + sd(c_k))^2 (the per-sphere protrusion bound)
-     + mu * sum_v max(0, h - b - depth(v))^2 over a medium split, for increasing mu.
+  3. Refinement (scipy L-BFGS-B, from the greedy covers for n, n+1 and n+2 spheres): minimise the
+     area-weighted mean-square distance of the union's boundary (48 fixed directions per sphere, those
+     inside no other sphere) to the mesh surface, + mu * sum_v max(0, h - b - depth(v))^2 over a medium
+     split (plus the fine points a first round misses), for increasing mu.
   4. Repair on the fine split (grow the sphere that needs the least growth until every vertex has its
      depth), shrink each sphere to what the others leave uncovered (dropping spheres nothing needs), round
-     centres to 0.1 mm and radii up to 0.1 mm, repair again, and verify. Of the greedy and the refined
-     solution the one with the smaller p95 protrusion (on fit-seed samples) is kept.
+     centres to 0.1 mm and radii up to 0.1 mm, repair again, and verify. Of the finished greedy cover and
+     the refined solutions with <= n spheres, the one with the smallest p95 protrusion (fit-seed samples)
+     is kept. Budget that shrinking freed goes, one sphere at a time, to the link with the largest p95
+     protrusion while that lowers it.
 
 Metrics (`sphere_geometry.link_metrics`, cuRobo's definitions; N = 20,000 fresh samples per link, seed
 independent of the fit):
@@ -64,7 +68,6 @@ from pathlib import Path
 import numpy as np
 import trimesh
 from scipy.optimize import minimize
-
 from sphere_geometry import (
     COVER_FACTOR,
     MeshQuery,
@@ -498,7 +501,7 @@ def report(part: Part, spheres: dict, bound: float | None, edge: float, samples:
         depth = -union_excess(cert, c, r)
         # every surface point is within (h - min depth) of the union: the certified bound of this link
         m["certified_bound_mm"] = float(max(0.0, COVER_FACTOR * edge - depth.min()) * 1e3)
-        m["certificate_points"] = int(len(cert))
+        m["certificate_points"] = len(cert)
         m["mesh"] = part.mesh_files[name]
         links[name] = m
     n = sum(len(r) for _, r in spheres.values())

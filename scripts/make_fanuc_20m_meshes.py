@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-
 from sphere_geometry import ROBOTS_DIR, MeshQuery, sample_surface
 
 MESHES = ROBOTS_DIR / "fanuc_m20ia20m" / "meshes"

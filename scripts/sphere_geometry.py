@@ -289,7 +289,7 @@ def link_metrics(mesh: trimesh.Trimesh, centers: np.ndarray, radii: np.ndarray, 
     u = sample_union_surface(centers, radii, n, rng)
     prot = np.maximum(MeshQuery(mesh).signed(u), 0.0)
     return {
-        "spheres": int(len(radii)),
+        "spheres": len(radii),
         "coverage": float(np.mean(gap <= 0)),
         "max_gap_mm": float(unc.max() * 1e3) if len(unc) else 0.0,
         "p95_gap_mm": float(np.percentile(unc, 95) * 1e3) if len(unc) else 0.0,

@@ -47,11 +47,11 @@ def main() -> None:
             continue
         readme = path.parent / "README.md"
         text = readme.read_text()
-        pat = re.compile(r"(<!-- table:spheres -->\n).*?(<!-- /table -->)", re.S)
+        pat = re.compile(r"(<!-- table:spheres -->\n).*?(<!-- /table -->)", re.DOTALL)
         if not pat.search(text):
             print(f"{readme}: no <!-- table:spheres --> block, skipped", file=sys.stderr)
             continue
-        readme.write_text(pat.sub(lambda m: m.group(1) + t + "\n" + m.group(2), text))
+        readme.write_text(pat.sub(lambda m, t=t: m.group(1) + t + "\n" + m.group(2), text))
         print(f"updated {readme}")
 
 

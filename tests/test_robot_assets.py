@@ -40,7 +40,7 @@ EXPECTED_LIMITS = {
 }
 UR_EFFORT = {"shoulder_pan_joint": 330, "shoulder_lift_joint": 330, "elbow_joint": 150,
              "wrist_1_joint": 56, "wrist_2_joint": 56, "wrist_3_joint": 56}
-# links allowed below z = 0.05 (base and shoulder)
+# links allowed below z = 0.05 (meshes) / 0.02 (spheres): base and shoulder
 LOW_LINKS = {"ur10": {"base_link_inertia", "shoulder_link"}, "fanuc_m20ia20m": {"base_link", "link_1"}}
 
 
@@ -237,7 +237,9 @@ def test_configuration(robot, which):
     assert tilt(T) < 1e-6
     d, pair = min_pair_clearance(robot, q)
     assert d > 0.0, f"sphere self-collision {pair} ({d:.4f})"
-    # everything except base and shoulder above z = 0.05 (meshes and spheres)
+    # everything except base and shoulder: meshes above z = 0.05, spheres above z = 0.02 (a floor at z = 0 stays
+    # clear with the planner's 1 cm default margin and 1 cm to spare; the spheres cover the meshes, so they reach
+    # a few mm below them)
     ws = world_spheres(robot, q)
     for link, v in link_meshes(robot).items():
         if link in LOW_LINKS[robot]:
@@ -245,7 +247,7 @@ def test_configuration(robot, which):
         vw = v @ T[link][:3, :3].T + T[link][:3, 3]
         assert vw[:, 2].min() > 0.05, link
         c, r = ws[link]
-        assert (c[:, 2] - r).min() > 0.05, link
+        assert (c[:, 2] - r).min() > 0.02, link
     if robot == "fanuc_m20ia20m":
         # ground-referenced FANUC J3 stroke: -185 deg <= q3 - q2 <= 275.6 deg
         assert math.radians(-185) <= q[2] - q[1] <= math.radians(275.6)

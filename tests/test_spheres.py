@@ -104,7 +104,7 @@ def test_budget_includes_end_effector(name):
     n = sum(len(r) for _, r in spheres.values())
     ee = part.settings.get("end_effector")
     if ee is not None:
-        ee_part, ee_spheres, _ = _part(str((part.directory / ee).resolve()))
+        _, ee_spheres, _ = _part(str((part.directory / ee).resolve()))
         n += sum(len(r) for _, r in ee_spheres.values())
     assert n <= part.settings.get("total", BUDGET) <= BUDGET
 
