@@ -354,6 +354,7 @@ def _task(t: Any, k: int, robot: Robot, path: Path) -> Task:
         raise CellError(f"{where(path, at + '.region')}: a task needs at least one [[task.region]]")
     regs = tuple(_region(r, i, name, path) for i, r in enumerate(regions))
     ws = {key: t[key] for key in ("step_xy", "step_z", "yaw_samples", "yaw_offset", "symmetry") if key in t}
+    ws.setdefault("symmetry", robot.grasp_symmetry)  # the end effector's, unless the task says otherwise
     try:
         spec = WorkspaceSpec(name=name, regions=regs, **ws)
     except JaxplanError as e:

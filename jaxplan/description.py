@@ -24,8 +24,12 @@ from jaxplan.robot import Robot, with_model_hash
 from jaxplan.workspace import WorkspaceSpec
 
 ROBOT_KEYS = {"name", "urdf", "spheres", "base_link", "tool_link", "ik", "configurations", "restrictions", "limits",
-              "collision", "end_effector"}
-"""Top-level keys of ``robot.toml``."""
+              "collision", "end_effector", "sphere_fit"}
+"""Top-level keys of ``robot.toml`` (``sphere_fit`` holds settings of `scripts/fit_spheres.py` only)."""
+
+MESH_ALLOWANCE = 0.005
+"""[m] added to the spheres' coverage bound for the default clearance margin: the collision meshes are
+models of the real arm, good to a few millimetres."""
 
 
 def robots_dir() -> Path:
@@ -63,11 +67,12 @@ def robot_file(name_or_path: str | os.PathLike) -> Path:
         f"unknown robot {s!r}: not a file or directory, and not one of {available_robots()}")
 
 
-def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None) -> Robot:
+def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None, end_effector: bool = True) -> Robot:
     """Load a robot by name (``"ur10"``), by a directory or ``robot.toml`` path, or from a bare URDF.
 
     A bare URDF gets no collision spheres, no restrictions and the numeric IK only; ``tool_link``
-    then names the tip link (default: the last link of the chain).
+    then names the tip link (default: the last link of the chain). ``end_effector=False`` leaves the
+    description's end effector off (the bare flange is the tool), e.g. to compare with and without it.
     """
     path = Path(str(name_or_path))
     if path.suffix == ".urdf":
@@ -88,7 +93,73 @@ def load_robot(name_or_path: str | os.PathLike, *, tool_link: str | None = None)
     spheres = path.parent / str(spec["spheres"]) if "spheres" in spec else None
     if spheres is not None and not spheres.is_file():
         raise RobotDescriptionError(f"{where(path, 'spheres')} = {spec['spheres']!r}: file not found ({spheres})")
+    if not end_effector:
+        spec = {k: v for k, v in spec.items() if k != "end_effector"}
     return _build(urdf, spec, spheres, path, tool_link or spec.get("tool_link"))
+
+
+@dataclasses.dataclass(frozen=True)
+class EndEffector:
+    """A tool mounted on the flange: its collision geometry, its TCP and how it grasps."""
+
+    name: str
+    link: str
+    """Link name of its spheres (their frame is the mount frame)."""
+    T_mount: np.ndarray
+    """(4, 4) the mount frame in the robot's tool link."""
+    T_tcp: np.ndarray
+    """(4, 4) the TCP in the mount frame."""
+    mesh: Path | None
+    spheres: Path
+    symmetry: int
+    grasp_depth: float
+
+
+def load_end_effector(table: dict, toml: Path) -> EndEffector:
+    """The ``[end_effector]`` table of a robot.toml: ``path`` (a directory with end_effector.toml) and an optional
+    mount offset ``xyz``/``rpy`` in the tool link."""
+    extra = sorted(set(table) - {"path", "xyz", "rpy"})
+    if extra or "path" not in table:
+        raise RobotDescriptionError(f"{where(toml, 'end_effector')} = {table!r}: needs path (and optional xyz, rpy)")
+    d = toml.parent / str(table["path"])
+    f = d / "end_effector.toml" if d.is_dir() else d
+    if not f.is_file():
+        raise RobotDescriptionError(f"{where(toml, 'end_effector.path')} = {table['path']!r}: no end_effector.toml there")
+    ee = read_toml(f, "end effector", RobotDescriptionError)
+    known = {"name", "link", "mesh", "spheres", "symmetry", "tcp", "grasp_depth", "dimensions", "sphere_fit"}
+    extra = sorted(set(ee) - known)
+    if extra:
+        raise RobotDescriptionError(f"{where(f)}: unknown keys {extra}; known {sorted(known)}")
+    for key in ("name", "link", "spheres"):
+        if key not in ee:
+            raise RobotDescriptionError(f"{where(f, key)}: missing (required)")
+
+    def pose(tb: Any, field: str, path: Path) -> np.ndarray:
+        tb = tb or {}
+        if not isinstance(tb, dict) or set(tb) - {"xyz", "rpy"}:
+            raise RobotDescriptionError(f"{where(path, field)} = {tb!r}: expected {{xyz = [..], rpy = [..]}}")
+        T = np.eye(4)
+        r, pch, y = _vector(tb.get("rpy", [0, 0, 0]), 3, where(path, field + ".rpy"))
+        Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+        Ry = np.array([[np.cos(pch), 0, np.sin(pch)], [0, 1, 0], [-np.sin(pch), 0, np.cos(pch)]])
+        Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        T[:3, :3] = Rz @ Ry @ Rx
+        T[:3, 3] = _vector(tb.get("xyz", [0, 0, 0]), 3, where(path, field + ".xyz"))
+        return T
+
+    spheres = f.parent / str(ee["spheres"])
+    if not spheres.is_file():
+        raise RobotDescriptionError(f"{where(f, 'spheres')} = {ee['spheres']!r}: file not found ({spheres})")
+    mesh = f.parent / str(ee["mesh"]) if "mesh" in ee else None
+    if mesh is not None and not mesh.is_file():
+        raise RobotDescriptionError(f"{where(f, 'mesh')} = {ee['mesh']!r}: file not found ({mesh})")
+    sym, gd = ee.get("symmetry", 1), ee.get("grasp_depth", 0.0)
+    if isinstance(sym, bool) or not isinstance(sym, int) or sym < 0:
+        raise RobotDescriptionError(f"{where(f, 'symmetry')} = {sym!r}: an integer >= 0 (0: any yaw)")
+    if not (isinstance(gd, (int, float)) and np.isfinite(gd) and gd >= 0):
+        raise RobotDescriptionError(f"{where(f, 'grasp_depth')} = {gd!r}: a number >= 0 [m]")
+    return EndEffector(str(ee["name"]), str(ee["link"]), pose({k: v for k, v in table.items() if k != "path"},
+                       "end_effector", toml), pose(ee.get("tcp"), "tcp", f), mesh, spheres, sym, float(gd))
 
 
 def default_workspace(name_or_path: str | os.PathLike) -> WorkspaceSpec:
@@ -217,6 +288,14 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     if not joint_names:
         raise RobotDescriptionError(f"URDF {str(urdf)!r} has no revolute joint between root and tool")
     dof = len(joint_names)
+    ee = load_end_effector(_table(spec, "end_effector", toml), toml) if spec.get("end_effector") else None
+    if ee is not None:  # the gripper body, then its TCP: the tool is the last link
+        if ee.link in link_names:
+            raise RobotDescriptionError(f"{where(toml, 'end_effector')}: its link {ee.link!r} is already a URDF link")
+        T_mount = T_frame_link[-1] @ ee.T_mount
+        link_names += [ee.link, f"{ee.name}_tcp"]
+        link_frame += [link_frame[-1], link_frame[-1]]
+        T_frame_link += [T_mount, T_mount @ ee.T_tcp]
     lower_a, upper_a = np.array(lower), np.array(upper)
     name = spec.get("name", chain._root.link.name)
 
@@ -265,6 +344,9 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     # Collision spheres and self-collision pairs.
     centers, radii, s_link, bound = (_load_spheres(spheres_path, link_names) if spheres_path
                                      else ([], [], [], 0.0))
+    if ee is not None:
+        c2, r2, l2, b2 = _load_spheres(ee.spheres, link_names)
+        centers, radii, s_link, bound = centers + c2, radii + r2, s_link + l2, max(bound, b2)
     s_frame = [link_frame[i] for i in s_link]
     c_int = [(T_frame_link[li] @ np.append(c, 1.0))[:3] for c, li in zip(centers, s_link)]
     coll = _table(spec, "collision", toml, {"disabled_pairs", "margin"})
@@ -287,11 +369,13 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
                 continue
             pa.append(a)
             pb.append(b)
-    # The clearance margin must exceed what the spheres may leave uncovered (spheres.toml coverage bound).
-    margin = float(coll.get("margin", 0.01))
-    if not (np.isfinite(margin) and margin > bound):
-        raise RobotDescriptionError(f"{where(toml, 'collision.margin')} = {margin!r}: must exceed the spheres' "
-                                    f"coverage bound {bound} m")
+    # The clearance margin must exceed what the spheres may leave uncovered (spheres.toml coverage bound):
+    # by default the bound plus the meshes' own allowance, and never less than 1 cm.
+    margin = coll.get("margin", max(0.01, bound + MESH_ALLOWANCE))
+    if not (isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= bound + MESH_ALLOWANCE):
+        raise RobotDescriptionError(f"{where(toml, 'collision.margin')} = {margin!r}: must be at least the spheres' "
+                                    f"coverage bound {bound} m + {MESH_ALLOWANCE} m")
+    margin = float(margin)
 
     # IK frames.
     ik = _table(spec, "ik", toml)
@@ -344,14 +428,18 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         sphere_link=tuple(s_link),
         self_pairs=(tuple(pa), tuple(pb)),
         base_link=link_names[0],
-        tool_link=link_names[-1],
+        tool_link=path[-1].link.name,
         ik_family=family,
         model_hash="",
         C_pattern=tuple(C_code),
         link_pattern=tuple(L_code),
         sphere_pattern=tuple(S_code),
         urdf_path=str(urdf.resolve()),
-        end_effector="",
+        end_effector="" if ee is None else ee.name,
+        end_effector_mesh="" if ee is None or ee.mesh is None else str(ee.mesh.resolve()),
+        grasp_symmetry=2 if ee is None else ee.symmetry,
+        grasp_depth=0.0 if ee is None else ee.grasp_depth,
+        coupled_wide_joints=tuple(j for j in range(dof) if upper_a[j] - lower_a[j] > 2 * np.pi and np.any(cA[:, j] != 0)),
         C_R=f32(C_R),
         C_p=f32(C_p),
         T_frame_link=f32(T_frame_link),
@@ -481,4 +569,4 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
     return centers, radii, links, float(bound)
 
 
-__all__ = ["available_robots", "default_workspace", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir"]
+__all__ = ["EndEffector", "available_robots", "default_workspace", "load_end_effector", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir"]

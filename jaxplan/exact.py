@@ -124,7 +124,7 @@ def object_geometry(geometry) -> tuple[object, np.ndarray]:
     import coal
 
     T = np.eye(4)
-    T[2, 3] = geometry.object_height / 2 - geometry.grasp_depth
+    T[2, 3] = geometry.object_height / 2 - (geometry.grasp_depth or 0.0)
     return coal.Cylinder(geometry.object_diameter / 2, geometry.object_height), T
 
 
@@ -140,11 +140,19 @@ class ExactChecker:
         self.chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), robot.tool_link).to(dtype=torch.float64)
         self.links = [n for n in robot.link_names]
         self.geometry = urdf_collision_geometry(urdf, self.links)
+        # The end effector's mesh rides on the URDF tool link (its pose there from the robot's constants).
+        self.end_effector = None
+        if robot.end_effector_mesh:
+            Tl = np.asarray(robot.T_frame_link, np.float64)
+            i_tool, i_ee = robot.link_names.index(robot.tool_link), len(robot.link_names) - 2
+            self.end_effector = (robot.link_names[i_ee], mesh_geometry(Path(robot.end_effector_mesh)),
+                                 np.linalg.inv(Tl[i_tool]) @ Tl[i_ee])
         # Self-collision: the link pairs whose spheres the planner checks (not adjacent, not disabled).
         ia, ib = robot.self_pairs
         pairs = {tuple(sorted((robot.link_names[robot.sphere_link[a]], robot.link_names[robot.sphere_link[b]])))
                  for a, b in zip(ia, ib)}
-        self.self_pairs = sorted(p for p in pairs if p[0] in self.geometry and p[1] in self.geometry)
+        known = set(self.geometry) | ({self.end_effector[0]} if self.end_effector is not None else set())
+        self.self_pairs = sorted(p for p in pairs if p[0] in known and p[1] in known)
 
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World pose ``(N, 4, 4)`` of every link with collision geometry, from pytorch-kinematics."""
@@ -152,14 +160,21 @@ class ExactChecker:
 
         with torch.no_grad():
             fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
-        return {n: fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
+        out = {n: fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
+        if self.end_effector is not None:
+            name, _, T = self.end_effector
+            out[name] = fk[self.robot.tool_link].get_matrix().double().numpy() @ T
+        return out
 
     def _tool(self, q: np.ndarray) -> np.ndarray:
+        """The TCP's world pose ``(N, 4, 4)``: the URDF tool link's, times the robot's constant tool offset."""
         import torch
 
         with torch.no_grad():
             fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
-        return fk[self.robot.tool_link].get_matrix().double().numpy()
+        Tl = np.asarray(self.robot.T_frame_link, np.float64)
+        offset = np.linalg.inv(Tl[self.robot.link_names.index(self.robot.tool_link)]) @ Tl[-1]
+        return fk[self.robot.tool_link].get_matrix().double().numpy() @ offset
 
     def collides(self, q: np.ndarray, scene: Scene, margin: float = 0.0, attached: tuple | None = None,
                  self_collision: bool = True) -> np.ndarray:
@@ -179,8 +194,11 @@ class ExactChecker:
             res = coal.CollisionResult()
             return coal.collide(g1, coal.Transform3s(T1[:3, :3].copy(), T1[:3, 3].copy()), g2, t2, req, res) > 0
 
+        geometry = dict(self.geometry)
+        if self.end_effector is not None:
+            geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
         for k in range(len(q)):
-            bodies = [(g, poses[n][k] @ T) for n, shapes in self.geometry.items() for g, T in shapes]
+            bodies = [(g, poses[n][k] @ T) for n, shapes in geometry.items() for g, T in shapes]
             if attached is not None:
                 bodies.append((attached[0], tool[k] @ attached[1]))
             if any(hit(g, T, og, ot) for g, T in bodies for og, ot in obstacles):
@@ -190,7 +208,7 @@ class ExactChecker:
                 for a, b in self.self_pairs:
                     if any(hit(ga, poses[a][k] @ Ta, gb, coal.Transform3s((poses[b][k] @ Tb)[:3, :3].copy(),
                                                                              (poses[b][k] @ Tb)[:3, 3].copy()))
-                           for ga, Ta in self.geometry[a] for gb, Tb in self.geometry[b]):
+                           for ga, Ta in geometry[a] for gb, Tb in geometry[b]):
                         out[k] = True
                         break
         return out

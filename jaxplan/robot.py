@@ -56,6 +56,14 @@ class Robot:
     """The URDF the robot was read from (meshes for recordings and the exact coal re-check)."""
     end_effector: str = static()
     """Name of the mounted end effector, ``""`` for the bare flange."""
+    end_effector_mesh: str = static()
+    """Its collision mesh (in the frame of link ``link_names[-2]``), ``""`` if none."""
+    grasp_symmetry: int = static()
+    """How often the tool grasps the same per turn about its axis (2: parallel gripper, 0: any yaw)."""
+    coupled_wide_joints: tuple[int, ...] = static()
+    """Joints with more than 2π of range that a coupled limit involves: their 2π-equivalents are not alike."""
+    grasp_depth: float = static()
+    """How far a grasped object's top sits above the TCP [m] (between the fingers; 0 for the bare flange)."""
 
     C_R: jnp.ndarray
     """(dof, 3, 3) rotation of the constant transform F_{i-1} → joint i (before its z rotation)."""
@@ -116,7 +124,7 @@ class Robot:
 def with_model_hash(robot: Robot) -> Robot:
     """``robot`` with ``model_hash`` = a digest of everything the planner uses: not of file bytes (a comment
     in a file does not invalidate grids) and not of paths (a wheel and a checkout agree)."""
-    h = hashlib.sha256(tree_fingerprint(dataclasses.replace(robot, urdf_path="", model_hash="")).encode())
+    h = hashlib.sha256(tree_fingerprint(dataclasses.replace(robot, urdf_path="", end_effector_mesh="", model_hash="")).encode())
     return dataclasses.replace(robot, model_hash=h.hexdigest())
 
 

@@ -34,12 +34,14 @@ class TaskGeometry:
     storage_half: float = 0.15
     """Half side of the virtual storage surface around each cell (xy) [m]; the arm stays above the
     object's top inside it (thesis §4.2.3.2: the end-effector stays above the target height)."""
-    grasp_depth: float = 0.0
-    """How far the grasped object's top reaches above the TCP, between the fingers [m] (0 for the bare flange)."""
+    grasp_depth: float | None = None
+    """How far the grasped object's top reaches above the TCP, between the fingers [m]; None: the robot's end
+    effector's (`Robot.grasp_depth`, 0 for the bare flange), filled in by `resolve`."""
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.grasp_depth, (int, float)) and math.isfinite(self.grasp_depth)
-                and 0 <= self.grasp_depth < self.object_height):
+        if self.grasp_depth is not None and not (isinstance(self.grasp_depth, (int, float))
+                                                 and math.isfinite(self.grasp_depth)
+                                                 and 0 <= self.grasp_depth < self.object_height):
             raise InvalidInput(f"TaskGeometry.grasp_depth = {self.grasp_depth!r}: must be in [0, object_height)")
         for f in ("object_diameter", "object_height"):
             v = getattr(self, f)
@@ -50,12 +52,18 @@ class TaskGeometry:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise InvalidInput(f"TaskGeometry.{f} = {v!r}: must be >= 0")
 
+    def resolve(self, robot) -> "TaskGeometry":
+        """This geometry with ``grasp_depth`` taken from the robot's end effector where it is None."""
+        if self.grasp_depth is not None:
+            return self
+        return dataclasses.replace(self, grasp_depth=min(float(robot.grasp_depth), 0.9 * self.object_height))
+
     def object_spheres(self) -> np.ndarray:
         """The grasped object as spheres ``(5, 4)`` ``[x, y, z, r]`` in the tool frame (tool z points down
         into the object: it spans tool z in [-grasp_depth, height - grasp_depth]), inside the object's
         cylinder with their lowest points on its bottom face."""
         r, h = self.object_diameter / 2, self.object_height
-        bottom = h - self.grasp_depth
+        bottom = h - (self.grasp_depth or 0.0)
         rs = 0.6 * r
         out = [[0.0, 0.0, bottom - min(r, h / 2), min(r, h / 2)]]
         for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):

@@ -62,6 +62,8 @@ def log_robot_model(robot: Robot, entity: str = "world/robot") -> list[str]:
     import rerun as rr
 
     meshes = _link_meshes(robot)
+    if robot.end_effector_mesh:  # the end effector's mesh is in the frame of its link
+        meshes[robot.link_names[-2]] = (Path(robot.end_effector_mesh), np.eye(4))
     for name, (path, T) in meshes.items():
         rr.log(f"{entity}/{name}/mesh", rr.Transform3D(translation=T[:3, 3], quaternion=_quat_xyzw(T[:3, :3])), static=True)
         rr.log(f"{entity}/{name}/mesh", rr.Asset3D(path=path), static=True)

@@ -47,3 +47,17 @@ def small_grid(ur10):
     from jaxplan.grid import compute_grid
 
     return compute_grid(ur10, SMALL, PARAMS)
+
+
+def copy_robot(tmp_path, name: str, ignore=None):
+    """A copy of robots/<name> (and the end effectors it refers to) under tmp_path/robots/; returns its directory."""
+    import shutil
+
+    from jaxplan.description import robots_dir
+
+    src = robots_dir()
+    dst = tmp_path / "robots" / name
+    shutil.copytree(src / name, dst, ignore=ignore)
+    if (src / "end_effectors").is_dir() and not (tmp_path / "robots" / "end_effectors").exists():
+        shutil.copytree(src / "end_effectors", tmp_path / "robots" / "end_effectors")
+    return dst

@@ -64,8 +64,10 @@ def test_scene_clearance_includes_the_margin(ur10):
     assert not _valid(ur10, q, FREE, scene=box).any()  # the default: the robot's own margin (1 cm)
 
 
-def test_dense_check_finds_a_box_between_two_samples(ur10):
-    """Both ends free, the straight motion between them passes through a thin box."""
+def test_dense_check_finds_a_box_between_two_samples():
+    """Both ends free, the straight motion between them passes through a thin box (bare flange: the cube must
+    be missed by the coarse samples, so the tool must be small)."""
+    ur10 = jaxplan.load_robot("ur10", end_effector=False)
     chart = chart_for(ur10, ur10.q_initial)
     u0 = np.asarray(from_joints(ur10, chart, np.asarray(ur10.q_final)), np.float64)  # the arm reaching out
     u1 = u0 + np.array([1.0, 0.0, 0.0, 0.0])  # the shoulder turns 57°
@@ -193,10 +195,9 @@ def test_grid_of_another_robot_model_is_refused(tmp_path, ur10, tiny):
 
 
 def test_model_hash_changes_with_the_robot_description(tmp_path, ur10):
-    from jaxplan.description import robots_dir
+    from conftest import copy_robot
 
-    d = tmp_path / "ur10"
-    shutil.copytree(robots_dir() / "ur10", d)
+    d = copy_robot(tmp_path, "ur10")
     text = (d / "robot.toml").read_text()
     (d / "robot.toml").write_text(text.replace("[configurations]", "# a comment only\n[configurations]"))
     assert jaxplan.load_robot(d).model_hash == ur10.model_hash  # comments do not matter
@@ -242,17 +243,19 @@ def _fast():
 
 
 def _target_in_a_box(ur10, tiny):
-    """A target 4 cm beside a cell and a box on its far side: the cell is clear, the target is not."""
+    """A target 4 cm beside a cell and a small box touching the tool there but clear of every cell."""
     c = int(np.nonzero(tiny.ok)[0][0])
     yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
     target = tiny.poses[c, :3, 3] + [0.0, -0.04, 0.0]
-    box = jaxplan.Scene.build(boxes=[(target + [0.0, -0.035, 0.0], None, [0.01, 0.01, 0.01])])
     T = gripper_down(target[None], np.array([yaw]))[0]
-    planner = jaxplan.PickPlanner(ur10, tiny, box, _fast())
-    q_t = planner.target_config(T, tiny.q[c].astype(np.float64))
-    assert states_valid(ur10, box, tiny.q[tiny.ok], CheckParams()).all()
-    assert not states_valid(ur10, box, q_t[None], CheckParams()).any()
-    return planner, T
+    q_t = jaxplan.PickPlanner(ur10, tiny, None, _fast()).target_config(T, tiny.q[c].astype(np.float64))
+    for dz in np.arange(0.0, 0.16, 0.01):  # up the tool from the TCP: fingers, jaws, body
+        for dy in (-0.02, -0.03, -0.04, -0.05):
+            box = jaxplan.Scene.build(boxes=[(target + [0.0, dy, dz], None, [0.01, 0.01, 0.01])])
+            if (states_valid(ur10, box, tiny.q[tiny.ok], CheckParams()).all()
+                    and not states_valid(ur10, box, q_t[None], CheckParams()).any()):
+                return jaxplan.PickPlanner(ur10, tiny, box, _fast()), T
+    raise AssertionError("no box blocks the target but not the cells")
 
 
 def test_pick_short_motion_is_checked(ur10, tiny):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import jaxplan
-from jaxplan.ik import select_branch, solve_ik, solve_ik_numeric
+from jaxplan.ik import select_branch, solve_ik, solve_ik_numeric, within_limits
 from jaxplan.kinematics import tool_pose
 
 
@@ -14,8 +14,12 @@ def _rot_err(Ra, Rb):
 
 
 def test_round_trip_10k_every_valid_branch(robot):
+    if robot.ik_family == "numeric":
+        pytest.skip(f"{robot.name} has no closed form (its chart IK: tests/test_chart.py)")
     rng = np.random.default_rng(0)
-    q = rng.uniform(np.asarray(robot.lower), np.asarray(robot.upper), (10_000, robot.dof)).astype(np.float32)
+    q = rng.uniform(np.asarray(robot.lower), np.asarray(robot.upper), (12_000, robot.dof)).astype(np.float32)
+    q = q[np.asarray(within_limits(robot, q))][:10_000]  # the coupled limits too (FANUC J2/J3)
+    assert len(q) == 10_000
     T = np.asarray(tool_pose(robot, q))
     qs, valid = (np.asarray(a) for a in solve_ik(robot, T))
     assert valid.any(1).mean() > 0.999
@@ -54,7 +58,8 @@ def test_unreachable_and_bad_poses(ur10):
 def test_numeric_ik_on_any_urdf(robot):
     bare = jaxplan.load_robot(robot.urdf_path, tool_link="tool0")
     rng = np.random.default_rng(1)
-    q = rng.uniform(-1.5, 1.5, (200, 6)).astype(np.float32)
+    lo, hi = np.maximum(np.asarray(bare.lower), -1.5), np.minimum(np.asarray(bare.upper), 1.5)
+    q = rng.uniform(lo + 0.3, hi - 0.3, (200, 6)).astype(np.float32)  # seeds below stay inside the limits
     T = np.asarray(tool_pose(bare, q))
     seeds = q + rng.uniform(-0.3, 0.3, q.shape).astype(np.float32)
     qn, ok = solve_ik_numeric(bare, T, seeds)

@@ -64,8 +64,9 @@ def test_plan_approach_uses_a_stored_cell(ur10, small_grid):
 def test_blocked_stored_paths_fall_back_to_a_full_plan(ur10, small_grid):
     c = int(np.nonzero(small_grid.ok)[0][0])
     T = small_grid.poses[c].astype(float)
-    # Block every stored approach by a box over the start's tool position: stored paths all start there.
-    p0 = np.asarray(jaxplan.tool_pose(ur10, np.asarray(ur10.q_initial)[None]))[0, :3, 3]
+    # Block every stored approach by a box over the start's flange position: stored paths all start there.
+    flange = ur10.link_names.index(ur10.tool_link)
+    p0 = np.asarray(jaxplan.link_poses(ur10, np.asarray(ur10.q_initial)[None]))[0, flange, :3, 3]
     pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[(p0 + [0.0, 0.0, 0.3], None, [0.02] * 3)]), params=FAST)
     assert pp.plan_approach(T).mode == "grid"
     pp.set_scene(C.Scene.build(boxes=[(p0 + [0.0, 0.0, 0.12], None, [0.03] * 3)]))

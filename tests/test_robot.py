@@ -1,11 +1,11 @@
 """Loading robots by name and path, and clear errors for bad robot data."""
 
-import shutil
 
 import numpy as np
 import pytest
 
 import jaxplan
+from conftest import copy_robot
 from jaxplan.description import robots_dir
 
 ROBOTS_DIR = robots_dir()
@@ -15,7 +15,7 @@ def test_load_by_name_and_path(ur10):
     by_dir = jaxplan.load_robot(ROBOTS_DIR / "ur10")
     by_file = jaxplan.load_robot(ROBOTS_DIR / "ur10" / "robot.toml")
     assert by_dir.model_hash == by_file.model_hash == ur10.model_hash
-    assert ur10.dof == 6 and ur10.num_spheres <= 48
+    assert ur10.dof == 6 and ur10.num_spheres <= 64
     assert ur10.joint_names[0] == "shoulder_pan_joint"
     assert len(ur10.self_pairs[0]) > 0
 
@@ -43,9 +43,7 @@ def test_unknown_tool_link():
 
 
 def _copy_robot(tmp_path):
-    dst = tmp_path / "ur10"
-    shutil.copytree(ROBOTS_DIR / "ur10", dst)
-    return dst
+    return copy_robot(tmp_path, "ur10")
 
 
 @pytest.mark.parametrize(

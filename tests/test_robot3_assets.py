@@ -141,8 +141,10 @@ def test_fk_matches_pytorch_kinematics_500_random_q():
     ref = fk(q)
     ours = np.asarray(jaxplan.link_poses(r, q), dtype=np.float64)
     for i, link in enumerate(r.link_names):
-        np.testing.assert_allclose(ours[:, i], ref[link], atol=1e-5, err_msg=link)
-    np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(r, q)), ref["tool0"], atol=1e-5)
+        if link in ref:  # the URDF's links (the end effector's are not in it)
+            np.testing.assert_allclose(ours[:, i], ref[link], atol=1e-5, err_msg=link)
+    bare = jaxplan.load_robot("xarm6", end_effector=False)
+    np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(bare, q)), ref["tool0"], atol=1e-5)
 
 
 def test_meshes_form_a_connected_arm_at_zero():
@@ -242,10 +244,10 @@ def test_interpolation_initial_final_stays_vertical_and_free():
 # ---------------------------------------------------------------- spheres
 def test_spheres_budget_and_links():
     data = tomllib.loads((DIR / "spheres.toml").read_text())["sphere"]
-    assert len(data) <= 40
     assert {s["link"] for s in data} == set(meshes()) == set(LINKS)
     assert all(s["radius"] > 0 for s in data)
-    assert robot().num_spheres == len(data)
+    assert jaxplan.load_robot("xarm6", end_effector=False).num_spheres == len(data)
+    assert robot().num_spheres <= 64  # with the gripper's
 
 
 def test_spheres_cover_mesh_vertices_within_1cm():

@@ -8,6 +8,7 @@ import shutil
 import pytest
 
 import jaxplan
+from conftest import copy_robot as _copy
 from jaxplan.description import robots_dir
 
 ROBOTS_DIR = robots_dir()
@@ -21,9 +22,7 @@ FANUC_IK = (
 
 
 def copy_robot(tmp_path, name):
-    dst = tmp_path / name
-    shutil.copytree(ROBOTS_DIR / name, dst, ignore=shutil.ignore_patterns("meshes"))
-    return dst
+    return _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
 
 
 def edit(path, old, new):
@@ -154,8 +153,8 @@ def test_restriction_on_unknown_joint(tmp_path):
 
 def test_disabled_pair_on_unknown_link(tmp_path):
     d = copy_robot(tmp_path, "xarm6")
-    edit(d / "robot.toml", '["link4", "link6"],', '["link4", "gripper"],')
-    raises(d, toml_of(d), ": collision.disabled_pairs[", "] = ['link4', 'gripper']: unknown link 'gripper'; links are [")
+    edit(d / "robot.toml", '["link4", "link6"],', '["link4", "link7"],')
+    raises(d, toml_of(d), ": collision.disabled_pairs[", "] = ['link4', 'link7']: unknown link 'link7'; links are [")
 
 
 def test_disabled_pair_with_three_links(tmp_path):

@@ -138,6 +138,7 @@ def compute_grid(
     shards (`jaxplan.grid.executors.Executor`; default: a local process pool of ``workers``).
     """
     scene = scene if scene is not None else Scene.build()
+    params = dataclasses.replace(params, geometry=params.geometry.resolve(robot))  # stored resolved
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     grid = PoseGrid.from_spec(spec)
@@ -287,7 +288,8 @@ def load_or_compute(robot: Robot, spec: WorkspaceSpec, path: str | os.PathLike, 
     path = Path(path)
     try:
         g = CellGrid.load(path, robot)
-        if g.spec == spec and g.params.get("grid") == params.to_dict():
+        resolved = dataclasses.replace(params, geometry=params.geometry.resolve(robot))
+        if g.spec == spec and g.params.get("grid") == resolved.to_dict():
             return g
     except GridFileError:
         pass

@@ -139,6 +139,19 @@ def within_limits(robot: Robot, q: jax.Array, lower: jax.Array | None = None, up
     return ok
 
 
+def shift_for_coupling(robot: Robot, q: jax.Array) -> jax.Array:
+    """For a joint with more than 2π of range that a coupled limit involves (the FANUC's J3), the 2π-equivalent
+    nearest the reference may break the coupling while another one keeps it: take the first of
+    ``q, q + 2π, q - 2π`` that satisfies the joint and coupled limits. ``q (*B, dof)``."""
+    for j in robot.coupled_wide_joints:
+        best = q
+        for shift in (-2 * np.pi, 2 * np.pi):  # later candidates win only where the earlier ones fail
+            cand = q.at[..., j].add(shift)
+            best = jnp.where((~within_limits(robot, best) & within_limits(robot, cand))[..., None], cand, best)
+        q = best
+    return q
+
+
 @jax.jit
 def solve_ik_core(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tuple[jax.Array, jax.Array]:
     """The jitted core of `solve_ik` (no input checks): ``T (*B, 4, 4)``, ``q_ref (*B, dof)`` →
@@ -155,7 +168,7 @@ def solve_ik_core(robot: Robot, T_world_tool: jax.Array, q_ref: jax.Array) -> tu
         q, valid = opw_ik(robot.ik_params, R, p)
     else:
         raise InvalidInput(f"robot {robot.name!r} has no analytic IK (family {robot.ik_family!r})")
-    q = wrap_near(q, q_ref[..., None, :], robot.lower, robot.upper)
+    q = shift_for_coupling(robot, wrap_near(q, q_ref[..., None, :], robot.lower, robot.upper))
     return q, valid & within_limits(robot, q)
 
 
@@ -219,6 +232,7 @@ __all__ = [
     "check_poses",
     "params_from_spec",
     "select_branch",
+    "shift_for_coupling",
     "solve_ik",
     "solve_ik_core",
     "solve_ik_numeric",
