@@ -1,6 +1,6 @@
 """Stored cell grids (thesis §4.2.4): the `CellGrid` arrays, written with orbax-checkpoint atomically
-(temporary directory + rename) with a JSON manifest and a checksum, and refused on load when they were
-computed for another robot model.
+(temporary directory + rename) with a JSON manifest and a checksum, read back with synchronous tensorstore
+calls (`read_arrays`), and refused on load when they were computed for another robot model.
 """
 
 from __future__ import annotations
@@ -105,9 +105,9 @@ class CellGrid:
             raise GridFileError(f"grid output directory {str(path.parent)!r} is not writable")
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
         try:
-            ckpt = ocp.StandardCheckpointer()
-            ckpt.save(tmp / "arrays", self._arrays())
-            ckpt.wait_until_finished()
+            with ocp.StandardCheckpointer() as ckpt:  # closing it ends its background threads
+                ckpt.save(tmp / "arrays", self._arrays())
+                ckpt.wait_until_finished()
             man = self.manifest()
             man["checksum"] = checksum(self._arrays())
             (tmp / "manifest.json").write_text(json.dumps(man, indent=1))
@@ -126,8 +126,6 @@ class CellGrid:
     @staticmethod
     def load(path: str | os.PathLike, robot: Robot | None = None) -> "CellGrid":
         """Restore a grid; refuses one computed for another robot model (hash) when ``robot`` is given."""
-        import orbax.checkpoint as ocp
-
         path = Path(path).resolve()
         mf = path / "manifest.json"
         if not mf.is_file():
@@ -147,15 +145,44 @@ class CellGrid:
             raise GridFileError(f"corrupt grid manifest {str(mf)!r}: {type(e).__name__}: {e}") from None
         if robot is not None:
             require_robot(robot, robot_name, robot_hash, f"grid {str(path)!r}")
+        if not isinstance(shapes, dict) or sorted(shapes) != sorted(ARRAY_FIELDS):
+            raise GridFileError(f"corrupt grid manifest {str(mf)!r}: shapes name {sorted(shapes)}, not {sorted(ARRAY_FIELDS)}")
         try:
-            target = {k: np.zeros(s, _DTYPES[k]) for k, s in shapes.items()}
-            arrays = ocp.StandardCheckpointer().restore(path / "arrays", target)
-        except Exception as e:  # orbax/tensorstore raise many kinds for truncated or missing files
-            raise GridFileError(f"corrupt or truncated grid arrays in {str(path)!r}: {type(e).__name__}: {e}") from None
-        arrays = {k: np.asarray(v) for k, v in arrays.items()}
+            arrays = read_arrays(path / "arrays", ARRAY_FIELDS)
+        except Exception as e:  # tensorstore raises many kinds for truncated or missing files
+            msg = str(e).split(" [tensorstore_spec", 1)[0]  # the long JSON specs after the reason say nothing more
+            raise GridFileError(f"corrupt or truncated grid arrays in {str(path)!r}: {type(e).__name__}: {msg}") from None
+        for k, a in arrays.items():
+            if list(a.shape) != list(shapes[k]):
+                raise GridFileError(f"grid {str(path)!r}: array {k!r} has shape {list(a.shape)}, the manifest says "
+                                    f"{shapes[k]}: the arrays are corrupt")
         if checksum(arrays) != man.get("checksum"):  # guard: grid checksum
             raise GridFileError(f"grid {str(path)!r} fails its checksum: the arrays are corrupt")
         return CellGrid(name=name, spec=spec, robot_name=robot_name, robot_hash=robot_hash, params=params, **arrays)
+
+
+def read_arrays(directory: Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The arrays orbax wrote to ``directory`` (zarr in OCDBT, as its ``_METADATA`` says), read with
+    synchronous tensorstore calls.
+
+    Not ``orbax.checkpoint``'s restore: that gathers every array's read in a fresh asyncio loop and closes
+    the loop at the first error while the other reads are still in flight; when they finish, tensorstore's
+    threads call into the closed loop, and a corrupt grid's one-line error is followed by a wall of
+    ``RuntimeError: Event loop is closed`` tracebacks. Without a loop, an unfinished read just ends.
+    """
+    import tensorstore as ts
+
+    meta = json.loads((directory / "_METADATA").read_text())
+    driver = "zarr3" if meta.get("use_zarr3") else "zarr"
+
+    def kvstore(name: str) -> dict:
+        if meta.get("use_ocdbt", True):
+            return {"driver": "ocdbt", "base": {"driver": "file", "path": f"{directory}/"}, "path": f"{name}/"}
+        return {"driver": "file", "path": f"{directory / name}/"}
+
+    opening = {k: ts.open({"driver": driver, "kvstore": kvstore(k)}, read=True) for k in names}  # all at once
+    reading = {k: f.result().read() for k, f in opening.items()}
+    return {k: np.asarray(f.result()).astype(_DTYPES[k], copy=False) for k, f in reading.items()}
 
 
 def require_robot(robot: Robot, stored_name: str, stored_hash: str, what: str) -> None:
@@ -187,4 +214,4 @@ def checksum(arrays: dict[str, np.ndarray]) -> str:
 
 
 __all__ = ["APPROACH_FAILED", "ARRAY_FIELDS", "FORMAT_VERSION", "OK", "RETRACT_FAILED", "SOURCE", "STATUS", "UNREACHABLE",
-           "VERIFY_FAILED", "CellGrid", "checksum", "require_robot"]
+           "VERIFY_FAILED", "CellGrid", "checksum", "read_arrays", "require_robot"]
