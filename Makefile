@@ -1,4 +1,5 @@
-# Quick start: `make grid` (main job) and `make test` (test suite). Each installs what it needs into .venv/.
+# Quick start: `make grid` (main job) and `make test` (test suite). Each installs what it needs into .venv/
+# (the editable install puts the `jaxplan` command into .venv/bin/).
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -17,7 +18,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 grid: $(STAMP)
-	$(BIN)/python scripts/compute_grid.py --robot ur10 --rrd grids/ur10_default.rrd
+	$(BIN)/jaxplan grid --robot ur10 --rrd grids/ur10_default.rrd
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

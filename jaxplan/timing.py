@@ -77,7 +77,7 @@ samples of the filtered motion (every waypoint at the time it is passed, plus sa
 unfiltered profile is slowed down around each violation and filtered again (a few rounds), and a
 remaining excess is removed by a uniform time scaling ``k`` (velocities ``/k``, accelerations ``/k²``,
 jerks ``/k³``), so the result always keeps all three limits. Ruckig (time-optimal, phase-synchronised)
-is the reference on straight segments; ``scripts/bench_timing.py`` compares.
+is the reference on straight segments; ``jaxplan/bench/timing.py`` compares.
 
 Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
 passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two

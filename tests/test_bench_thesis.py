@@ -1,34 +1,22 @@
-"""Smoke test of `scripts/benchmark.py thesis` (scripts/bench_thesis.py): 2 trials per configuration with short
+"""Smoke test of `jaxplan bench thesis` (jaxplan/bench/thesis/): 2 trials per configuration with short
 time limits on the small session grid; JSON structure, tilt figures, figure and table files; the projected
 constraint's analytic Jacobian against finite differences."""
 
 import argparse
-import importlib
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
-import pytest
 
 import jaxplan
+from jaxplan.bench import thesis as bench_thesis
+from jaxplan.bench.thesis.projected import tool_down_fj
 from jaxplan.workspace import gripper_down
 
-ROOT = Path(__file__).resolve().parent.parent
 
-
-@pytest.fixture(scope="module")
-def bench_thesis():
-    scripts = str(ROOT / "scripts")
-    if scripts not in sys.path:
-        sys.path.insert(0, scripts)
-    return importlib.import_module("bench_thesis")
-
-
-def test_tool_down_jacobian_matches_finite_differences(ur10, bench_thesis):
+def test_tool_down_jacobian_matches_finite_differences(ur10):
     import jax.numpy as jnp
 
-    fj = bench_thesis._fj()
+    fj = tool_down_fj()
     q = np.array([0.3, -1.2, 1.5, -0.7, -1.2, 0.4])
     f, J = (np.asarray(a, np.float64) for a in fj(ur10, jnp.asarray(q, jnp.float32)))
     z = lambda x: np.asarray(jaxplan.tool_pose(ur10, np.asarray(x, np.float32)[None]), np.float64)[0, :2, 2]  # noqa: E731
@@ -41,7 +29,7 @@ def test_tool_down_jacobian_matches_finite_differences(ur10, bench_thesis):
     assert np.abs(np.asarray(f0)).max() < 1e-5
 
 
-def test_thesis_benchmark_smoke(ur10, small_grid, bench_thesis, tmp_path):
+def test_thesis_benchmark_smoke(ur10, small_grid, tmp_path):
     c = int(np.nonzero(small_grid.ok)[0][3])
     p = small_grid.poses[c, :3, 3].astype(float) + [0.02, -0.02, 0.03]
     T = gripper_down(p[None], np.array([0.6]))[0]

@@ -170,3 +170,21 @@ def test_revalidate_broad_phase_agrees_with_full_check(ur10, small_grid):
         np.testing.assert_array_equal(fast[ok], full[ok])
         lost += int((~fast[ok]).sum())
     assert lost > 0  # the scenes do invalidate some stored motions
+
+
+def test_corrupt_grid_error_is_the_last_thing_printed(tmp_path, small_grid):
+    """A truncated grid: the script prints the one error line and nothing after it. (Orbax's restore left
+    tensorstore reads in flight in an event loop it had closed; at exit they printed ``RuntimeError: Event loop
+    is closed`` tracebacks, on ~9 of 10 loads in a loop.)"""
+    bad = small_grid.save(tmp_path / "bad")
+    for f in (bad / "arrays").rglob("*"):
+        if f.is_file() and "METADATA" not in f.name:
+            f.write_bytes(f.read_bytes()[:10])
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/view_grid.py"), str(bad)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert r.stderr.startswith(f"error: corrupt or truncated grid arrays in '{bad}': ") and "tensorstore_spec" not in r.stderr
+    loop = ("import jaxplan\nfrom jaxplan.grid import CellGrid\nfor _ in range(30):\n    try:\n"
+            f"        CellGrid.load({str(bad)!r})\n    except jaxplan.GridFileError:\n        pass\n")
+    r = subprocess.run([sys.executable, "-c", loop], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stderr == "", r.stderr[-2000:]

@@ -1,7 +1,7 @@
 """Coordinates in which the tool stays vertical by construction ("tool-vertical charts").
 
 Planning with the tool-vertical constraint by rejection sampling or by OMPL's projected state space
-rarely succeeds (thesis Table 5.1 benchmark, `scripts/bench_thesis.py`). Both arm families have a
+rarely succeeds (thesis Table 5.1 benchmark, `jaxplan/bench/thesis/`). Both arm families have a
 closed-form parameterisation of the gripper-down submanifold instead, so we plan in 4 coordinates ``u``:
 
 * UR family: with ``q5 = ±π/2`` and ``q2 + q3 + q4 = C`` (the constant that matches the sign), the tool

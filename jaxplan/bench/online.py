@@ -1,4 +1,4 @@
-"""`scripts/benchmark.py online`: pick queries with the default UR10 grid vs full OMPL plans, same run.
+"""`jaxplan bench online` (`scripts/benchmark.py online`): pick queries with the default UR10 grid vs full OMPL plans, same run.
 
 Random gripper-down targets in the default workspace, each with its own random box scene. End-to-end
 query time (lookup, batched re-check, short motion, concatenation, time parameterization) of
@@ -12,21 +12,21 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+from jaxplan.workdir import workdir
 
 
 def default_grid(robot_name: str, workers: int = 2):
-    """The robot's default grid (``grids/<workspace name>``), computed and saved if missing or stale."""
+    """The robot's default grid (``grids/<workspace name>`` under `jaxplan.workdir`), computed and saved if
+    missing or stale."""
     import jaxplan
     from jaxplan.grid import GridParams, load_or_compute
 
     robot = jaxplan.load_robot(robot_name)
     spec = jaxplan.default_workspace(robot_name)
-    return robot, spec, load_or_compute(robot, spec, ROOT / "grids" / spec.name, GridParams(seed=1), workers=workers)
+    return robot, spec, load_or_compute(robot, spec, workdir() / "grids" / spec.name, GridParams(seed=1), workers=workers)
 
 
 def run(args) -> dict:
@@ -93,3 +93,6 @@ def run(args) -> dict:
               "colliding_returned"):
         print(f"{k:20s} {fig[k]}")
     return fig
+
+
+__all__ = ["default_grid", "run"]

@@ -1,6 +1,6 @@
-"""Scaling of the default UR10 grid: the local process pool vs Ray with 1 and 2 workers (issue 6).
+"""`jaxplan bench scaling`: the default UR10 grid, the local process pool vs Ray with 1 and 2 workers (issue 6).
 
-    python scripts/benchmark.py scaling --json benchmarks/scaling.json
+    jaxplan bench scaling --json benchmarks/scaling.json   (pip install 'jaxplan[ray]')
 
 Each run computes and saves the whole grid (IK, batch, OMPL fill-in, verify, save) from an empty
 checkpoint directory. Ray runs on a local instance with as many CPUs as workers, started before the
@@ -18,10 +18,6 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parent.parent
-os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".jax_cache"))
-os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
 CORES_PER_MACHINE = 2
 MACHINES = (1, 2, 4, 8, 16, 32)
@@ -62,7 +58,10 @@ def run(args) -> dict:
     from jaxplan.grid import GridParams
     from jaxplan.grid.executors import LocalExecutor
     from jaxplan.grid.ray_executor import RayExecutor
+    from jaxplan.workdir import use_compilation_cache
 
+    use_compilation_cache()  # and for the Ray workers, through the environment
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
     workers = max(2, int(args.workers))
     robot = jaxplan.load_robot("ur10")
     spec = default_spec("ur10")
@@ -134,3 +133,6 @@ def run(args) -> dict:
     print(f"ray overhead {fig['ray_overhead']:+.1%}, efficiency at 2 workers {fig['efficiency_2']:.2f}, "
           f"identical grids {fig['grids_identical']}")
     return fig
+
+
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "extrapolate", "run"]

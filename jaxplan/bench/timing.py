@@ -1,4 +1,4 @@
-"""`scripts/benchmark.py timing`: our time parameterisation vs TOPP-RA (toppra) and Ruckig, same paths.
+"""`jaxplan bench timing` (`scripts/benchmark.py timing`): our time parameterisation vs TOPP-RA (toppra) and Ruckig, same paths.
 
 Paths, per shipped robot, from a small grid computed in the run (48 gripper-down poses):
 
@@ -411,3 +411,6 @@ class _Defaults:
             if v is not None:
                 setattr(d, f.name, v)
         return d
+
+
+__all__ = ["REPEATS", "SWEEP", "run"]

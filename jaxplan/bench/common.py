@@ -1,0 +1,68 @@
+"""What every benchmark shares: median timings, the machine's description, the commit, the JSON file."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import time
+from pathlib import Path
+from typing import Callable
+
+from jaxplan.workdir import checkout
+
+
+def median_time(fn: Callable[[], object], repeats: int = 20, warmup: int = 2) -> float:
+    """Median wall time [s] of ``fn()`` over ``repeats`` calls after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def machine() -> dict:
+    """CPU model, core count, Python and JAX versions."""
+    import jax
+
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "jax": jax.__version__}
+
+
+def commit() -> str:
+    """Short commit of the checkout jaxplan runs from ("" for an installed package or without git)."""
+    root = checkout()
+    if root is None:
+        return ""
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                              text=True).stdout.strip()
+    except OSError:
+        return ""
+
+
+def write_json(path: Path | None, figures: dict) -> None:
+    """Print ``figures`` as JSON and, when ``path`` is given, write them there atomically."""
+    print(json.dumps(figures, indent=1))
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(figures, indent=1))
+        tmp.replace(path)
+        print(f"-> {path}")
+
+
+__all__ = ["commit", "machine", "median_time", "write_json"]

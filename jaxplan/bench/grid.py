@@ -1,0 +1,113 @@
+"""`jaxplan bench grid`: the robot's default grid end to end (wall time, phases, load), the thesis' way
+(every cell by OMPL) extrapolated from a sample, and re-validation against a new scene of 20 boxes.
+
+    jaxplan bench grid [--robot ur10] [--workers 2] --json benchmarks/grid.json
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def run(args) -> dict:
+    """The dispatcher's entry point: ``args.robot``, ``args.workers``."""
+    return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2))
+
+
+def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20) -> dict:
+    import shutil
+    import tempfile
+
+    import jaxplan
+    from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
+    from jaxplan.planning.chart import chart_for
+    from jaxplan.planning.checker import path_tilt_deg
+    from jaxplan.planning.motion import plan_motion
+
+    robot = jaxplan.load_robot(robot_name)
+    spec = jaxplan.default_workspace(robot_name)
+    params = GridParams(seed=1)
+    work = Path(tempfile.mkdtemp(prefix="jaxplan-bench-"))
+    try:
+        t0 = time.perf_counter()
+        g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=work / "ck")
+        g.save(work / "grid")
+        wall = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        stored = CellGrid.load(work / "grid", robot)
+        load_s = time.perf_counter() - t1
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    ok = np.nonzero(stored.ok)[0]
+    tilt = max(path_tilt_deg(robot, stored.approach[ok], stored.approach_len[ok]).max(),
+               path_tilt_deg(robot, stored.retract[ok], stored.retract_len[ok]).max())
+
+    # Re-validate every stored trajectory against a new scene of 20 boxes: 15 out in the cell (behind the
+    # robot and beyond the pick area) and 5 on the pick area's far side, so that some cells lose their motions.
+    rng = np.random.default_rng(5)
+    boxes = [((rng.uniform(-1.6, -0.9), rng.uniform(-1.5, 1.5), rng.uniform(0.0, 1.2)), None, rng.uniform(0.05, 0.2, 3))
+             for _ in range(15)]
+    boxes += [((rng.uniform(-0.5, 0.8), rng.uniform(-1.3, -1.15), rng.uniform(0.3, 0.9)), None, rng.uniform(0.05, 0.1, 3))
+              for _ in range(5)]
+    scene20 = jaxplan.Scene.build(boxes=boxes)
+    revalidate(robot, stored, scene20)  # compile
+    t2 = time.perf_counter()
+    still = revalidate(robot, stored, scene20)
+    revalidate_s = time.perf_counter() - t2
+    full = verify(robot, stored, scene20)
+    t3 = time.perf_counter()
+    full = verify(robot, stored, scene20)
+    verify_s = time.perf_counter() - t3
+    if not np.array_equal(full[ok], still[ok]):
+        raise RuntimeError("scene-only re-validation disagrees with the full verification")
+
+    # OMPL alone, each cell as the thesis did (approach + retract planned from scratch), on a fixed
+    # random subset of the reachable cells, extrapolated to all of them.
+    chart = chart_for(robot, robot.q_initial)
+    reach = np.nonzero(g.status != 0 + 1)[0]
+    sub = rng.choice(reach, size=min(ompl_sample, len(reach)), replace=False)
+    tb = params.geometry.virtual_boxes(stored.poses[:, :3, 3])
+    obj = params.geometry.object_spheres()
+    empty = jaxplan.Scene.build()
+    t_cells = []
+    ok_only = 0
+    for c in sub:
+        t = time.perf_counter()
+        a, _ = plan_motion(robot, empty, params.check, params.planner, chart, np.asarray(robot.q_initial), stored.q[c],
+                           tb["storage"][c], None, None, 1 + int(c), try_direct=False)
+        if a is not None:
+            r, _ = plan_motion(robot, empty, params.check, params.planner, chart, stored.q[c], np.asarray(robot.q_final),
+                               tb["storage"][c], obj, tb["storage_attached"][c], 2 + int(c), try_direct=False)
+            ok_only += r is not None
+        t_cells.append(time.perf_counter() - t)
+    ompl_only = float(np.mean(t_cells)) * len(reach)
+    fig = {
+        "robot": robot.name,
+        "cells_total": len(stored),
+        "cells_ok": int(stored.ok.sum()),
+        "cells_ik_reachable": stored.params["ik_reachable"],
+        "counts": stored.counts(),
+        "wall_s": wall,
+        "phases_s": stored.params["timings"],
+        "load_s": load_s,
+        "workers": workers,
+        "wall_s_ompl_only": ompl_only,
+        "ompl_only_sample": len(sub),
+        "ompl_only_sample_ok": ok_only,
+        "ompl_only_median_cell_s": float(np.median(t_cells)),
+        "speedup_vs_ompl_only": ompl_only / wall,
+        "max_tilt_deg": float(tilt),
+        "revalidate_s": revalidate_s,
+        "revalidate_cells_still_ok": int(still[ok].sum()),
+        "verify_full_s": verify_s,
+    }
+    print(f"{'cells total':28s} {fig['cells_total']}\n{'cells ok':28s} {fig['cells_ok']}")
+    for k in ("wall_s", "wall_s_ompl_only", "speedup_vs_ompl_only", "max_tilt_deg", "revalidate_s", "load_s"):
+        print(f"{k:28s} {fig[k]:.3f}")
+    return fig
+
+
+__all__ = ["bench_grid", "run"]

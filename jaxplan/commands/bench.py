@@ -1,0 +1,56 @@
+"""Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures.
+
+    jaxplan bench kinematics --json benchmarks/kinematics.json
+    jaxplan bench grid --json benchmarks/grid.json
+    jaxplan bench timing --json benchmarks/timing.json
+    python scripts/benchmark.py ...   (the same, from a checkout)
+
+Each benchmark is a module of `jaxplan.bench` with ``run(args) -> dict``; the figures are written with the
+benchmark's name, the commit and the machine. Peers: ``pip install 'jaxplan[bench]'`` (``[ray]`` for scaling).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Literal
+
+import tyro
+
+
+@dataclasses.dataclass
+class Args:
+    """Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures."""
+
+    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "thesis", "scaling", "timing"]]
+    """Which benchmark (a module of jaxplan.bench)."""
+    robot: str = "ur10"
+    """Robot (grid, online, thesis): a name in robots/ or a path to a robot.toml."""
+    json: Path | None = None
+    """Where to write the figures."""
+    workers: int = 2
+    """Processes (grid)."""
+    trials: int = 50
+    """Trials per configuration (thesis)."""
+    seed: int = 0
+    """Seed (online, thesis)."""
+    targets: int = 0
+    """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
+    obstacles: int = 10
+    """Random boxes per scene (thesis with --targets)."""
+    deviation: float = 0.02
+    """Largest blend deviation from the path [rad] (timing)."""
+
+
+def main(args: Args) -> int:
+    import importlib
+
+    from jaxplan.bench.common import commit, machine, write_json
+
+    fig = importlib.import_module(f"jaxplan.bench.{args.which}").run(args)
+    fig = {"benchmark": args.which, "commit": commit(), "machine": machine(), **fig}
+    write_json(args.json, fig)  # after run: the thesis benchmark may re-point args.json
+    return 0
+
+
+__all__ = ["Args", "main"]

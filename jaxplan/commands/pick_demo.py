@@ -1,0 +1,73 @@
+"""Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording.
+
+    jaxplan pick-demo [--robot ur10] [--grid grids/ur10_default] [--seed 0] [--picks 3] [--rrd out/pick_demo.rrd]
+    python scripts/pick_demo.py ...   (the same, from a checkout)
+
+Default paths (``grids/``, ``out/``) are under `jaxplan.workdir`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from jaxplan.workdir import workdir
+
+
+@dataclasses.dataclass
+class Args:
+    """Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording."""
+
+    robot: str = "ur10"
+    """Robot: a name in robots/ or a path to a robot.toml."""
+    grid: Path | None = None
+    """Stored grid (default: grids/<the robot's default workspace name>, as `compute_grid.py --robot` writes it)."""
+    seed: int = 0
+    picks: int = 3
+    """Approach + retract cycles to plan and record."""
+    boxes: int = 6
+    """Random obstacle boxes."""
+    rrd: Path = dataclasses.field(default_factory=lambda: workdir() / "out" / "pick_demo.rrd")
+    """Recording to write (default: out/pick_demo.rrd)."""
+    json: Path | None = None
+    """Write the first approach as a FollowJointTrajectory goal (JSON)."""
+
+
+def main(args: Args) -> int:
+    import jaxplan
+    from jaxplan.clutter import random_box_scene
+    from jaxplan.grid import CellGrid
+    from jaxplan.pick import PickPlanner
+    from jaxplan.viz import record_pick
+    from jaxplan.workspace import gripper_down
+
+    robot = jaxplan.load_robot(args.robot)
+    path = args.grid or workdir() / "grids" / jaxplan.default_workspace(args.robot).name
+    if not (path / "manifest.json").is_file():
+        raise jaxplan.InvalidInput(f"no grid at {str(path)!r}: run `jaxplan grid --robot {args.robot}` "
+                                   f"(or `python scripts/compute_grid.py --robot {args.robot}`) first")
+    grid = CellGrid.load(path, robot)
+    rng = np.random.default_rng(args.seed)
+    lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
+    targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]
+    scene = random_box_scene(robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]))
+    pp = PickPlanner(robot, grid, scene)
+    results = []
+    for i, T in enumerate(targets):
+        a = pp.plan_approach(T)
+        print(f"pick {i}: approach {a.mode} ({a.reason}), {a.timings.get('total_s', 0) * 1e3:.1f} ms")
+        results.append(a)
+        if a.success:
+            r = pp.plan_retract(a.path[-1])
+            print(f"pick {i}: retract {r.mode} ({r.reason}), {r.timings.get('total_s', 0) * 1e3:.1f} ms")
+            results.append(r)
+            if args.json is not None and i == 0:
+                a.trajectory.to_json(args.json)
+    record_pick(robot, scene, results, args.rrd, targets)
+    print(f"recording -> {args.rrd}")
+    return 0
+
+
+__all__ = ["Args", "main"]
