@@ -23,14 +23,14 @@ class Args:
     robot: str = "ur10"
     """Robot: a name in robots/ or a path to a robot.toml."""
     grid: Path | None = None
-    """Stored grid (default: grids/<the robot's default workspace name>, as `compute_grid.py --robot` writes it)."""
+    """Stored grid (default: grids/<the robot's default workspace name>, as `jaxplan grid --robot` writes it)."""
     seed: int = 0
     picks: int = 3
     """Approach + retract cycles to plan and record."""
     boxes: int = 6
     """Random obstacle boxes."""
     rrd: Path = dataclasses.field(default_factory=lambda: workdir() / "out" / "pick_demo.rrd")
-    """Recording to write (default: out/pick_demo.rrd)."""
+    """Recording to write."""
     json: Path | None = None
     """Write the first approach as a FollowJointTrajectory goal (JSON)."""
 
