@@ -139,6 +139,7 @@ class ExactChecker:
         urdf = Path(robot.urdf_path)
         self.chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), robot.tool_link).to(dtype=torch.float64)
         self.links = [n for n in robot.link_names]
+        self.T_world_root = np.asarray(robot.T_frame_link, np.float64)[0]  # the mount (identity unless in a cell)
         self.geometry = urdf_collision_geometry(urdf, self.links)
         # The end effector's mesh rides on the URDF tool link (its pose there from the robot's constants).
         self.end_effector = None
@@ -160,10 +161,11 @@ class ExactChecker:
 
         with torch.no_grad():
             fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
-        out = {n: fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
+        root = self.T_world_root  # pytorch-kinematics' poses are in the URDF root; the robot may stand in a cell
+        out = {n: root @ fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
         if self.end_effector is not None:
             name, _, T = self.end_effector
-            out[name] = fk[self.robot.tool_link].get_matrix().double().numpy() @ T
+            out[name] = root @ fk[self.robot.tool_link].get_matrix().double().numpy() @ T
         return out
 
     def _tool(self, q: np.ndarray) -> np.ndarray:
@@ -174,7 +176,7 @@ class ExactChecker:
             fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
         Tl = np.asarray(self.robot.T_frame_link, np.float64)
         offset = np.linalg.inv(Tl[self.robot.link_names.index(self.robot.tool_link)]) @ Tl[-1]
-        return fk[self.robot.tool_link].get_matrix().double().numpy() @ offset
+        return self.T_world_root @ fk[self.robot.tool_link].get_matrix().double().numpy() @ offset
 
     def collides(self, q: np.ndarray, scene: Scene, margin: float = 0.0, attached: tuple | None = None,
                  self_collision: bool = True) -> np.ndarray:

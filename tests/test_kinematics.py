@@ -1,18 +1,17 @@
 """Batched FK against pytorch-kinematics on the same URDF, shapes, Jacobian and tilt."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import pytorch_kinematics as pk
 import torch
 
 from jaxplan import kinematics as K
-from jaxplan.description import robots_dir
-
-ROBOTS_DIR = robots_dir()
 
 
 def _reference_chain(robot):
-    urdf = next((ROBOTS_DIR / robot.name).glob("*.urdf"))
+    urdf = Path(robot.urdf_path)
     return pk.build_serial_chain_from_urdf(urdf.read_bytes(), robot.tool_link).to(dtype=torch.float64)
 
 
@@ -31,8 +30,11 @@ def test_fk_matches_pytorch_kinematics(robot):
         assert np.abs(m[:, :3, :3] - Ts[:, i, :3, :3]).max() < 1e-5, name
         compared += 1
     assert compared >= robot.dof + 1
+    # The tool is the TCP: the URDF tool link times the end effector's constant offset.
+    Tl = np.asarray(robot.T_frame_link, np.float64)
+    offset = np.linalg.inv(Tl[robot.link_names.index(robot.tool_link)]) @ Tl[-1]
     tool = np.asarray(K.tool_pose(robot, q))
-    np.testing.assert_allclose(tool, ref[robot.tool_link].get_matrix().numpy(), atol=1e-5)
+    np.testing.assert_allclose(tool, ref[robot.tool_link].get_matrix().numpy() @ offset, atol=1e-5)
 
 
 @pytest.mark.parametrize("shape", [(), (1,), (3, 1, 2)])
