@@ -220,14 +220,14 @@ def record_cell(cell, grids: dict, path: str | Path, n_trajectories: int = 6, an
     ``n_trajectories`` stored motions and ``animate`` animated pick cycles (``step`` timeline)."""
     with _recording(path, f"jaxplan_{cell.name}"):
         log_environment(cell)
+        links = log_robot_model(cell.robot)  # one arm: the tasks differ in configurations, not in geometry
         step = 0
         for name, grid in grids.items():
             robot = cell.task_robot(name)
-            links = log_robot_model(robot, f"world/robot_{name}")
             log_grid(grid, f"world/tasks/{name}/grid")
             pick = _sample_cells(grid, n_trajectories)
             log_trajectories(robot, grid, pick, f"world/tasks/{name}/trajectories")
-            step = _animate(robot, grid, pick[:animate], links, step, entity=f"world/robot_{name}")
+            step = _animate(robot, grid, pick[:animate], links, step)
     return Path(path)
 
 

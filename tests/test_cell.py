@@ -225,3 +225,23 @@ def test_cell_planner_routes_targets_to_their_task(tmp_path):
     T = gripper_down(np.array([[0.5, 0.0, 1.3]]), np.zeros(1))[0]  # over the robot: in no region
     res = cp.plan_approach(T)
     assert "outside every pick region" in res.reason
+
+
+def test_grid_command_for_a_cell(tmp_path):
+    """`jaxplan grid --cell FILE --task NAME` stores the task grid and the cell's recording; bad flags are named."""
+    import subprocess
+    import sys
+
+    f = _copy_cell(tmp_path)
+    _small_task(f)
+    cmd = [sys.executable, "-m", "jaxplan", "grid", "--cell", str(f), "--task", "right_table", "--out", str(tmp_path / "g"),
+           "--rrd", str(tmp_path / "cell.rrd"), "--workers", "1"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    cell = load_cell(f)
+    g = load_task_grid(cell, "right_table", tmp_path / "g" / cell.name / "right_table")
+    assert g.ok.sum() >= 4 and (tmp_path / "cell.rrd").stat().st_size > 10_000
+    r = subprocess.run([*cmd[:6], "--task", "middle"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "unknown task 'middle'" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([*cmd[:6], "--robot", "ur10"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "drop ['--robot']" in r.stderr

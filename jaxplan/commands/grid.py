@@ -2,7 +2,11 @@
 
     jaxplan grid --robot ur10 [--spec FILE] [--out grids/NAME] [--rrd PATH] [--workers N]
         [--executor local|ray] [--ray-address ADDR]
+    jaxplan grid --cell robots/ur10/cells/thesis_cell.toml [--task NAME] [--out grids] [--rrd PATH]
     python scripts/compute_grid.py ...   (the same, from a checkout)
+
+With ``--cell``, every task's grid (or the one of ``--task``) is computed in the work cell, against its
+fixed environment, and stored as ``<out>/<cell name>/<task name>`` (``--out`` default: ``grids``).
 
 Interrupt it (Ctrl-C, or kill -9) and run the same command again: finished OMPL cells are kept in
 ``<out>.work/`` and not recomputed. Default output: ``grids/<workspace name>`` under `jaxplan.workdir`.
@@ -24,8 +28,12 @@ INTERRUPTED = "interrupted: finished cells are kept; run the same command again 
 class Args:
     """Compute, verify and store a cell grid (thesis §4.2), and write its Rerun recording."""
 
-    robot: str = "ur10"
-    """Robot name (robots/<name>/) or path to a robot.toml."""
+    robot: str | None = None
+    """Robot name (robots/<name>/) or path to a robot.toml (default: ur10; not with --cell: the cell names it)."""
+    cell: Path | None = None
+    """A work-cell file: compute its tasks' grids in the cell (robots/<robot>/cells/*.toml)."""
+    task: str | None = None
+    """With --cell: only this task (default: every task of the cell)."""
     spec: Path | None = None
     """Workspace TOML (default: robots/<robot>/workspace.toml); the flags below override its fields."""
     name: str | None = None
@@ -82,10 +90,14 @@ def main(args: Args) -> int:
     from jaxplan.workdir import use_compilation_cache, workdir
 
     use_compilation_cache()
+    if args.cell is not None:
+        return _cell_main(args)
+    if args.task is not None:
+        raise InvalidInput("--task needs --cell")
 
     # Every input is checked before any work starts.
-    robot = jaxplan.load_robot(args.robot)
-    spec = jaxplan.WorkspaceSpec.from_toml(args.spec) if args.spec else jaxplan.default_workspace(args.robot)
+    robot = jaxplan.load_robot(args.robot or "ur10")
+    spec = jaxplan.WorkspaceSpec.from_toml(args.spec) if args.spec else jaxplan.default_workspace(args.robot or "ur10")
     overrides = {f: getattr(args, f) for f in ("name", "shape", "min", "max", "center", "radius", "step_xy", "step_z",
                                                "yaw_samples") if getattr(args, f) is not None}
     if overrides:
@@ -125,6 +137,62 @@ def main(args: Args) -> int:
         from jaxplan.viz import record_grid
 
         record_grid(robot, stored, args.rrd)
+        print(f"recording -> {args.rrd}")
+    print(f"total {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _writable(path: Path, what: str) -> None:
+    from jaxplan.errors import InvalidInput
+
+    path.mkdir(parents=True, exist_ok=True)
+    if not os.access(path, os.W_OK):
+        raise InvalidInput(f"{what} {str(path)!r} is not writable")
+
+
+def _cell_main(args: Args) -> int:
+    """Every task's grid (or ``--task``'s) of a work cell, checked, stored and recorded."""
+    import jaxplan
+    from jaxplan.errors import InvalidInput
+    from jaxplan.grid import GridParams, verify
+    from jaxplan.grid.cells import compute_task_grid, load_task_grid, task_grid_path
+    from jaxplan.grid.executors import make_executor
+    from jaxplan.workdir import workdir
+
+    given = [f for f in ("robot", "spec", "name", "shape", "min", "max", "center", "radius", "step_xy", "step_z",
+                         "yaw_samples") if getattr(args, f) is not None]
+    if given:
+        raise InvalidInput(f"--cell defines the robot and the tasks' regions: drop {['--' + g.replace('_', '-') for g in given]}")
+    cell = jaxplan.load_cell(args.cell)
+    tasks = [cell.task(args.task).name] if args.task is not None else list(cell.tasks)
+    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts)
+    params = GridParams(planner=planner, seed=args.seed)
+    executor = make_executor(args.executor, args.workers, args.ray_address)
+    out = args.out or workdir() / "grids"
+    _writable(out, "output directory")
+    if args.rrd is not None:
+        _writable(args.rrd.parent, "recording directory")
+    print(f"cell {cell.name} ({cell.path}): robot {cell.robot.name}, {len(cell.environment)} environment objects, "
+          f"tasks {tasks}")
+    t0 = time.perf_counter()
+    grids, failed = {}, 0
+    for name in tasks:
+        path = task_grid_path(out, cell, name)
+        g = compute_task_grid(cell, name, params, workers=args.workers, checkpoint_dir=path.with_name(path.name + ".work"),
+                              progress=Bar(), executor=executor)
+        g.save(path)
+        stored = load_task_grid(cell, name, path)
+        bad = int((~verify(cell.task_robot(name), stored, cell.scene)).sum())
+        failed += bad
+        print(f"task {name}: {g.counts()} ({len(g)} poses) -> {path}" + (f"; {bad} cells fail the re-check" if bad else ""))
+        grids[name] = stored
+    if failed:
+        print(f"ERROR: {failed} stored cells fail the re-check", file=sys.stderr)
+        return 1
+    if args.rrd is not None:
+        from jaxplan.viz import record_cell
+
+        record_cell(cell, grids, args.rrd)
         print(f"recording -> {args.rrd}")
     print(f"total {time.perf_counter() - t0:.1f} s")
     return 0

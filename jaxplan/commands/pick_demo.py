@@ -24,6 +24,10 @@ class Args:
     """Robot: a name in robots/ or a path to a robot.toml."""
     grid: Path | None = None
     """Stored grid (default: grids/<the robot's default workspace name>, as `jaxplan grid --robot` writes it)."""
+    cell: Path | None = None
+    """A work-cell file: pick in its task regions with its task grids (from --grids), against its environment."""
+    grids: Path | None = None
+    """With --cell: where the task grids are (default: grids/)."""
     seed: int = 0
     picks: int = 3
     """Approach + retract cycles to plan and record."""
@@ -43,6 +47,8 @@ def main(args: Args) -> int:
     from jaxplan.viz import record_pick
     from jaxplan.workspace import gripper_down
 
+    if args.cell is not None:
+        return _cell_demo(args)
     robot = jaxplan.load_robot(args.robot)
     path = args.grid or workdir() / "grids" / jaxplan.default_workspace(args.robot).name
     if not (path / "manifest.json").is_file():
@@ -66,6 +72,44 @@ def main(args: Args) -> int:
             if args.json is not None and i == 0:
                 a.trajectory.to_json(args.json)
     record_pick(robot, scene, results, args.rrd, targets)
+    print(f"recording -> {args.rrd}")
+    return 0
+
+
+def _cell_demo(args: Args) -> int:
+    import jaxplan
+    from jaxplan.clutter import random_box_scene
+    from jaxplan.viz import record_pick
+    from jaxplan.workspace import gripper_down
+
+    cell = jaxplan.load_cell(args.cell)
+    planner = jaxplan.CellPlanner.load(cell, args.grids or workdir() / "grids")
+    rng = np.random.default_rng(args.seed)
+    names = list(cell.tasks)
+    targets, tasks = [], []
+    for i in range(args.picks):
+        task = cell.tasks[names[i % len(names)]]
+        region = task.workspace.region_list()[int(rng.integers(len(task.workspace.region_list())))]
+        lo, hi = region.bounds()
+        targets.append(gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0])
+        tasks.append(task.name)
+    keep = np.stack([q for t in cell.tasks.values() for q in (t.q_initial, t.q_final)])
+    base = np.asarray(cell.T_cell_base)[:3, 3]
+    live = random_box_scene(cell.robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]), keep_clear=keep,
+                            low=base + [-1.2, -1.4, -0.6], high=base + [1.2, 1.4, 1.0])
+    planner.set_scene(live)
+    results = []
+    for i, (T, name) in enumerate(zip(targets, tasks)):
+        a = planner.plan_approach(T, name)
+        print(f"pick {i} ({a.task}): approach {a.mode} ({a.reason}), {a.timings.get('total_s', 0) * 1e3:.1f} ms")
+        results.append(a)
+        if a.success:
+            r = planner.plan_retract(a.path[-1], a.task)
+            print(f"pick {i} ({r.task}): retract {r.mode} ({r.reason}), {r.timings.get('total_s', 0) * 1e3:.1f} ms")
+            results.append(r)
+            if args.json is not None and i == 0:
+                a.trajectory.to_json(args.json)
+    record_pick(cell.robot, live, results, args.rrd, targets, cell=cell)
     print(f"recording -> {args.rrd}")
     return 0
 
