@@ -419,6 +419,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         S_code.append(code)
 
     f32 = lambda x: jnp.asarray(np.asarray(x, dtype=np.float64), dtype=jnp.float32)  # noqa: E731
+    reach = _joint_reach(C_p, link_frame, T_frame_link, s_frame, c_int, radii)
     robot = Robot(
         name=name,
         joint_names=tuple(joint_names),
@@ -460,6 +461,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         q_final=f32(q_final),
         sphere_bound=f32(bound),
         margin=f32(margin),
+        joint_reach=f32(reach),
         ik_params=ik_params,
         T_world_ikbase=f32(T_world_ikbase),
         T_iktip_tool=f32(T_iktip_tool),
@@ -503,6 +505,26 @@ def mount(robot: Robot, T_world_base: np.ndarray) -> Robot:
         sphere_center=f32(centers), sphere_pattern=tuple(sphere_pattern),
         T_world_ikbase=f32(T @ np.asarray(robot.T_world_ikbase, np.float64)))
     return with_model_hash(out)
+
+
+def _joint_reach(C_p, link_frame, T_frame_link, s_frame, c_int, radii) -> np.ndarray:
+    """``(dof,)`` bound on the distance of every sphere centre (and of the tool + a held object) from each joint
+    axis: the joint's origin to the point, through the chain's offsets (triangle inequality)."""
+    from jaxplan.robot import HELD_OBJECT_REACH
+
+    C_p = np.asarray(C_p, np.float64)
+    dof = len(C_p)
+    # Distance from frame i's origin to frame k's origin is at most the sum of the offsets between them.
+    off = np.linalg.norm(C_p, axis=1)  # |F_{i-1} -> F_i origin| for i = 1..dof (index i-1)
+    reach = np.zeros(dof)
+    points = [(f, float(np.linalg.norm(c))) for f, c in zip(s_frame, c_int)]
+    tool = np.linalg.norm(np.asarray(T_frame_link[-1])[:3, 3]) + HELD_OBJECT_REACH
+    points.append((link_frame[-1], tool))
+    for j in range(1, dof + 1):  # joint j turns frame j and everything after it
+        for f, r in points:
+            if f >= j:
+                reach[j - 1] = max(reach[j - 1], off[j:f].sum() + r)
+    return reach
 
 
 def _coupled(rows: Any, dof: int, toml: Path | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

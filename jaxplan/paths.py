@@ -40,14 +40,23 @@ def densify(path: np.ndarray, resolution: float) -> np.ndarray:
     return np.concatenate(parts, axis=0)
 
 
-def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Padded paths ``(C, T, n)`` with ``lengths (C,)`` → dense samples ``(N, n)`` and owner ``(N,)``,
-    the same samples `densify` gives for each path."""
+def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, weights: np.ndarray | None = None,
+                  max_move: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Padded paths ``(C, T, n)`` with ``lengths (C,)`` → dense samples ``(N, n)`` and owner ``(N,)``.
+
+    Each segment gets enough samples that no coordinate moves more than ``resolution`` between two, and,
+    with ``weights (n,)`` and ``max_move``, that ``Σ_j weights_j |Δ_j| ≤ max_move`` too (for joints: the
+    distance any point of the arm can travel, `jaxplan.planning.checker.sampling`). Without weights these
+    are the samples `densify` gives for each path."""
     paths = np.asarray(paths, np.float64)
     C, T, _ = paths.shape
     seg_ok = np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)
-    d = np.abs(np.diff(paths, axis=1)).max(-1)
-    n = np.where(seg_ok, _steps(d, resolution), 0)
+    delta = np.abs(np.diff(paths, axis=1))
+    d = delta.max(-1)
+    n = _steps(d, resolution)
+    if weights is not None:
+        n = np.maximum(n, _steps(delta @ np.asarray(weights, np.float64), max_move))
+    n = np.where(seg_ok, n, 0)
     owners, samples = [np.arange(C)], [paths[:, 0]]
     cnt = n.ravel()
     if cnt.sum():
@@ -58,6 +67,18 @@ def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float) -> 
         samples.append(paths[c, t] + (paths[c, t + 1] - paths[c, t]) * frac)
         owners.append(c)
     return np.concatenate(samples), np.concatenate(owners)
+
+
+def sample_positions(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """For `densify_batch` output with ``count`` paths: each sample's index along its own path ``(N,)`` and the
+    number of samples per path ``(count,)`` (a path's first sample has index 0)."""
+    owner = np.asarray(owner)
+    n = np.bincount(owner, minlength=count)
+    order = np.argsort(owner, kind="stable")  # stable: a path's samples in their order along it
+    start = np.concatenate([[0], np.cumsum(n)[:-1]])
+    pos = np.empty(len(owner), np.int64)
+    pos[order] = np.arange(len(owner)) - np.repeat(start, n)
+    return pos, n
 
 
 def path_length(path: np.ndarray) -> float:
@@ -89,4 +110,4 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["densify", "densify_batch", "pad_paths", "path_length", "path_lengths", "segment_points"]
+__all__ = ["densify", "densify_batch", "pad_paths", "path_length", "path_lengths", "sample_positions", "segment_points"]

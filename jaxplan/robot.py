@@ -19,6 +19,10 @@ import jax.numpy as jnp
 from jaxplan._pytree import pytree_dataclass, static, tree_fingerprint
 
 
+HELD_OBJECT_REACH = 0.25
+"""[m] how far a held object may extend from the tool centre point (bounds its motion between samples)."""
+
+
 @pytree_dataclass
 class Robot:
     """A serial arm. Arrays are leaves; names and topology are static pytree metadata."""
@@ -105,6 +109,10 @@ class Robot:
     sphere union (0 for full coverage); the check margin must exceed it (`jaxplan.description`)."""
     margin: jnp.ndarray
     """() [m] the robot's clearance margin against obstacles, derived from ``sphere_bound``."""
+    joint_reach: jnp.ndarray
+    """(dof,) [m] an upper bound on the distance of any collision sphere's centre, and of a held object
+    (within `HELD_OBJECT_REACH` of the tool), from each joint's axis: a joint turning by Δ moves no sphere
+    by more than ``joint_reach · Δ``. From the chain's offsets by the triangle inequality."""
     ik_params: Any
     """Parameters of the analytic IK (`URParams`, `OPWParams`) or None."""
     T_world_ikbase: jnp.ndarray
@@ -135,4 +143,4 @@ def replace(robot: Robot, **changes: Any) -> Robot:
     return out if "model_hash" in changes else with_model_hash(out)
 
 
-__all__ = ["Robot", "replace", "with_model_hash"]
+__all__ = ["HELD_OBJECT_REACH", "Robot", "replace", "with_model_hash"]

@@ -106,7 +106,7 @@ import numpy as np
 
 from jaxplan.trajectory import JointTrajectory, check_waypoints
 
-__all__ = ["Blend", "blend", "parameterize", "parameterize_batch"]
+__all__ = ["Blend", "blend", "corners_stop", "parameterize", "parameterize_batch", "parameterize_lines"]
 
 _DUP_TOL = 1e-12
 """Consecutive waypoints closer than this [rad] are one waypoint."""
@@ -522,6 +522,73 @@ def parameterize(
     starts, labels = _segments(segments, len(W))
     _check_options(dt, corner_angle, max_step, min_pieces)
     return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)[0]
+
+
+def corners_stop(path: np.ndarray, corner_angle: float = math.radians(10.0)) -> bool:
+    """Whether `parameterize` stops at every interior waypoint of ``path (T, dof)`` (every direction change
+    exceeds ``corner_angle``, no duplicate waypoints): then each edge is an independent rest-to-rest line
+    and `parameterize_lines` times it exactly, in microseconds."""
+    W = np.asarray(path, np.float64)
+    d = np.diff(W, axis=0)
+    n = np.linalg.norm(d, axis=1)
+    if np.any(n <= _DUP_TOL):
+        return False
+    u = d / n[:, None]
+    cos = np.sum(u[:-1] * u[1:], axis=1)
+    return bool(np.all(cos < math.cos(corner_angle)))
+
+
+def parameterize_lines(
+    path: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    segments: Sequence[tuple[int, str]] | None = None,
+) -> JointTrajectory:
+    """The time-optimal motion along a polyline ``path (T, dof)`` that stops at every waypoint, in closed form.
+
+    Each edge is a straight joint-space line: its path speed is bounded by ``min_j vmax_j / |u_j|`` and its
+    path acceleration by ``min_j amax_j / |u_j|`` (``u`` the unit direction), so the time-optimal rest-to-rest
+    profile is a trapezoid (a triangle for short edges): 2–4 points per edge with constant acceleration
+    between them. It is what `parameterize` computes for such paths (`corners_stop`), without the passes."""
+    W = check_waypoints(path)
+    dof = W.shape[1]
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    names = _names(joint_names, dof)
+    starts, labels = _segments(segments, len(W))
+    seg_of = np.searchsorted(starts, np.arange(len(W)), side="right") - 1
+    pos, vel, acc, time, seg = [W[:1]], [np.zeros((1, dof))], [], [0.0], [seg_of[0]]
+    t0 = 0.0
+    for k in range(len(W) - 1):
+        d = W[k + 1] - W[k]
+        L = float(np.linalg.norm(d))
+        if L <= _DUP_TOL:
+            continue
+        u = d / L
+        with np.errstate(divide="ignore"):
+            vs = float(np.min(np.where(np.abs(u) > 0, vmax / np.abs(u), np.inf)))
+            as_ = float(np.min(np.where(np.abs(u) > 0, amax / np.abs(u), np.inf)))
+        ta = vs / as_
+        if as_ * ta * ta >= L:  # triangle: never reaches cruise speed
+            ta = math.sqrt(L / as_)
+            vp = as_ * ta
+            knots = [(ta, 0.5 * L, vp), (2 * ta, L, 0.0)]
+        else:
+            tc = (L - as_ * ta * ta) / vs
+            knots = [(ta, 0.5 * as_ * ta * ta, vs), (ta + tc, L - 0.5 * as_ * ta * ta, vs), (2 * ta + tc, L, 0.0)]
+        prev_t, prev_v = 0.0, 0.0
+        for tk, sk, vk in knots:
+            acc.append(u * (vk - prev_v) / (tk - prev_t))
+            pos.append(W[k] + u * sk if sk < L else W[k + 1][None][0])
+            vel.append(u * vk)
+            time.append(t0 + tk)
+            seg.append(seg_of[k] if sk < L else seg_of[k + 1])
+            prev_t, prev_v = tk, vk
+        t0 += knots[-1][0]
+    acc.append(np.zeros(dof))
+    P = np.vstack([np.atleast_2d(p) for p in pos])
+    return JointTrajectory(names, P, np.vstack(vel), np.vstack(acc), np.asarray(time), np.asarray(seg, np.int64), labels)
 
 
 def parameterize_batch(

@@ -36,7 +36,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "joint limits and restrictions": [("jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)", "True")],
     "restrictions (lower)": [("robot.restrict_lower if", "robot.lower if")],
     "restrictions (upper)": [("robot.restrict_upper if", "robot.upper if")],
-    "dense sampling": [("math.radians(params.resolution_deg)", "math.radians(20 * params.resolution_deg)")],
+    "dense sampling": [("*sampling(robot, params))", "math.radians(20 * params.resolution_deg))")],
     "broad phase": [("self.scene, pad)", "self.scene, pad) & False")],
     "short straight motion check": [("if self._valid([straight], attached)[0]:", "if True:")],
     "full straight motion check": [("if self._valid([straight], attached)[0]:", "if True:")],

@@ -267,7 +267,7 @@ def test_pick_short_motion_is_checked(ur10, tiny):
 
 def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     """Whatever the OMPL stage returns is re-checked: a straight path into the box is not passed on."""
-    import jaxplan.pick as pick
+    import jaxplan.pick.planner as pick
 
     planner, T = _target_in_a_box(ur10, tiny)
 
@@ -277,3 +277,32 @@ def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     monkeypatch.setattr(pick, "plan_motion", careless)
     res = planner.plan_approach(T)
     assert not res.success, res.reason
+
+
+def test_no_sphere_moves_more_than_the_margin_between_samples(ur10, fanuc):
+    """The dense check's sampling: between two checked states no robot sphere (nor the tool with a held object)
+    moves more than the clearance margin, on the worst case (the shoulder of the stretched arm) and on random
+    motions of every joint."""
+    from jaxplan.collision import sphere_centers
+    from jaxplan.paths import densify_batch
+    from jaxplan.planning.checker import sampling
+
+    rng = np.random.default_rng(4)
+    for robot in (ur10, fanuc):
+        res, w, max_move = sampling(robot, CheckParams())
+        assert max_move == pytest.approx(float(robot.margin) - float(robot.sphere_bound))
+        stretched = np.zeros(robot.dof)
+        a = np.stack([stretched, stretched + np.r_[1.0, np.zeros(robot.dof - 1)]])  # the whole arm turns about joint 1
+        b = rng.uniform(np.asarray(robot.lower) / 2, np.asarray(robot.upper) / 2, (20, 2, robot.dof))
+        paths = np.concatenate([a[None], b])
+        dense, owner = densify_batch(paths, np.full(len(paths), 2), res, w, max_move)
+        c = np.asarray(sphere_centers(robot, dense.astype(np.float32)), np.float64)
+        tool = np.asarray(jaxplan.tool_pose(robot, dense.astype(np.float32)))[:, :3, 3]
+        for k in range(len(paths)):
+            m = owner == k
+            step = np.linalg.norm(np.diff(c[m], axis=0), axis=-1).max()
+            tstep = np.linalg.norm(np.diff(tool[m], axis=0), axis=-1).max()
+            assert step <= max_move + 1e-6 and tstep <= max_move + 1e-6, (robot.name, k, step, tstep)
+        first = owner == 0
+        stretched_step = np.linalg.norm(np.diff(c[first], axis=0), axis=-1).max()
+        assert stretched_step > 0.5 * max_move  # the bound is not absurdly loose on the worst case

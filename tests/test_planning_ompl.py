@@ -124,7 +124,7 @@ def test_motion_validator_states_direct():
 
     cfg = PlannerConfig(resolution=0.1)
     a, b = np.zeros(n), np.array([0.35, -0.2, 0.05])
-    prob = ompl_adapter._build_problem(a, b, -np.ones(n), np.ones(n), rec, cfg)
+    prob = ompl_adapter._build_problem(a, b[None], -np.ones(n), np.ones(n), rec, cfg)
     s1, s2 = prob.si.allocState(), prob.si.allocState()
     ompl_adapter._set_state(s1, a)
     ompl_adapter._set_state(s2, b)
@@ -343,3 +343,18 @@ def test_is_valid_exception_during_simplification_propagates(monkeypatch):
     monkeypatch.setattr(ompl_adapter, "_simplify", flagged)
     with pytest.raises(KeyError, match="during simplify"):
         plan(start, goal, lo, hi, flaky, PlannerConfig(seed=9))
+
+
+def test_goal_region_reaches_a_valid_goal():
+    """Several goal states (e.g. every IK branch of a target): invalid ones are dropped, the path ends at one
+    of the others; with every goal invalid the plan fails at once."""
+    n = 2
+    start, goal, lo, hi = problem(n)
+    checker = wall_with_gap(n, margin=0.03)
+    blocked = np.array([0.0, 0.0])  # inside the wall
+    other = goal + np.array([0.0, 0.3])
+    res = plan(start, np.stack([blocked, goal, other]), lo, hi, checker, PlannerConfig(seed=4))
+    assert res.success and any(np.allclose(res.path[-1], g) for g in (goal, other))
+    assert path_valid(res.path, checker, RES)
+    res = plan(start, np.stack([blocked, blocked + 0.01]), lo, hi, checker, PlannerConfig(seed=4))
+    assert not res.success and res.message == "all 2 goals invalid"

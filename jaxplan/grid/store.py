@@ -23,8 +23,8 @@ from jaxplan.workspace import WorkspaceSpec
 STATUS = ("ok", "unreachable", "approach_failed", "retract_failed", "verify_failed")
 OK, UNREACHABLE, APPROACH_FAILED, RETRACT_FAILED, VERIFY_FAILED = range(5)
 SOURCE = ("none", "direct", "lift", "ompl", "via_initial")
-FORMAT_VERSION = 3
-"""3: parameters stored nested (`GridParams.to_dict`), model hash of the parsed robot."""
+FORMAT_VERSION = 4
+"""4: swept AABBs per piece of every motion; 3: parameters stored nested, model hash of the parsed robot."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,8 +58,8 @@ class CellGrid:
     source: np.ndarray
     """(M, 2) int8 index into `SOURCE`: how each motion was found."""
     aabb: np.ndarray
-    """(M, 2, 6) swept AABB of approach / retract (retract with the object) over the dense samples:
-    the broad phase of every later re-check against a new scene."""
+    """(M, 2, S, 6) swept AABBs of approach / retract (retract with the object), one per piece of S
+    (`jaxplan.planning.checker.SEGMENTS`) of its dense samples: the broad phase of every later re-check."""
 
     def __len__(self) -> int:
         return len(self.status)

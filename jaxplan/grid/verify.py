@@ -15,7 +15,7 @@ import numpy as np
 
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.store import OK, CellGrid
-from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin
+from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin, union_aabbs
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
 
@@ -63,7 +63,7 @@ def revalidate(robot: Robot, grid: CellGrid, scene: Scene, params: GridParams | 
     for k, (paths, lengths, att) in enumerate(
         ((grid.approach, grid.approach_len, None), (grid.retract, grid.retract_len, p.geometry.object_spheres()))
     ):
-        near = ok_cells[aabb_may_hit(grid.aabb[ok_cells, k], scene, pad)]  # broad phase
+        near = ok_cells[aabb_may_hit(union_aabbs(grid.aabb[ok_cells, k]), scene, pad)]  # broad phase
         if len(near):
             out[near] &= paths_valid(robot, scene, paths[near], lengths[near], check, None, att)  # guard: re-validation
     return out

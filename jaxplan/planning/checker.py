@@ -18,7 +18,8 @@ import numpy as np
 
 from jaxplan.collision import attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
 from jaxplan.kinematics import frames_soa, link_soa, tool_tilt
-from jaxplan.paths import densify_batch
+from jaxplan.errors import InvalidInput
+from jaxplan.paths import densify_batch, sample_positions
 from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -74,6 +75,20 @@ def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vbox
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
     """The clearance margin a check uses: ``params.margin``, or the robot's own (`Robot.margin`)."""
     return float(robot.margin) if params.margin is None else float(params.margin)
+
+
+def sampling(robot: Robot, params: CheckParams) -> tuple[float, np.ndarray, float]:
+    """How paths are sampled for the dense check: ``(resolution [rad], weights (dof,) [m/rad], max_move [m])``.
+
+    ``Robot.joint_reach`` bounds how far any robot sphere (or a held object) is from each joint axis, so
+    with ``Σ_j reach_j |Δq_j| ≤ max_move`` between two samples no sphere moves more than ``max_move`` =
+    margin − the spheres' coverage bound: a state between two clear samples is clear of the real arm's
+    meshes by at least half the margin."""
+    max_move = resolve_margin(robot, params) - float(robot.sphere_bound)
+    if not max_move > 0:
+        raise InvalidInput(f"the check margin {resolve_margin(robot, params)} m must exceed the spheres' coverage "
+                           f"bound {float(robot.sphere_bound)} m")
+    return math.radians(params.resolution_deg), np.asarray(robot.joint_reach, np.float64), max_move
 
 
 def states_valid(
@@ -132,7 +147,7 @@ def paths_valid(
     C = len(paths)
     if C == 0:
         return np.zeros(0, bool)
-    samples, owner = densify_batch(paths, lengths, math.radians(params.resolution_deg))  # guard: dense sampling
+    samples, owner = densify_batch(paths, lengths, *sampling(robot, params))  # guard: dense sampling
     vb = None if vboxes is None else np.asarray(vboxes, np.float32)[owner]
     va = None if vboxes_attached is None else np.asarray(vboxes_attached, np.float32)[owner]
     ok = states_valid(robot, scene, samples, params, vb, attached, va)
@@ -142,8 +157,8 @@ def paths_valid(
 
 
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
-    """Maximum tool tilt along each densified path [deg], ``(C,)``."""
-    samples, owner = densify_batch(paths, lengths, math.radians(resolution_deg))
+    """Maximum tool tilt along each densified path [deg], ``(C,)`` (sampled as the dense check samples)."""
+    samples, owner = densify_batch(paths, lengths, *sampling(robot, CheckParams(resolution_deg=resolution_deg)))
     tilt = np.degrees(np.asarray(tool_tilt(robot, samples.astype(np.float32))))
     out = np.zeros(len(paths))
     np.maximum.at(out, owner, tilt)
@@ -172,27 +187,45 @@ def _state_aabbs(robot, q, attached):
     return jnp.stack(lo + hi)
 
 
-def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0,
-                attached: np.ndarray | None = None) -> np.ndarray:
-    """AABB ``(C, 6)`` of every sphere (and attached sphere) over the samples of each densified path.
+SEGMENTS = 8
+"""Swept AABBs are stored per stored motion for this many consecutive pieces of its dense samples."""
 
-    The samples are exactly those `paths_valid` checks at the same resolution, so a path whose AABB,
+
+def segment_of(pos: np.ndarray, n: np.ndarray, segments: int = SEGMENTS) -> np.ndarray:
+    """The piece (0 .. segments-1) a dense sample at index ``pos`` of a path with ``n`` samples belongs to."""
+    return np.minimum((np.asarray(pos) * segments) // np.maximum(np.asarray(n), 1), segments - 1)
+
+
+def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0,
+                attached: np.ndarray | None = None, segments: int = SEGMENTS) -> np.ndarray:
+    """AABB ``(C, segments, 6)`` of every sphere (and attached sphere) over the samples of each piece of each
+    densified path (piece = `segment_of` the sample's index along the path).
+
+    The samples are exactly those `paths_valid` checks at the same resolution, so a piece whose AABB,
     grown by the check margin, misses every obstacle passes the narrow phase too: the AABB test is an
-    exact broad phase for the dense check."""
+    exact broad phase for the dense check, piece by piece."""
     C = len(paths)
-    out = np.empty((C, 6), np.float32)
-    out[:, :3], out[:, 3:] = np.inf, -np.inf
+    out = np.empty((C, segments, 6), np.float32)
+    out[..., :3], out[..., 3:] = np.inf, -np.inf
     if C == 0:
         return out
-    samples, owner = densify_batch(paths, lengths, math.radians(resolution_deg))
+    samples, owner = densify_batch(paths, lengths, *sampling(robot, CheckParams(resolution_deg=resolution_deg)))
+    pos, n = sample_positions(owner, C)
+    key = owner * segments + segment_of(pos, n[owner], segments)
+    flat = out.reshape(C * segments, 6)
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
     for s in range(0, len(samples), CHUNK):
         e = min(s + CHUNK, len(samples))
         idx = np.minimum(np.arange(s, s + CHUNK), e - 1)
         b = np.asarray(_state_aabbs(robot, np.ascontiguousarray(samples[idx].T.astype(np.float32)), att))[:, : e - s]
-        np.minimum.at(out[:, :3], owner[s:e], b[:3].T)
-        np.maximum.at(out[:, 3:], owner[s:e], b[3:].T)
+        np.minimum.at(flat[:, :3], key[s:e], b[:3].T)
+        np.maximum.at(flat[:, 3:], key[s:e], b[3:].T)
     return out
+
+
+def union_aabbs(aabbs: np.ndarray) -> np.ndarray:
+    """``(..., S, 6)`` piece AABBs → ``(..., 6)`` the AABB of the whole motion."""
+    return np.concatenate([aabbs[..., :3].min(-2), aabbs[..., 3:].max(-2)], -1)
 
 
 def scene_aabbs(scene: Scene) -> np.ndarray:

@@ -32,22 +32,30 @@ def plan_motion(
     seed: int | None = None,
     try_direct: bool = True,
 ) -> tuple[np.ndarray | None, float]:
-    """Plan ``q_start → q_goal`` (both ``(dof,)`` on ``chart``); returns joint waypoints ``(T, dof)`` (or None)
-    and the seconds spent. ``vboxes (V, 6)`` / ``attached (A, 4)`` / ``vboxes_attached`` as in `states_valid`."""
+    """Plan ``q_start (dof,) → q_goal`` on ``chart``; ``q_goal`` is one configuration ``(dof,)`` or several
+    ``(K, dof)`` (any of them will do: e.g. every IK branch of a target). Returns joint waypoints ``(T, dof)`` (or
+    None) and the seconds spent. ``vboxes (V, 6)`` / ``attached (A, 4)`` / ``vboxes_attached`` as in
+    `states_valid`."""
     from jaxplan.planning.ompl import plan  # OMPL is loaded only when something is planned
 
     def is_valid(U: np.ndarray) -> np.ndarray:
         return states_valid(robot, scene, chart_to_joints(robot, chart, U), check, vboxes, attached, vboxes_attached)
 
-    u0, u1 = chart_from_joints(robot, chart, np.stack([q_start, q_goal])).astype(np.float64)
-    lo, hi = chart_bounds(robot, chart, u0, u1)
+    goals = np.atleast_2d(np.asarray(q_goal, np.float64))
+    u = chart_from_joints(robot, chart, np.concatenate([np.asarray(q_start, np.float64)[None], goals])).astype(np.float64)
+    u0, ug = u[0], u[1:]
+    lo, hi = chart_bounds(robot, chart, u0, ug[0])
+    for g in ug[1:]:
+        l2, h2 = chart_bounds(robot, chart, u0, g)
+        lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
     cfg = dataclasses.replace(planner, resolution=math.radians(check.resolution_deg) / 2, seed=seed,
                               try_direct=try_direct)
-    res = plan(u0, u1, lo, hi, is_valid, cfg)
+    res = plan(u0, ug if len(ug) > 1 else ug[0], lo, hi, is_valid, cfg)
     if not res.success:
         return None, res.planning_time
     corners = chart_to_joints(robot, chart, res.path)
-    corners[0], corners[-1] = q_start, q_goal
+    reached = int(np.argmin(np.abs(ug - res.path[-1]).max(axis=1)))
+    corners[0], corners[-1] = q_start, goals[reached]
     path = realize(robot, chart, corners[None], math.radians(check.resolution_deg))[0]
     return path, res.planning_time
 

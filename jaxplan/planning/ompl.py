@@ -173,11 +173,14 @@ class _Problem:
     motion_validator: _BatchMotionValidator
     planner: ob.Planner
     start_state: ob.State
-    goal_state: ob.State
+    goal: object
+    """``ob.GoalStates`` (every goal state kept alive here)."""
+    goal_states: list
     n: int
 
 
-def _build_problem(start, goal, lower, upper, is_valid, config: PlannerConfig) -> _Problem:
+def _build_problem(start, goals, lower, upper, is_valid, config: PlannerConfig) -> _Problem:
+    """``goals (K, n)``: the planner may end at any of them (a goal region, as MoveIt's IK-branch goals)."""
     n = start.shape[0]
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -192,21 +195,27 @@ def _build_problem(start, goal, lower, upper, is_valid, config: PlannerConfig) -
     mv = _BatchMotionValidator(si, guard, config.resolution)
     si.setMotionValidator(mv)
     s = si.allocState()
-    g = si.allocState()
     _set_state(s, start)
-    _set_state(g, goal)
-    ss.setStartAndGoalStates(s, g)
+    ss.setStartState(s)
+    goal = ob.GoalStates(si)
+    kept = []
+    for row in goals:
+        g = si.allocState()
+        _set_state(g, row)
+        goal.addState(g)
+        kept.append(g)
+    ss.setGoal(goal)
     planner = _PLANNER_CLASSES[config.planner](si)
     if config.range > 0 and hasattr(planner, "setRange"):
         planner.setRange(float(config.range))
     ss.setPlanner(planner)
     ss.setup()
-    return _Problem(space, ss, si, guard, mv, planner, s, g, n)
+    return _Problem(space, ss, si, guard, mv, planner, s, goal, kept, n)
 
 
-def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.ndarray,
+def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goals: np.ndarray,
                 iterations: int | None = None) -> np.ndarray | None:
-    """One planner run from scratch; exact solutions only, endpoints snapped to start/goal.
+    """One planner run from scratch; exact solutions only, endpoints snapped to the start and the goal reached.
 
     With ``iterations``, the run also stops after that many planner iterations (OMPL polls the
     termination condition once per iteration): a budget of work, not of seconds, so the result does not
@@ -231,10 +240,11 @@ def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goal: np.n
     if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION or not prob.ss.haveExactSolutionPath():
         return None
     path = _path_to_numpy(prob.ss.getSolutionPath(), prob.n)
-    if path.shape[0] < 2 or not (np.allclose(path[0], start, atol=1e-9) and np.allclose(path[-1], goal, atol=1e-9)):
+    reached = np.nonzero(np.all(np.abs(goals - path[-1]) <= 1e-9, axis=1))[0]
+    if path.shape[0] < 2 or not np.allclose(path[0], start, atol=1e-9) or len(reached) == 0:
         return None
     path[0] = start
-    path[-1] = goal
+    path[-1] = goals[reached[0]]
     return path
 
 
@@ -325,16 +335,20 @@ def plan(
 ) -> PlanResult:
     """Plan a collision-free path from ``start`` to ``goal`` inside the box ``[lower, upper]``.
 
-    Raises ``ValueError`` for malformed inputs; returns ``success=False`` with a message for
-    infeasible queries (start/goal out of bounds or invalid, no solution). Exceptions raised by
-    ``is_valid`` propagate (also from inside OMPL callbacks, re-raised after ``solve``).
+    ``goal`` is one state ``(n,)`` or several ``(K, n)`` (a goal region: the path ends at whichever is
+    reached; invalid ones are dropped). Raises `JaxplanError` for malformed inputs; returns
+    ``success=False`` with a message for infeasible queries (start/goal out of bounds or invalid, no
+    solution). Exceptions raised by ``is_valid`` propagate (also from inside OMPL callbacks, re-raised after
+    ``solve``).
     """
     t0 = time.perf_counter()
     if not isinstance(config, PlannerConfig):
         raise TypeError(f"config must be a PlannerConfig, got {type(config).__name__}")
     start_a = _as_vector("start", start, None)
     n = start_a.shape[0]
-    goal_a = _as_vector("goal", goal, n)
+    goal_arr = np.asarray(goal, dtype=np.float64) if not isinstance(goal, np.ndarray) else goal.astype(np.float64)
+    goals_a = (np.stack([_as_vector(f"goal #{k}", g, n) for k, g in enumerate(goal_arr)]) if goal_arr.ndim == 2
+               else _as_vector("goal", goal, n)[None])
     lower_a = _as_vector("lower", lower, n)
     upper_a = _as_vector("upper", upper, n)
     bad = np.nonzero(lower_a >= upper_a)[0]
@@ -344,30 +358,36 @@ def plan(
     if not callable(is_valid):
         raise TypeError(f"is_valid must be callable, got {is_valid!r}")
 
-    for name, x in (("start", start_a), ("goal", goal_a)):
-        msg = _out_of_bounds(name, x, lower_a, upper_a)
-        if msg is not None:
-            return _failure(t0, 0, msg)
-    ends = _call_valid(is_valid, np.stack([start_a, goal_a]))
+    msg = _out_of_bounds("start", start_a, lower_a, upper_a)
+    if msg is not None:
+        return _failure(t0, 0, msg)
+    inside = [g for g in goals_a if _out_of_bounds("goal", g, lower_a, upper_a) is None]
+    if not inside:
+        return _failure(t0, 0, _out_of_bounds("goal", goals_a[0], lower_a, upper_a))
+    goals_a = np.stack(inside)
+    ends = _call_valid(is_valid, np.concatenate([start_a[None], goals_a]))
     if not ends[0]:
         return _failure(t0, 0, "start invalid")
-    if not ends[1]:
-        return _failure(t0, 0, "goal invalid")
+    if not ends[1:].any():
+        return _failure(t0, 0, "goal invalid" if len(goals_a) == 1 else f"all {len(goals_a)} goals invalid")
+    goals_a = goals_a[ends[1:]]
 
-    direct = np.stack([start_a, goal_a])
-    if config.try_direct and path_valid(direct, is_valid, config.resolution):
-        return _success(t0, 0, direct, "direct")
+    if config.try_direct:
+        for g in goals_a:  # the straight segment to any goal, nearest first (they come ordered)
+            direct = np.stack([start_a, g])
+            if path_valid(direct, is_valid, config.resolution):
+                return _success(t0, 0, direct, "direct")
 
     with _QuietOmpl(not config.verbose):
         if config.seed is not None:
             _set_seed(config.seed)
-        prob = _build_problem(start_a, goal_a, lower_a, upper_a, is_valid, config)
+        prob = _build_problem(start_a, goals_a, lower_a, upper_a, is_valid, config)
 
         first = None
         attempts_run = 0
         for _ in range(config.attempts):
             attempts_run += 1
-            first = _solve_once(prob, config.time_limit, start_a, goal_a, config.iterations)
+            first = _solve_once(prob, config.time_limit, start_a, goals_a, config.iterations)
             if first is not None:
                 break
         if first is None:
@@ -375,7 +395,7 @@ def plan(
 
         best = first
         for _ in range(config.repeats - 1):
-            cand = _solve_once(prob, config.time_limit, start_a, goal_a, config.iterations)
+            cand = _solve_once(prob, config.time_limit, start_a, goals_a, config.iterations)
             if cand is not None and path_length(cand) < path_length(best):
                 best = cand
 

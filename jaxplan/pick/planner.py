@@ -28,57 +28,14 @@ from jaxplan.ik import check_poses
 from jaxplan.kinematics import tool_pose
 from jaxplan.paths import pad_paths
 from jaxplan.planning.chart import align_to_chart, chart_for, chart_ik_core, realize
-from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin, states_valid
+from jaxplan.pick.params import PickParams, PickResult
+from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin, states_valid, union_aabbs
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
 from jaxplan.timing import parameterize
 from jaxplan.trajectory import JointTrajectory, concatenate_paths
-
-CANDIDATES = 8  # stored paths re-checked per query (padded: one compiled shape)
-
-
-@dataclasses.dataclass(frozen=True)
-class PickParams:
-    """Online planning parameters."""
-
-    check: CheckParams = CheckParams()
-    """Tolerances every returned state is checked with (margin, tilt, dense resolution)."""
-    radius: float = 0.10
-    """Cells within this distance of the target are candidates [m] (thesis §4.4.1: 10 cm)."""
-    yaw_weight: float = 0.05
-    """Metres of distance one radian of yaw difference counts for when ranking candidates."""
-    short: PlannerConfig = PlannerConfig(time_limit=0.2, attempts=1, repeats=1)
-    """OMPL for the short motion when the straight one is blocked."""
-    full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
-    """OMPL for the full fallback plan."""
-    seed: int = 1
-
-
-@dataclasses.dataclass(frozen=True)
-class PickResult:
-    """A planned motion with per-segment provenance."""
-
-    success: bool
-    path: np.ndarray | None
-    """(T, dof) joint waypoints of the whole motion."""
-    segments: list[tuple[int, str]]
-    """(first waypoint index, ``stored`` / ``online``) per segment."""
-    trajectory: JointTrajectory | None
-    """Time-parameterized motion (velocity/acceleration limits)."""
-    mode: str
-    """``grid`` (stored + short online), ``full_plan`` (online only) or ``failed``."""
-    reason: str
-    """Why this mode: e.g. ``cell 1234 (3.2 cm away)`` or ``no ok cell within 10 cm``."""
-    cell: int
-    """The grid cell used, -1 if none."""
-    timings: dict[str, float]
-    task: str = ""
-    """The work cell's task that served the pick (`jaxplan.cell_planner.CellPlanner`), ``""`` otherwise."""
-    work_cell: str = ""
-    """The work cell's name, ``""`` outside a work cell."""
-
 
 class PickPlanner:
     """Pick planning against a live scene with a stored `CellGrid`."""
@@ -140,7 +97,7 @@ class PickPlanner:
         may = np.ones(len(cells), bool)
         if self.params.check.resolution_deg == self.gparams.check.resolution_deg:  # same samples: exact broad phase
             pad = resolve_margin(self.robot, self.params.check) + 1e-3
-            may = aabb_may_hit(self.grid.aabb[cells, kind], self.scene, pad)  # guard: broad phase
+            may = aabb_may_hit(union_aabbs(self.grid.aabb[cells, kind]), self.scene, pad)  # guard: broad phase
         if may.any():
             ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)  # guard: stored-path re-check
         return ok
@@ -182,8 +139,8 @@ class PickPlanner:
         d = np.linalg.norm(self._pos - p, axis=1)
         dyaw = np.abs(np.angle(np.exp(1j * (self._yaw - yaw))))
         near = np.nonzero(d <= self.params.radius)[0]
-        order = near[np.argsort(d[near] + self.params.yaw_weight * dyaw[near], kind="stable")]
-        return self._ok[order[:CANDIDATES]], d
+        order = near[np.argsort(d[near] + 0.05 * dyaw[near], kind="stable")]
+        return self._ok[order[: self.params.candidates]], d
 
     # -- public ------------------------------------------------------------------------------------
 

@@ -1,0 +1,88 @@
+"""Parameters and results of online pick planning."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from jaxplan.errors import InvalidInput
+from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.trajectory import JointTrajectory
+
+CAPACITY = {"plane": 8, "box": 64, "sphere": 4096, "capsule": 16, "cylinder": 16}
+"""How many primitives of each kind a live scene may hold (beyond a work cell's fixed environment): scenes
+are padded to it, so a new scene never recompiles anything. A point cloud is voxelised into at most this
+many spheres (coarser voxels when needed)."""
+
+QUERY_CAPACITY = {"plane": 8, "box": 16, "sphere": 64, "capsule": 8, "cylinder": 8}
+"""Each query checks only the obstacles whose boxes meet its motions' swept boxes, padded to this (or, when
+more of them are near, to the full capacity): the narrow check stays cheap in a large scene."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PickParams:
+    """Online planning parameters."""
+
+    check: CheckParams = CheckParams()
+    """Tolerances every returned state is checked with (margin, tilt, dense resolution)."""
+    radius: float = 0.10
+    """Cells within this distance of the target are candidates [m] (thesis §4.4.1: 10 cm)."""
+    candidates: int = 8
+    """Candidate cells per target, the quickest first (predicted duration of stored + short motion)."""
+    shortcut: bool = True
+    """Try the straight chart motion from the start to the target first: where it is clear it is the fastest."""
+    short: PlannerConfig = PlannerConfig(time_limit=0.2, attempts=1, repeats=1)
+    """OMPL for the short motion when the straight one is blocked."""
+    repair: PlannerConfig = PlannerConfig(time_limit=0.3, attempts=1, repeats=1)
+    """OMPL for repairing a stored motion blocked near its end: from its last clear state to the target."""
+    repair_prefix: float = 0.3
+    """A stored motion is repaired only if at least this share of it is clear before the first collision."""
+    full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
+    """OMPL for the full fallback plan (to every valid IK branch of the target)."""
+    blend: float = 0.0
+    """Round the stored/online join within this joint-space deviation [rad] (re-checked; 0: stop there)."""
+    capacity: tuple[tuple[str, int], ...] = tuple(CAPACITY.items())
+    """Live-scene capacity per primitive kind (`CAPACITY`)."""
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "repair_prefix"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidInput(f"PickParams.{name} = {v!r}: must be > 0")
+        if not (isinstance(self.blend, (int, float)) and math.isfinite(self.blend) and self.blend >= 0):
+            raise InvalidInput(f"PickParams.blend = {self.blend!r}: must be >= 0")
+        if isinstance(self.candidates, bool) or not isinstance(self.candidates, int) or self.candidates < 1:
+            raise InvalidInput(f"PickParams.candidates = {self.candidates!r}: must be an integer >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class PickResult:
+    """A planned motion with per-segment provenance."""
+
+    success: bool
+    path: np.ndarray | None
+    """(T, dof) joint waypoints of the whole motion."""
+    segments: list[tuple[int, str]]
+    """(first waypoint index, ``stored`` / ``online``) per segment."""
+    trajectory: JointTrajectory | None
+    """Time-parameterized motion (velocity/acceleration limits)."""
+    mode: str
+    """``direct`` (the straight chart motion), ``grid`` (stored + short online), ``repair`` (a stored motion's
+    clear part + an online repair), ``full_plan`` (online only), ``named`` or ``failed``."""
+    reason: str
+    """Why this mode: e.g. ``cell 1234 (3.2 cm away)`` or ``no ok cell within 10 cm``."""
+    cell: int
+    """The grid cell used, -1 if none."""
+    timings: dict[str, float]
+    task: str = ""
+    """The work cell's task that served the pick (`jaxplan.cell_planner.CellPlanner`), ``""`` otherwise."""
+    work_cell: str = ""
+    """The work cell's name, ``""`` outside a work cell."""
+    predicted_s: float = math.nan
+    """The duration predicted when the candidate cell was chosen [s] (the trajectory's is the parameterized one)."""
+
+
+__all__ = ["CAPACITY", "QUERY_CAPACITY", "PickParams", "PickResult"]
