@@ -11,9 +11,17 @@ import pytest  # noqa: E402
 import jaxplan  # noqa: E402
 from jaxplan.cache import enable_compilation_cache  # noqa: E402
 
-# Compiled code is reused across test processes (the scripts the tests run use the same directory).
-os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".jax_cache"))
-enable_compilation_cache()
+# The persistent compilation cache is off in tests (also for the jobs they start as subprocesses): writing an
+# entry crashed the CPU executable's serialisation once in CI (segfault in jax 0.10.2). JAXPLAN_TEST_CACHE=1
+# turns it on (shared directory .jax_cache) for fast local re-runs.
+if os.environ.get("JAXPLAN_TEST_CACHE") == "1":
+    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".jax_cache"))
+    enable_compilation_cache()
+else:
+    os.environ["JAX_ENABLE_COMPILATION_CACHE"] = "false"
+    import jax  # noqa: E402
+
+    jax.config.update("jax_enable_compilation_cache", False)
 
 ROBOTS = tuple(jaxplan.available_robots())  # every robot in robots/ (ur10, fanuc_m20ia20m, xarm6)
 

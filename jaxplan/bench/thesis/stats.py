@@ -1,5 +1,6 @@
 """The figures of one configuration over its trials: successes, time quantiles, path length, tool tilt and
-collision status of every returned path (densified, sphere model, no margin)."""
+collision status of every returned path (densified, sphere model with the robot's clearance margin: the
+dense check needs a margin above the spheres' coverage bound to bound the motion between samples)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ def stats(robot, scene_of, trials: list[tuple[int, Trial]]) -> dict:
     ok = [(i, t) for i, t in trials if t.success]
     times = np.array([t.time_s for _, t in ok])
     lengths, tilts, clear = [], [], 0
-    collide = CheckParams(tilt_tol_deg=180.0, restricted=False, margin=0.0)
+    collide = CheckParams(tilt_tol_deg=180.0, restricted=False)
     for i, t in ok:
         P = np.asarray(t.path, np.float64)
         lengths.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))) if len(P) > 1 else 0.0)
