@@ -10,6 +10,7 @@ COMMANDS: dict[str, str] = {
     "view": "jaxplan.commands.view",
     "pick-demo": "jaxplan.commands.pick_demo",
     "bench": "jaxplan.commands.bench",
+    "setup": "jaxplan.commands.setup",
 }
 """Subcommand name → module."""
 

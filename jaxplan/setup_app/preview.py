@@ -2,7 +2,7 @@
 
 The poses are padded to a few fixed sizes (`SIZES`), so dragging a region that changes the number of poses
 reuses compiled code; `ReachabilityPreview.warm_up` compiles every size when the robot is loaded. The robot
-is made hash-neutral (`jaxplan.setup_app.validate.live_robot`), so new restrictions or a new initial
+is made hash-neutral (`live_robot`), so new restrictions or a new initial
 configuration recompile nothing either.
 """
 
@@ -14,8 +14,7 @@ import time
 import numpy as np
 
 from jaxplan.errors import WorkspaceError
-from jaxplan.robot import Robot
-from jaxplan.setup_app.validate import live_robot
+from jaxplan.robot import Robot, replace
 from jaxplan.workspace import PoseGrid, WorkspaceSpec
 
 SIZES = (64, 512, 4096)
@@ -49,7 +48,14 @@ class Preview:
         return pos, frac, anyik
 
     def counts(self) -> str:
-        return f"{int(self.found.sum())} of {len(self.found)} poses reachable on the chart ({int(self.any_ik.sum())} with any IK)"
+        return (f"{int(self.found.sum())} of {len(self.found)} poses reachable on the chart "
+                f"({int(self.any_ik.sum())} with any IK)")
+
+
+def live_robot(robot: Robot) -> Robot:
+    """``robot`` with a fixed model hash: the hash is static pytree metadata, so live checks of a robot whose
+    restrictions or configurations change while dragging would otherwise recompile every time."""
+    return replace(robot, model_hash="setup-live")
 
 
 def padded_size(n: int) -> int:
@@ -106,4 +112,4 @@ class ReachabilityPreview:
         return Preview(grid.positions, grid.yaws, found, any_ik, time.perf_counter() - t)
 
 
-__all__ = ["MAX_POSES", "SIZES", "Preview", "ReachabilityPreview", "padded_size"]
+__all__ = ["MAX_POSES", "SIZES", "Preview", "ReachabilityPreview", "live_robot", "padded_size"]

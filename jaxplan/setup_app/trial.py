@@ -26,7 +26,8 @@ from jaxplan.planning.chart import chart_for, realize
 from jaxplan.planning.checker import paths_valid, states_valid
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
-from jaxplan.setup_app.validate import indicators, live_robot
+from jaxplan.setup_app.preview import live_robot
+from jaxplan.setup_app.validate import indicators
 from jaxplan.workspace import PoseGrid, WorkspaceSpec, gripper_down
 
 PAD = 64
@@ -148,7 +149,8 @@ def plan_trials(cell: Cell, task: str, n: int = 8, seed: int = 0, time_limit: fl
         if not any_ik[i]:
             reason[i] = "out of reach: no IK solution inside the joint limits"
         elif not found[i]:
-            reason[i] = "IK solutions exist, but none on the initial configuration's tool-vertical chart within the restrictions"
+            reason[i] = ("IK solutions exist, but none on the initial configuration's tool-vertical chart within the "
+                         "restrictions")
         elif blocked:
             reason[i] = blocked
     t_ik = time.perf_counter() - t0

@@ -24,10 +24,10 @@ from jaxplan.kinematics import tool_pose
 from jaxplan.planning.chart import align_to_chart, chart_for
 from jaxplan.planning.checker import states_valid
 from jaxplan.planning.params import CheckParams
-from jaxplan.robot import Robot, replace
+from jaxplan.robot import Robot
 from jaxplan.scene import Scene
+from jaxplan.setup_app.preview import ReachabilityPreview, live_robot
 from jaxplan.setup_app.state import CellDraft, OutputDir, RegionDraft, TaskDraft
-from jaxplan.workspace import PoseGrid
 
 STEPS = ("robot", "constraints", "configurations", "workspace", "test", "generate")
 """The set-up steps, in order."""
@@ -40,12 +40,6 @@ DRAFT = ".setup/draft.toml"
 
 _FREE = CheckParams(tilt_tol_deg=180.0, restricted=False)
 """The loader's own check of a task's configurations: limits, coupled limits, self-collision, scene."""
-
-
-def live_robot(robot: Robot) -> Robot:
-    """``robot`` with a fixed model hash: the hash is static pytree metadata, so live checks of a robot whose
-    restrictions or configurations change while dragging would otherwise recompile every time."""
-    return replace(robot, model_hash="setup-live")
 
 
 def new_draft(robot: str, name: str = "my_cell") -> CellDraft:
@@ -112,9 +106,9 @@ class Workbench:
         cell = self.load(draft)
         name = draft.task.name
         notes: list[str] = []
-        if STEPS.index(step) >= STEPS.index("configurations"):
+        if step in ("configurations", "workspace", "test", "generate"):
             check_chart(cell, name)
-        if STEPS.index(step) >= STEPS.index("workspace"):
+        if step == "workspace":
             notes += check_workspace(cell, name)
         return cell, notes
 
@@ -136,13 +130,11 @@ def check_chart(cell: Cell, task: str) -> None:
 def check_workspace(cell: Cell, task: str) -> list[str]:
     """The task's pose grid is not empty and not wholly out of reach (`check_reachability`); a partly
     reachable grid is a warning (returned)."""
-    from jaxplan.grid.compute import reachability
-
-    grid = PoseGrid.from_spec(cell.task(task).workspace)
-    _, found, _ = reachability(live_robot(cell.task_robot(task)), grid)
+    res = ReachabilityPreview(cell.task_robot(task)).compute(cell.task(task).workspace)  # padded: no recompiling
+    found = res.found
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CellWarning)
-        check_reachability(cell, task, found, len(grid))
+        check_reachability(cell, task, found, len(found))
     return [str(w.message) for w in caught if issubclass(w.category, CellWarning)]
 
 
@@ -260,4 +252,4 @@ def chart_text(cell: Cell, task: str) -> str:
 
 
 __all__ = ["DRAFT", "STEPS", "STEP_TITLES", "Indicators", "Workbench", "chart_text", "check_chart", "check_workspace",
-           "coupling_text", "draft_from_cell", "indicators", "live_robot", "new_draft"]
+           "coupling_text", "draft_from_cell", "indicators", "new_draft"]
