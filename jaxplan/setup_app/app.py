@@ -241,15 +241,17 @@ class SetupApp:
             ws.show_preview(f"preview: {res.counts()} ({res.seconds * 1000:.0f} ms)", True)
 
     def _camera(self) -> None:
-        """Look at the task's regions from the front right, from far enough to see the arm."""
+        """Look at the arm and the task's regions from the front right."""
         lo = np.min([r.bounds()[0] for r in self.draft.task.regions], 0)
         hi = np.max([r.bounds()[1] for r in self.draft.task.regions], 0)
-        base = np.asarray(self.draft.mount_xyz, float)
+        base = np.asarray(self.draft.mount_xyz, float) + [0.0, 0.0, 0.4]
         target = (base + (lo + hi) / 2) / 2
-        dist = max(2.5, 1.8 * float(np.linalg.norm(hi - base)))
+        dist = max(2.0, 1.6 * float(np.linalg.norm(hi - lo)), 2.2 * float(np.linalg.norm((lo + hi) / 2 - base)))
+        view = np.array([0.72, -0.5, 0.48])
+        right = np.array([0.5, 0.72, 0.0]) / np.hypot(0.5, 0.72)  # screen right: the GUI panel covers that side
         cam = self.server.initial_camera
-        cam.look_at = tuple(target)
-        cam.position = tuple(target + dist * np.array([0.75, -0.55, 0.45]))
+        cam.look_at = tuple(target + 0.22 * dist * right)
+        cam.position = tuple(target + 0.22 * dist * right + dist * view)
 
 
 def _busy_error(what: str) -> JaxplanError:

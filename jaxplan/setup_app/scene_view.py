@@ -84,7 +84,9 @@ class SceneView:
         self._groups: dict[str, object] = {}
         ico = trimesh.creation.icosphere(subdivisions=2)
         self._ico = (np.asarray(ico.vertices, np.float32), np.asarray(ico.faces, np.uint32))
-        self.scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.25, section_size=1.0)
+        # Software WebGL (no GPU) renders every frame on the CPU: no shadows keeps the page responsive.
+        self.scene.configure_default_lights(cast_shadow=False)
+        self.scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.25, section_size=1.0, shadow_opacity=0.0)
 
     def _fresh(self, name: str, visible: bool = True):
         """An empty group node ``name`` (the previous one and all its children removed)."""

@@ -25,9 +25,9 @@ from jaxplan.workspace import gripper_down
 OTHER_ROBOT = "robot.toml path…"
 
 
-def fmt(v) -> str:
-    """Numbers for display and for the joint-values field (round-trips to 1e-6)."""
-    return ", ".join(f"{float(x):.6g}" for x in v)
+def fmt(v, digits: int = 9) -> str:
+    """Numbers for display and for the joint-values field (9 digits: a float32 exactly)."""
+    return ", ".join(f"{float(x):.{digits}g}" for x in v)
 
 
 def rows_html(rows: list[tuple[str, bool, str]]) -> str:
@@ -636,7 +636,7 @@ class TestStep(Step):
         for k, t in enumerate(rep.trials):
             color = "#2b8a3e" if t.success else "#c92a2a"
             what = f"{t.approach} / {t.retract}" if t.success else t.reason
-            rows.append(f'<tr><td>{k + 1}</td><td>{fmt(np.round(t.position, 3))}</td>'
+            rows.append(f'<tr><td>{k + 1}</td><td>{fmt(t.position, 3)}</td>'
                         f'<td style="color:{color}">{"✔" if t.success else "✘"}</td>'
                         f'<td style="color:{color}">{html.escape(what)}</td><td>{t.seconds * 1000:.0f}</td></tr>')
         rows.append("</table></div>")
