@@ -221,7 +221,7 @@ def indicators(cell: Cell, task: str, q: np.ndarray) -> Indicators:
 
 
 def coupling_text(robot: Robot, k: int) -> str:
-    """Coupled limit row ``k`` as ``"joint_3 − joint_2"``."""
+    """Coupled limit row ``k`` as a sum of joints, ``"joint_3 − joint_2"`` for the FANUC's J2/J3 coupling."""
     A = np.asarray(robot.coupled_A, np.float64)[k]
     parts = []
     for c, jn in zip(A, robot.joint_names):
@@ -232,6 +232,7 @@ def coupling_text(robot: Robot, k: int) -> str:
         parts.append((sign, f"{mag}{jn}"))
     if not parts:
         return "0"
+    parts.sort(key=lambda p: p[0] == "−")  # positive terms first: "joint_3 − joint_2"
     head = ("−" if parts[0][0] == "−" else "") + parts[0][1]
     return " ".join([head] + [f"{s} {t}" for s, t in parts[1:]])
 
