@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-JOBS = ("grid", "view", "pick-demo", "bench")
+JOBS = ("grid", "view", "pick-demo", "bench", "setup")
 NOT_BUILT = {".git", ".venv", "build", "grids", "out", "benchmarks", ".jax_cache", ".pytest_cache"}
 """Top-level entries of the checkout that the build does not need (copied without them)."""
 DEPRECATION = ("deprecat", "SetuptoolsDeprecationWarning", "BuildBackendWarning", "SetuptoolsWarning")
@@ -83,7 +83,8 @@ def test_scripts_run_the_commands_code():
     """Each job's script is a thin wrapper around the module of `jaxplan.commands`."""
     from jaxplan.commands import COMMANDS
 
-    scripts = {"grid": "compute_grid.py", "view": "view_grid.py", "pick-demo": "pick_demo.py", "bench": "benchmark.py"}
+    scripts = {"grid": "compute_grid.py", "view": "view_grid.py", "pick-demo": "pick_demo.py", "bench": "benchmark.py",
+               "setup": "setup_cell.py"}
     assert set(scripts) == set(COMMANDS) >= set(JOBS)
     for job, script in scripts.items():
         text = (ROOT / "scripts" / script).read_text()

@@ -1,7 +1,8 @@
 """The set-up app (`jaxplan setup`) in a real browser: headless Debian chromium driven by Playwright.
 
 The app runs as its own process (``scripts/setup_cell.py --port 0``) on the UR10 thesis cell; the test walks
-all six steps on a 2 × 2 × 1 region (8 poses), screenshots every step into ``tests/artifacts/``, enters a bad
+all six steps on a 2 × 2 × 1 region (8 poses), screenshots every step into ``tests/artifacts/`` (step 4 before
+the region is made small: the cell's table region coloured by reachability), enters a bad
 value in three steps (an initial configuration inside the platform, a region with min > max, a cell file
 outside the output directory) and checks that the page shows the library's own error and does not advance,
 then checks that the written cell file loads and that its grid was computed. Chromium must be Debian's
@@ -33,8 +34,8 @@ REGION_MAX = (0.17, -0.73, 0.75)
 COLLIDING = [-2.149, -0.3, 1.82, -1.1408, -1.5708, -2.149]
 """The UR10's initial configuration with the shoulder lowered into the platform the robot stands on."""
 
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install chromium; "
-                                                         "`make install` does it when run as root)")
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install "
+                                                             "chromium; `make install` does it when run as root)")
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +116,7 @@ def _shot(page, n: int) -> None:
     TIMES[f"step {n}"] = round(time.monotonic() - _T0[0], 1)
 
 
+@needs_chromium
 def test_walk_all_six_steps(app):
     from playwright.sync_api import sync_playwright
 
@@ -158,11 +160,12 @@ def test_walk_all_six_steps(app):
         _shot(page, 3)
         _next(page, 4)
 
-        # 4 Workspace: a 2 x 2 x 1 region, previewed; min > max is refused.
+        # 4 Workspace: the cell's table region previewed (the screenshot), then a 2 x 2 x 1 region; min > max is refused.
+        page.locator('[data-preview="ok"]').wait_for()
+        _shot(page, 4)
         _set(page, "Min [m]", *REGION_MIN)
         _set(page, "Max [m]", *REGION_MAX)
         page.get_by_text("preview: 8 of 8 poses reachable").wait_for()
-        _shot(page, 4)
         _set(page, "Min [m]", 0.5)
         page.locator('[data-preview="error"]').wait_for()
         page.get_by_role("button", name="Next", exact=True).click()
@@ -231,3 +234,80 @@ def test_walk_all_six_steps(app):
         assert errors[key] == str(e.value).replace(str(probe), str(draft)), (errors[key], str(e.value))
         probe.unlink()
     assert walk < 170, f"the walk took {walk:.0f} s"
+
+
+def test_controls_without_a_browser(tmp_path):
+    """The controls the walk above does not touch, driven on the server side: the tool gizmo's IK (nearest and a
+    chosen branch), the region gizmos and shapes, adding and removing regions, changing the robot."""
+    import numpy as np
+    import viser
+
+    import jaxplan
+    from jaxplan.setup_app.app import SetupApp
+    from jaxplan.setup_app.state import OutputDir
+    from jaxplan.setup_app.validate import draft_from_cell
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = None
+    try:
+        app = SetupApp(server, draft_from_cell(CELL), OutputDir(tmp_path / "out"))
+        app.advance()
+        app.advance()
+        cfg = app.steps[app.index]
+        assert cfg.name == "configurations" and cfg.gizmo.visible
+        robot = app.cell.task_robot(TASK)
+        q0 = np.asarray(app.draft.task.initial)
+        T0 = np.asarray(jaxplan.tool_pose(robot, q0[None].astype(np.float32)))[0]
+        np.testing.assert_allclose(cfg.gizmo.position, T0[:3, 3], atol=1e-5)
+        cfg.solve(T0[:3, 3] + [0.05, 0.0, -0.05], cfg.gizmo.wxyz)  # drag the tool 5 cm forward and down
+        q1 = np.asarray(app.draft.task.initial)
+        T1 = np.asarray(jaxplan.tool_pose(robot, q1[None].astype(np.float32)))[0]
+        np.testing.assert_allclose(T1[:3, 3], T0[:3, 3] + [0.05, 0.0, -0.05], atol=1e-4)
+        assert np.abs(q1 - q0).max() < 0.3 and T1[2, 2] < -0.9999  # the nearest branch, still gripper-down
+        assert 'data-indicator="environment" data-ok="true"' in cfg.ind.content
+        cfg.branch.value = "1"  # another branch: a different configuration of the same tool pose, or a clear error
+        q2 = np.asarray(app.draft.task.initial)
+        if app._status_kind == "error":
+            assert "no IK solution inside the joint limits on branch '1'" in app.status.content
+        else:
+            T2 = np.asarray(jaxplan.tool_pose(robot, q2[None].astype(np.float32)))[0]
+            np.testing.assert_allclose(T2[:3, 3], T1[:3, 3], atol=1e-4)
+        cfg.branch.value = "nearest"
+        cfg.set_q(q0)
+        cfg.values.value = "1, 2"  # a bad joint-values field: the parser's message
+        assert "initial joint values = &#x27;1, 2&#x27;: expected 6 finite numbers" in app.status.content
+        cfg.values.value = ", ".join(map(str, q0))
+        assert app._status_kind == ""  # the error went with the value
+        app.advance()
+        ws = app.steps[app.index]
+        assert ws.name == "workspace"
+        r = app.draft.task.regions[0]
+        size = np.subtract(r.max, r.min)
+        ws.on_move([0.3, -0.8, 0.9])
+        np.testing.assert_allclose(np.add(r.min, r.max) / 2, [0.3, -0.8, 0.9])
+        np.testing.assert_allclose(np.subtract(r.max, r.min), size)
+        ws.on_corner([0.4, -0.7, 1.0])
+        np.testing.assert_allclose(r.max, [0.4, -0.7, 1.0])
+        assert tuple(ws.max.value) == pytest.approx((0.4, -0.7, 1.0))
+        ws.shape.value = "cylinder"
+        assert r.shape == "cylinder" and r.radius > 0 and ws.radius.visible and ws.center.visible
+        ws.on_move([0.2, -0.8, 0.9])
+        assert r.center[:2] == pytest.approx([0.2, -0.8])
+        ws.shape.value = "sphere"
+        assert r.shape == "sphere" and not ws.min.visible
+        ws.add.value = None  # viser buttons: assigning fires the click callbacks
+        assert [x.name for x in app.draft.task.regions] == [r.name, "region1"] and ws.sel == 1
+        ws.remove.value = None
+        ws.remove.value = None  # the last region cannot go
+        assert len(app.draft.task.regions) == 1 and "a task needs at least one region" in app.status.content
+        app.goto(0)
+        app.steps[0].robot.value = "fanuc_m20ia20m"  # another robot: its own task, the environment kept
+        assert app.cell.robot.name == "fanuc_m20ia20m" and len(app.cell.environment) == 13
+        assert "were for the previous robot and are dropped" in app.status.content
+        app.advance()
+        assert "joint_3 − joint_2 ∈ [-3.2289, 4.8101] rad" in app.steps[1].coupling.content  # the J2/J3 coupling
+    finally:
+        if app is not None:
+            app.close()
+        else:
+            server.stop()

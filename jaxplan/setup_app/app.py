@@ -43,7 +43,9 @@ class SetupApp:
         self.preview: ReachabilityPreview | None = None
         self.view = SceneView(server)
         self._busy: str | None = None
+        self._status_serial, self._status_kind = 0, ""
         self._preview_event = threading.Event()
+        self._closed = False
         gui = server.gui
         gui.configure_theme(control_width="large", show_share_button=False)
         self.header = gui.add_markdown("", order=0)
@@ -88,8 +90,12 @@ class SetupApp:
             if getattr(self._local, "quiet", 0):
                 return None
             with self.lock:
+                serial = self._status_serial
                 try:
-                    return fn(*args, **kwargs)
+                    out = fn(*args, **kwargs)
+                    if self._status_serial == serial and self._status_kind == "error":
+                        self.clear_status()  # the last error was about an earlier value: this one went through
+                    return out
                 except JaxplanError as e:
                     self.set_status("error", str(e))
                 except Exception as e:  # a bug: say so in the page and keep the traceback on the console
@@ -101,6 +107,8 @@ class SetupApp:
 
     def set_status(self, kind: str, text: str) -> None:
         color = STATUS_COLORS[kind]
+        self._status_serial += 1
+        self._status_kind = kind if text else ""
         self.status.content = (f'<div data-status="{kind}" style="color:{color}; font-size:0.85em; white-space:pre-wrap; '
                                f'overflow-wrap:anywhere">{html.escape(text)}</div>') if text else ""
 
@@ -216,6 +224,8 @@ class SetupApp:
             self._preview_event.wait()
             time.sleep(0.05)  # let a drag's burst of updates arrive
             self._preview_event.clear()
+            if self._closed:
+                return
             with self.lock:
                 t = self.draft.task
                 preview = self.preview
@@ -237,8 +247,16 @@ class SetupApp:
                 traceback.print_exc()
                 ws.show_preview(f"internal error: {type(e).__name__}: {e}", False)
                 continue
+            if self._closed:
+                return
             self.view.set_preview(res)
             ws.show_preview(f"preview: {res.counts()} ({res.seconds * 1000:.0f} ms)", True)
+
+    def close(self) -> None:
+        """Stop the preview worker and the server."""
+        self._closed = True
+        self._preview_event.set()
+        self.server.stop()
 
     def _camera(self) -> None:
         """Look at the arm and the task's regions from the front right."""
@@ -264,13 +282,13 @@ def serve(cell: str | os.PathLike | None = None, out_dir: str | os.PathLike = "s
           port: int = 8080, *, task: str | None = None, robot: str = "ur10", block: bool = True) -> SetupApp:
     """Start the set-up app on ``http://host:port`` (port 0: any free port) for ``cell`` (a cell file) or a new
     cell for ``robot``; everything it writes goes into ``out_dir``. Blocks until Ctrl-C unless ``block`` is False
-    (then the running app is returned; ``app.server.stop()`` ends it)."""
+    (then the running app is returned; ``app.close()`` ends it)."""
     from jaxplan.workdir import use_compilation_cache
 
     use_compilation_cache()
+    draft = draft_from_cell(Path(cell), task) if cell is not None else new_draft(robot)  # checked before any write
     out = OutputDir(out_dir)
     out.ensure()
-    draft = draft_from_cell(Path(cell), task) if cell is not None else new_draft(robot)
     server = viser.ViserServer(host=host, port=port, label="jaxplan set-up", verbose=False)
     try:
         app = SetupApp(server, draft, out)
@@ -286,7 +304,7 @@ def serve(cell: str | os.PathLike | None = None, out_dir: str | os.PathLike = "s
     except KeyboardInterrupt:
         pass
     finally:
-        server.stop()
+        app.close()
     return app
 
 

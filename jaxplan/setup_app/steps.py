@@ -161,9 +161,9 @@ class ConstraintsStep(Step):
     def build(self) -> None:
         self.box = None
         self.sliders: dict[str, object] = {}
-        self.reset = self.gui.add_button("Reset to the robot's restrictions")
-        self.chart = self.gui.add_markdown("")
-        self.coupling = self.gui.add_markdown("")
+        self.reset = self.gui.add_button("Reset to the robot's restrictions", order=2)
+        self.chart = self.gui.add_markdown("", order=3)
+        self.coupling = self.gui.add_markdown("", order=4)
         self._joints: tuple = ()
 
         @self.reset.on_click
@@ -186,7 +186,7 @@ class ConstraintsStep(Step):
         self._joints = (r.name, r.joint_names)
         self.sliders = {}
         with self.folder:
-            self.box = self.gui.add_folder("Joint-range restrictions [rad]", order=0)
+            self.box = self.gui.add_folder("Joint-range restrictions [rad]", order=1)
         lo, hi = np.asarray(r.lower, np.float64), np.asarray(r.upper, np.float64)
         with self.box:
             for i, jn in enumerate(r.joint_names):
@@ -257,13 +257,13 @@ class ConfigurationsStep(Step):
 
     def build(self) -> None:
         a = self.app
-        self.which = self.gui.add_dropdown("Configuration", ("initial", "final"))
+        self.which = self.gui.add_dropdown("Configuration", ("initial", "final"), order=1)
         self.branch = self.gui.add_dropdown("IK branch", ("nearest",) + tuple(str(k) for k in range(1, 9)),
-                                            hint="the IK solution the tool gizmo uses")
-        self.values = self.gui.add_text("Joint values [rad]", "")
+                                            hint="the IK solution the tool gizmo uses", order=2)
+        self.values = self.gui.add_text("Joint values [rad]", "", order=4)
         self.box = None
         self.sliders: list = []
-        self.ind = self.gui.add_html("")
+        self.ind = self.gui.add_html("", order=5)
         self._joints: tuple = ()
         self.gizmo = a.server.scene.add_transform_controls("/tool_gizmo", scale=0.25, disable_sliders=True,
                                                            visible=False, depth_test=False)
@@ -299,7 +299,7 @@ class ConfigurationsStep(Step):
         self._joints = (r.name, r.joint_names)
         self.sliders = []
         with self.folder:
-            self.box = self.gui.add_folder("Joints [rad]", order=0.5)
+            self.box = self.gui.add_folder("Joints [rad]", order=3)
         lo, hi = np.asarray(r.lower, np.float64), np.asarray(r.upper, np.float64)
         with self.box:
             for i, jn in enumerate(r.joint_names):
@@ -487,33 +487,47 @@ class WorkspaceStep(Step):
         @self.move.on_update
         @a.callback
         def _(_):
-            r = a.draft.task.regions[self.sel]
-            c = np.asarray(self.move.position, float)
-            if r.shape == "box":
-                lo, hi = np.asarray(r.min), np.asarray(r.max)
-                half = (hi - lo) / 2
-                r.min, r.max = (c - half).tolist(), (c + half).tolist()
-            else:
-                d = c - np.asarray(r.center)
-                r.center = c.tolist()
-                if r.shape == "cylinder":
-                    r.min, r.max = (np.asarray(r.min) + [0, 0, d[2]]).tolist(), (np.asarray(r.max) + [0, 0, d[2]]).tolist()
-            self.write_region()
-            self.redraw(move_gizmos=False)
+            self.on_move(self.move.position)
 
         @self.corner.on_update
         @a.callback
         def _(_):
-            r = a.draft.task.regions[self.sel]
-            p = np.asarray(self.corner.position, float)
-            if r.shape == "box":
-                r.max = p.tolist()
-            else:  # the corner gizmo sets the radius (xy distance) and, for a cylinder, the top
-                r.radius = float(max(np.hypot(*(p[:2] - np.asarray(r.center[:2]))) / math.sqrt(2), 1e-3))
-                if r.shape == "cylinder":
-                    r.max[2] = float(p[2])
-            self.write_region()
-            self.redraw(move_gizmos=False)
+            self.on_corner(self.corner.position)
+
+    def on_move(self, position) -> None:
+        """The move gizmo dragged to ``position``: the selected region's centre follows."""
+        r = self.app.draft.task.regions[self.sel]
+        c = np.asarray(position, float)
+        if r.shape == "box":
+            lo, hi = np.asarray(r.min), np.asarray(r.max)
+            half = (hi - lo) / 2
+            r.min, r.max = (c - half).tolist(), (c + half).tolist()
+        else:
+            d = c - np.asarray(r.center)
+            r.center = c.tolist()
+            if r.shape == "cylinder":
+                r.min, r.max = (np.asarray(r.min) + [0, 0, d[2]]).tolist(), (np.asarray(r.max) + [0, 0, d[2]]).tolist()
+        self.write_region()
+        self.redraw(move_gizmos=False)
+        with self.app.quiet():
+            self.corner.position = np.asarray(r.bounds()[1], float)  # the corner gizmo goes along
+
+    def on_corner(self, position) -> None:
+        """The corner gizmo dragged to ``position``: a box's upper corner, a cylinder's or sphere's radius (and a
+        cylinder's top)."""
+        r = self.app.draft.task.regions[self.sel]
+        p = np.asarray(position, float)
+        if r.shape == "box":
+            r.max = p.tolist()
+        else:
+            r.radius = float(max(np.hypot(*(p[:2] - np.asarray(r.center[:2]))) / math.sqrt(2), 1e-3))
+            if r.shape == "cylinder":
+                r.max[2] = float(p[2])
+        self.write_region()
+        self.redraw(move_gizmos=False)
+        lo, hi = (np.asarray(v, float) for v in r.bounds())
+        with self.app.quiet():
+            self.move.position = (lo + hi) / 2 if r.shape == "box" else np.asarray(r.center, float)
 
     def write_region(self) -> None:
         """The selected region → its controls."""
