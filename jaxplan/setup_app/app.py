@@ -26,7 +26,7 @@ from jaxplan.setup_app.preview import ReachabilityPreview, live_robot
 from jaxplan.setup_app.scene_view import SceneView
 from jaxplan.setup_app.state import CellDraft, OutputDir
 from jaxplan.setup_app.steps import STEP_CLASSES
-from jaxplan.setup_app.validate import STEP_TITLES, STEPS, Workbench, draft_from_cell, new_draft
+from jaxplan.setup_app.validate import STEP_TITLES, STEPS, Workbench, draft_from_cell, indicators, new_draft
 
 STATUS_COLORS = {"error": "#c92a2a", "warning": "#d9480f", "info": "#495057", "ok": "#2b8a3e"}
 
@@ -126,13 +126,22 @@ class SetupApp:
         if old is None or old.robot.model_hash != cell.robot.model_hash:
             self.view.set_robot(cell.robot)
             self.preview = ReachabilityPreview(task_robot)
-            preview = self.preview
-            threading.Thread(target=preview.warm_up, name="setup-warm-up", daemon=True).start()
+            threading.Thread(target=self._warm_up, args=(cell, self.preview), name="setup-warm-up", daemon=True).start()
         else:
             self.preview.set_robot(task_robot)
         if old is None or old.environment_digest() != cell.environment_digest():
             self.view.set_environment(cell)
         self.clear_status()
+
+    def _warm_up(self, cell, preview: ReachabilityPreview) -> None:
+        """Compile, while the user is still on the first steps, what the later ones call on every change: the
+        preview's padded sizes and the configuration indicators."""
+        try:
+            preview.warm_up()
+            task = self.draft.task.name
+            indicators(cell, task, np.asarray(cell.task(task).q_initial))
+        except Exception:  # a warm-up is an optimisation: its failure shows when the step itself runs
+            traceback.print_exc()
 
     def change_robot(self, robot: str) -> None:
         """Another robot: a new task for it (its configurations, restrictions, default workspace), the cell's

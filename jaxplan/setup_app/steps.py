@@ -658,6 +658,9 @@ class TestStep(Step):
         with a.quiet():
             self.show.options = ("-",) + tuple(str(k + 1) for k, t in enumerate(rep.trials) if t.success)
             self.show.value = "-"
+        if rep.blocked:  # show where: the blocked configuration with its colliding spheres in red
+            q = a.draft.task.initial if rep.blocked.startswith("initial") else a.draft.task.final
+            a.show_q(q, indicators(cell, a.draft.task.name, np.asarray(q)).bad_spheres)
 
     def pose(self) -> None:
         """The robot along the chosen trial's approach (0 → 1) and retract (1 → 2 is not shown: the retract path
