@@ -7,11 +7,11 @@ spheres by voxel down-sampling (`voxel_spheres`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Sequence
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._pytree import pytree_dataclass
@@ -144,10 +144,10 @@ class Scene:
             out = np.broadcast_to(np.asarray(fill, np.float64), (n, *shape)).copy()
             if rows:
                 out[: len(rows)] = np.asarray(rows).reshape(len(rows), *shape)
-            return jnp.asarray(out, jnp.float32)
+            return out.astype(np.float32)  # host arrays: building a scene runs no device op (nothing compiles)
 
         def mask(k, n):
-            return jnp.asarray(np.arange(n) < k)
+            return np.arange(n) < k
 
         nP = cap.get("plane", bucket(len(pn), 4))
         nB = cap.get("box", bucket(len(bc)))
@@ -181,13 +181,8 @@ class Scene:
 
     def counts(self) -> dict[str, int]:
         """Number of real primitives per kind."""
-        return {
-            "plane": int(self.plane_mask.sum()),
-            "box": int(self.box_mask.sum()),
-            "sphere": int(self.sphere_mask.sum()),
-            "capsule": int(self.capsule_mask.sum()),
-            "cylinder": int(self.cylinder_mask.sum()),
-        }
+        return {k: int(np.count_nonzero(np.asarray(getattr(self, f"{k}_mask"))))
+                for k in ("plane", "box", "sphere", "capsule", "cylinder")}
 
     def capacity(self) -> dict[str, int]:
         return {
@@ -211,6 +206,7 @@ def primitive_lists(s: Scene) -> tuple[list, list, list, list, list]:
     g = lambda x: np.asarray(x, np.float64)  # noqa: E731
     pm, bm, sm, cm, ym = (np.asarray(m) for m in (s.plane_mask, s.box_mask, s.sphere_mask, s.capsule_mask,
                                                   s.cylinder_mask))
+    s = Scene(**{f.name: np.asarray(getattr(s, f.name)) for f in dataclasses.fields(s)})  # iterate on the host
     planes = [(g(n), float(d)) for n, d, m in zip(s.plane_n, s.plane_d, pm) if m]
     boxes = [(g(c), g(R), g(h)) for c, R, h, m in zip(s.box_center, s.box_R, s.box_half, bm) if m]
     spheres = [(g(c), float(r)) for c, r, m in zip(s.sphere_center, s.sphere_radius, sm) if m]

@@ -279,6 +279,16 @@ def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     assert not res.success, res.reason
 
 
+def _in_chunks(fn, q: np.ndarray, size: int = 4096):
+    """``fn`` over ``q (N, dof)`` in fixed-size padded chunks (one compiled shape, bounded memory)."""
+    outs = []
+    for s in range(0, len(q), size):
+        part = q[s : s + size]
+        pad = np.concatenate([part, np.repeat(part[-1:], size - len(part), 0)]).astype(np.float32)
+        outs.append([np.asarray(o, np.float64)[: len(part)] for o in fn(pad)])
+    return [np.concatenate(k) for k in zip(*outs)]
+
+
 def test_no_sphere_moves_more_than_the_margin_between_samples(ur10, fanuc):
     """The dense check's sampling: between two checked states no robot sphere (nor the tool with a held object)
     moves more than the clearance margin, on the worst case (the shoulder of the stretched arm) and on random
@@ -296,8 +306,7 @@ def test_no_sphere_moves_more_than_the_margin_between_samples(ur10, fanuc):
         b = rng.uniform(np.asarray(robot.lower) / 2, np.asarray(robot.upper) / 2, (20, 2, robot.dof))
         paths = np.concatenate([a[None], b])
         dense, owner = densify_batch(paths, np.full(len(paths), 2), res, w, max_move)
-        c = np.asarray(sphere_centers(robot, dense.astype(np.float32)), np.float64)
-        tool = np.asarray(jaxplan.tool_pose(robot, dense.astype(np.float32)))[:, :3, 3]
+        c, tool = _in_chunks(lambda q: (sphere_centers(robot, q), jaxplan.tool_pose(robot, q)[:, :3, 3]), dense)
         for k in range(len(paths)):
             m = owner == k
             step = np.linalg.norm(np.diff(c[m], axis=0), axis=-1).max()

@@ -15,7 +15,8 @@ from jaxplan.planning.params import PlannerConfig
 from jaxplan.scene import voxel_spheres
 from jaxplan.workspace import gripper_down
 
-FAST = PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1), short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+FAST = PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1), short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1),
+                  shortcut=False)  # most tests look at the grid's part; the shortcut has its own tests
 
 
 def _target(p, yaw=0.0):
@@ -71,7 +72,7 @@ def test_blocked_stored_paths_fall_back_to_a_full_plan(ur10, small_grid):
     assert pp.plan_approach(T).mode == "grid"
     pp.set_scene(C.Scene.build(boxes=[(p0 + [0.0, 0.0, 0.12], None, [0.03] * 3)]))
     res = pp.plan_approach(T)
-    assert res.mode in ("full_plan", "failed") and "collide" in res.reason
+    assert res.mode in ("repair", "full_plan", "failed") and "collide" in res.reason
     if res.success:
         assert dense_recheck(ur10, pp.scene, res.path)
 
@@ -98,6 +99,7 @@ def test_reliability_200_random_scenes(ur10, small_grid):
         if not res.success:
             continue
         assert dense_recheck(ur10, pp.scene, res.path), f"query {i} returned a colliding/tilted path"
+        np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, res.path[-1][None]))[0, :3, 3], T[:3, 3], atol=2e-3)
         tilt = np.degrees(np.asarray(jaxplan.tool_tilt(ur10, densify(res.path, np.radians(0.5)).astype(np.float32))))
         assert tilt.max() <= 1.0
         if i % 20 == 0:
@@ -123,11 +125,11 @@ def test_second_query_with_other_scene_does_not_recompile(ur10, small_grid):
     c = int(np.nonzero(small_grid.ok)[0][2])
     T = small_grid.poses[c].astype(float)
     pp.plan_approach(T)
-    before = checker._valid_core._cache_size()
+    before = checker._valid_core._cache_size(), checker._near_valid_core._cache_size()
     pp.set_scene(C.Scene.build(boxes=[([1.4, 1.2, 0.3], None, [0.05] * 3), ([-1.2, 1.0, 0.5], None, [0.1] * 3)]))
     res = pp.plan_approach(T)
     assert res.mode == "grid"
-    assert checker._valid_core._cache_size() == before
+    assert (checker._valid_core._cache_size(), checker._near_valid_core._cache_size()) == before
 
 
 def test_point_cloud_becomes_spheres(ur10, small_grid):
@@ -163,6 +165,10 @@ def test_bad_queries_are_clear(ur10, fanuc, small_grid):
         PickPlanner(fanuc, small_grid)
     res = pp.plan_approach(_target([3.0, 3.0, 0.2]))
     assert not res.success and res.mode == "failed" and "unreachable" in res.reason
+    with pytest.raises(ValueError, match=r"target pose #1 is not gripper-down"):
+        pp.plan_approaches(np.stack([_target([0.5, -0.7, 0.1]), np.eye(4)]))
+    with pytest.raises(jaxplan.errors.SceneError, match=r"65 boxes exceed the live-scene capacity of 64"):
+        pp.set_scene(C.Scene.build(boxes=[([2.0 + i, 2.0, 0.0], None, [0.01] * 3) for i in range(65)]))
 
 
 def test_pick_recording_colours_segments(tmp_path, ur10, small_grid):

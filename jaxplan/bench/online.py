@@ -1,16 +1,29 @@
-"""`jaxplan bench online` (`scripts/benchmark.py online`): pick queries with the default UR10 grid vs full OMPL plans, same run.
+"""`jaxplan bench online` (`scripts/benchmark.py online`): online picks with the robot's default grid against a
+plain OMPL + coal peer on the same problems.
 
-Random gripper-down targets in the default workspace, each with its own random box scene. End-to-end
-query time (lookup, batched re-check, short motion, concatenation, time parameterization) of
-`PickPlanner.plan_approach` against RRTConnect on the tool-vertical chart from the initial
-configuration to the same target with the same scene and checker. Every returned path is re-checked
-densely at half the planning resolution.
+Each problem is a random gripper-down target in the default workspace with its own clutter: 3–8 boxes of
+5–25 cm in and around the pick box (none touching the initial or final configuration, centres ≥ 30 cm from
+the target's column, so that ≥ 12 cm stay free around it),
+plus scene content far from the arm whose size changes every query (0–48 boxes, and every third query a
+point cloud of 10–3,000 points), so that compilations after start-up would show (`compiles_after_warmup`).
+
+- ours: `PickPlanner.plan_approach` end to end (lookup, IK, batched re-check, short motion, timing) after
+  `warm_up`; then `plan_retract` with the object attached. Every returned motion is re-checked with coal on the
+  robot's real meshes (`colliding_returned_exact`), not with our spheres.
+- the peer: OMPL RRTConnect in the same tool-vertical chart coordinates, every IK branch of the target
+  (all symmetric yaws) as goals, states checked with coal on the real meshes, 10 s.
+- batches: `plan_approaches` of 256 targets against one scene vs 256 `plan_approach` calls (alternating order).
+- cold start: a second process (persistent compilation cache filled by a first one) from start to its first
+  answered query.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -29,70 +42,237 @@ def default_grid(robot_name: str, workers: int = 2):
     return robot, spec, load_or_compute(robot, spec, workdir() / "grids" / spec.name, GridParams(seed=1), workers=workers)
 
 
-def run(args) -> dict:
+class _CompileCounter:
+    """Counts XLA compilations (and persistent-cache loads) from the moment it is armed."""
+
+    def __init__(self):
+        import jax.monitoring as mon
+
+        self.armed, self.count = False, 0
+        mon.register_event_duration_secs_listener(self._duration)
+        mon.register_event_listener(self._event)
+
+    def _duration(self, event, duration, **kw):
+        if self.armed and event == "/jax/core/compile/backend_compile_duration":
+            self.count += 1
+
+    def _event(self, event, **kw):
+        if self.armed and event == "/jax/compilation_cache/cache_hits":
+            self.count += 1
+
+
+def problem(robot, spec, rng):
+    """A target ``(4, 4)`` and its scene (clutter near the pick box + far content of varying size)."""
     from jaxplan.clutter import random_box_scene
-    from jaxplan.pick import PickParams, PickPlanner, dense_recheck
-    from jaxplan.planning.motion import plan_motion
+    from jaxplan.scene import Scene, voxel_spheres
     from jaxplan.workspace import gripper_down
 
-    n = max(args.targets, 200) if args.targets else 200
+    lo, hi = np.asarray(spec.min), np.asarray(spec.max)
+    T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
+    keep = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)]).astype(np.float32)
+    near = random_box_scene(robot, rng, int(rng.integers(3, 9)), T[:2, 3], avoid_radius=0.3,
+                            low=lo - [0.3, 0.3, 0.0], high=hi + [0.3, 0.3, 0.3], half=(0.025, 0.125), keep_clear=keep)
+    far_boxes = [([4.0 + rng.uniform(0, 2), rng.uniform(-3, 3), rng.uniform(0, 2)], None, rng.uniform(0.05, 0.3, 3))
+                 for _ in range(int(rng.integers(0, 49)))]
+    spheres = []
+    if rng.random() < 1 / 3:
+        pts = rng.uniform([-6.0, 4.0, 0.0], [6.0, 4.5, 2.0], (int(rng.integers(10, 3001)), 3))
+        spheres = voxel_spheres(pts, 0.1)
+    return T, near.merge(Scene.build(boxes=far_boxes, spheres=spheres))
+
+
+def _peer(pp, exact, scene, T, time_limit: float):
+    """OMPL RRTConnect on the chart, every IK branch of ``T`` as goals, coal on the real meshes."""
+    from jaxplan.planning.chart import chart_bounds, chart_from_joints, chart_to_joints, realize
+    from jaxplan.planning.ompl import plan
+    from jaxplan.planning.params import PlannerConfig
+
+    robot, chart = pp.robot, pp.chart
+    lo_q = np.asarray(robot.restrict_lower, np.float64)
+    hi_q = np.asarray(robot.restrict_upper, np.float64)
+    A, clo, chi = (np.asarray(x, np.float64) for x in (robot.coupled_A, robot.coupled_lower, robot.coupled_upper))
+
+    def ok_q(q):
+        ok = np.all((q >= lo_q - 1e-9) & (q <= hi_q + 1e-9), axis=1)
+        if len(A):
+            s = q @ A.T
+            ok &= np.all((s >= clo) & (s <= chi), axis=1)
+        ok[ok] &= ~exact.collides(q[ok], scene)
+        return ok
+
+    goals = pp.goal_configs(T, clear=False)
+    t = time.perf_counter()
+    if len(goals) == 0:
+        return False, time.perf_counter() - t, "no IK branch"
+    goals = goals[ok_q(goals)]
+    if len(goals) == 0:
+        return False, time.perf_counter() - t, "every goal branch collides"
+    q0 = np.asarray(robot.q_initial, np.float64)
+    u = chart_from_joints(robot, chart, np.concatenate([q0[None], goals])).astype(np.float64)
+    blo, bhi = chart_bounds(robot, chart, u[0], u[1])
+    for g in u[2:]:
+        l2, h2 = chart_bounds(robot, chart, u[0], g)
+        blo, bhi = np.minimum(blo, l2), np.maximum(bhi, h2)
+    cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1,
+                        resolution=math.radians(pp.params.check.resolution_deg) / 2, seed=1)
+    res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,
+               lambda U: ok_q(chart_to_joints(robot, chart, U).astype(np.float64)), cfg)
+    dt = time.perf_counter() - t
+    if not res.success:
+        return False, dt, "unsolved"
+    path = realize(robot, chart, chart_to_joints(robot, chart, res.path)[None], math.radians(1.0))[0]
+    return not exact.path_collides(path, scene), dt, "solved"
+
+
+COLD = """
+import time, sys
+t0 = time.perf_counter()
+import numpy as np
+import jaxplan
+from jaxplan.cache import enable_compilation_cache
+from jaxplan.bench.online import default_grid
+from jaxplan.pick import PickPlanner
+enable_compilation_cache()
+robot, spec, grid = default_grid(sys.argv[1])
+pp = PickPlanner(robot, grid)
+c = int(np.nonzero(grid.ok)[0][len(np.nonzero(grid.ok)[0]) // 2])
+T = grid.poses[c].astype(float)
+T[:3, 3] += 0.02
+res = pp.plan_approach(T)
+print("COLD", time.perf_counter() - t0, res.success)
+"""
+
+
+def cold_start(robot_name: str) -> float:
+    """Seconds from process start to the first answered query, the persistent cache filled by a first run."""
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=d, JAX_ENABLE_COMPILATION_CACHE="true")
+        out = []
+        for _ in range(2):
+            t = time.perf_counter()
+            r = subprocess.run([sys.executable, "-c", COLD, robot_name], env=env, capture_output=True, text=True,
+                               cwd=os.getcwd())
+            wall = time.perf_counter() - t
+            line = [x for x in r.stdout.splitlines() if x.startswith("COLD")]
+            if r.returncode != 0 or not line:
+                raise RuntimeError(f"cold-start process failed: {r.stderr[-2000:]}")
+            out.append(wall)
+        return out[1]
+
+
+def _pct(a, p):
+    return float(np.percentile(a, p)) if len(a) else math.nan
+
+
+def run(args) -> dict:
+    from jaxplan.exact import ExactChecker, object_geometry
+    from jaxplan.pick import PickParams, PickPlanner
+    from jaxplan.planning.checker import path_tilt_deg
+
+    n = args.targets or 150
     robot, spec, grid = default_grid(args.robot)
     rng = np.random.default_rng(args.seed)
     pp = PickPlanner(robot, grid, params=PickParams())
-    lo, hi = np.asarray(spec.min), np.asarray(spec.max)
-
-    def scene_for(T):
-        return random_box_scene(robot, rng, 6, T[:2, 3], capacity=8)
-
-    # warm-up (compilation of every padded size), as a robot cell does at start-up; not timed
-    pp.set_scene(scene_for(gripper_down(((lo + hi) / 2)[None], np.zeros(1))[0]))
+    exact = ExactChecker(robot)
+    obj = object_geometry(pp.gparams.geometry)
+    counter = _CompileCounter()
     warm = pp.warm_up()
-    for _ in range(3):
-        T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
-        pp.set_scene(scene_for(T))
+    problems = [problem(robot, spec, rng) for _ in range(n)]
+    for T, scene in problems[:3]:  # the query path once more, untimed
+        pp.set_scene(scene)
         pp.plan_approach(T)
-
-    full_cfg = dataclasses.replace(pp.gparams.planner, attempts=1, repeats=1)
-    q_ms, full_ms, modes, colliding, success, full_ok = [], [], {}, 0, 0, 0
-    for i in range(n):
-        T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
-        pp.set_scene(scene_for(T))
+    counter.armed = True
+    ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
+    retract_ok, retract_ms, sizes = 0, [], []
+    for i, (T, scene) in enumerate(problems):
+        sizes.append(sum(scene.counts().values()))
+        pp.set_scene(scene)
         t = time.perf_counter()
         res = pp.plan_approach(T)
-        dt = time.perf_counter() - t
+        dt = (time.perf_counter() - t) * 1e3
         modes[res.mode] = modes.get(res.mode, 0) + 1
-        if res.success:
-            success += 1
-            q_ms.append(dt * 1e3)
-            if not dense_recheck(robot, pp.scene, res.path):
-                colliding += 1
-        # The peer: a full RRTConnect plan with the same constraints, same target and scene.
-        q_t = pp.target_config(T, np.asarray(robot.q_initial, np.float64))
-        if q_t is not None:
+        ms.setdefault(res.mode, []).append(dt)
+        if not res.success:
+            continue
+        ours_ok[i] = True
+        colliding += exact.path_collides(res.path, scene)
+        tilt = max(tilt, float(path_tilt_deg(robot, res.path[None], np.array([len(res.path)]))[0]))
+        t = time.perf_counter()
+        ret = pp.plan_retract(res.path[-1])
+        retract_ms.append((time.perf_counter() - t) * 1e3)
+        if ret.success:
+            retract_ok += 1
+            colliding += exact.path_collides(ret.path, scene, attached=obj)
+    compiles = counter.count
+    counter.armed = False
+    peer_ok, peer_ms, peer_why = np.zeros(n, bool), [], {}
+    for i, (T, scene) in enumerate(problems):
+        pp.set_scene(scene)
+        ok, dt, why = _peer(pp, exact, scene, T, 10.0)
+        peer_ok[i] = ok
+        peer_why[why] = peer_why.get(why, 0) + 1
+        if ok:
+            peer_ms.append(dt * 1e3)
+    lost = int(np.sum(peer_ok & ~ours_ok))
+    # Batches: 256 targets against one scene, batched vs one by one, alternating order, medians.
+    N = 256
+    T0, scene0 = problem(robot, spec, rng)
+    lo, hi = np.asarray(spec.min), np.asarray(spec.max)
+    from jaxplan.workspace import gripper_down
+
+    Ts = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
+    pp.set_scene(scene0)
+    pp.plan_approaches(Ts)
+    tb, ts = [], []
+    for k in range(3):
+        for which in ((0, 1) if k % 2 == 0 else (1, 0)):
             t = time.perf_counter()
-            path, _ = plan_motion(robot, pp.scene, pp.gparams.check, full_cfg, pp.chart, np.asarray(robot.q_initial),
-                                  q_t, None, None, None, 1 + i, try_direct=False)
-            if path is not None:
-                full_ok += 1
-                full_ms.append((time.perf_counter() - t) * 1e3)
+            if which == 0:
+                pp.plan_approaches(Ts)
+                tb.append(time.perf_counter() - t)
+            else:
+                for T in Ts:
+                    pp.plan_approach(T)
+                ts.append(time.perf_counter() - t)
+    served = ms.get("grid", []) + ms.get("direct", [])
     fig = {
         "robot": robot.name,
         "queries": n,
+        "scene_primitives_min": int(min(sizes)),
+        "scene_primitives_max": int(max(sizes)),
+        "capacity": pp.capacity,
         "warm_up_s": warm,
-        "query_p50_ms": float(np.median(q_ms)) if q_ms else math.nan,
-        "query_p95_ms": float(np.percentile(q_ms, 95)) if q_ms else math.nan,
-        "full_plan_p50_ms": float(np.median(full_ms)) if full_ms else math.nan,
-        "full_plan_success": full_ok / n,
-        "success_rate": success / n,
-        "fallback_rate": modes.get("full_plan", 0) / n,
+        "compiles_after_warmup": compiles,
         "modes": modes,
-        "colliding_returned": colliding,
+        "success_rate": float(ours_ok.mean()),
+        "success_rate_peer": float(peer_ok.mean()),
+        "lost_solvable": lost,
+        "lost_solvable_rate": lost / n,
+        "peer_outcomes": peer_why,
+        "query_p50_ms": float(np.median(served)) if served else math.nan,
+        "query_p95_ms": _pct(served, 95),
+        "direct_p50_ms": _pct(ms.get("direct", []), 50),
+        "grid_p50_ms": _pct(ms.get("grid", []), 50),
+        "repair_p50_ms": _pct(ms.get("repair", []), 50),
+        "full_plan_p50_ms": _pct(ms.get("full_plan", []), 50),
+        "failed_p50_ms": _pct(ms.get("failed", []), 50),
+        "peer_p50_ms": _pct(peer_ms, 50),
+        "peer_p95_ms": _pct(peer_ms, 95),
+        "retract_success_rate": retract_ok / max(1, int(ours_ok.sum())),
+        "retract_p50_ms": _pct(retract_ms, 50),
+        "colliding_returned_exact": int(colliding),
+        "tilt_max_deg": tilt,
+        "batch_n": N,
+        "batch_queries_per_s": N / float(np.median(tb)),
+        "sequential_queries_per_s": N / float(np.median(ts)),
+        "batch_speedup": float(np.median(ts) / np.median(tb)),
+        "cold_start_s": cold_start(args.robot),
     }
-    fig["speedup_p50"] = fig["full_plan_p50_ms"] / fig["query_p50_ms"]
-    for k in ("query_p50_ms", "query_p95_ms", "full_plan_p50_ms", "speedup_p50", "success_rate", "fallback_rate",
-              "colliding_returned"):
-        print(f"{k:20s} {fig[k]}")
+    for k in ("success_rate", "success_rate_peer", "lost_solvable", "compiles_after_warmup", "query_p50_ms",
+              "query_p95_ms", "full_plan_p50_ms", "repair_p50_ms", "peer_p50_ms", "colliding_returned_exact",
+              "batch_speedup", "cold_start_s"):
+        print(f"{k:26s} {fig[k]}")
     return fig
 
 
-__all__ = ["default_grid", "run"]
+__all__ = ["cold_start", "default_grid", "problem", "run"]

@@ -115,7 +115,7 @@ def check_poses(T: object) -> jax.Array:
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() if a.size else 0.0
     if err > 1e-4:
         raise InvalidInput(f"pose rotation is not orthonormal (max |RᵀR − I| = {err:.3g})")
-    return jnp.asarray(a, jnp.float32)
+    return jnp.asarray(a.astype(np.float32))  # converted on the host: no device op to compile per shape
 
 
 def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:

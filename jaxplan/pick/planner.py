@@ -1,12 +1,15 @@
 """Online pick planning with a stored cell grid (thesis §4.4).
 
-`PickPlanner.plan_approach` looks up the ok cells within a radius of the target (nearest first),
-re-checks their stored approach motions against the *live* scene in one batched call, and appends a
-short online motion from the first clear cell to the target (straight on the tool-vertical chart, OMPL on
-the chart if that is blocked). When no stored motion can be used it plans the whole motion online with
-the same constraints, and the result says which path was taken and why. `plan_retract` is the mirror
-image with the picked object attached to the tool. Nothing is returned that has not been checked
-densely (≤ 1° joint steps) for collisions and tool tilt against the current scene.
+`PickPlanner.plan_approaches` answers many picks against one live scene in a few batched calls: for every
+target it looks up the ok cells within a radius (spatial hash), solves the target's IK for each cell (the
+symmetric grasp yaw nearest the cell's, so the wrist turns no more than the gripper's symmetry needs), ranks
+the options — the stored approach plus a short straight chart motion, or the straight chart motion from the
+start — by predicted executed time, and re-checks the best ones in one dense check against only the
+obstacles near them (`LiveScene`: fixed array shapes, so a scene of any size up to the capacity never
+recompiles). A stored approach blocked near its end is repaired from its last clear state; when nothing
+stored can be used, OMPL plans the whole motion to every valid IK branch of the target. `plan_retract` is
+the mirror image with the picked object attached. Nothing is returned that has not been checked densely
+against the current scene (collisions, tool tilt, limits, restrictions).
 """
 
 from __future__ import annotations
@@ -19,229 +22,489 @@ import tempfile
 import time
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
-from jaxplan.ik import check_poses
+from jaxplan.ik import check_poses, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
-from jaxplan.paths import pad_paths
-from jaxplan.planning.chart import align_to_chart, chart_for, chart_ik_core, realize
-from jaxplan.pick.params import PickParams, PickResult
-from jaxplan.planning.checker import aabb_may_hit, paths_valid, resolve_margin, states_valid, union_aabbs
+from jaxplan.paths import densify_batch, pad_paths
+from jaxplan.pick.index import CellIndex, line_durations, path_durations
+from jaxplan.pick.live import KINDS, LiveScene
+from jaxplan.pick.params import QUERY_CAPACITY, PickParams, PickResult
+from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
+                                    realize)
+from jaxplan.planning.checker import NEAR_SIZES, paths_valid, resolve_margin, sampling, states_valid
 from jaxplan.planning.motion import plan_motion
-from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.timing import parameterize
-from jaxplan.trajectory import JointTrajectory, concatenate_paths
+from jaxplan.timing import blend, parameterize
+from jaxplan.trajectory import concatenate_paths
+
+
+@jax.jit
+def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
+    """Every IK branch of ``T (R, 4, 4)`` on ``chart`` inside the limits, coupling and restrictions:
+    ``q (R, K, dof)``, ``ok (R, K)``; and the one nearest ``q_ref (R, dof)``: ``q (R, dof)``, ``found (R,)``."""
+    qs, valid = chart_solutions(robot, chart, T, q_ref)
+    qa, on = align_to_chart(robot, chart, qs)
+    ok = valid & on & within_limits(robot, qa)
+    best, found = select_branch(qa, ok, q_ref, robot.restrict_lower, robot.restrict_upper)
+    inside = ok & jnp.all((qa >= robot.restrict_lower - 1e-6) & (qa <= robot.restrict_upper + 1e-6), -1)
+    return qa, inside, best, found
+
+
+def _rows(n: int) -> int:
+    """Padded IK batch sizes (16, 64, 256, …): few shapes, compiled at warm-up."""
+    return 16 << (2 * max(0, math.ceil(math.log(max(n, 1) / 16, 4))))
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclasses.dataclass
+class _Option:
+    """One way to serve a pick: ``direct`` (a straight chart motion) or ``grid`` (stored + short motion)."""
+
+    predicted: float
+    kind: str
+    q_target: np.ndarray
+    cell: int = -1
+    """Row among the grid's ok cells (``grid``), -1 for ``direct``."""
+    variant: int = 0
+    line: np.ndarray | None = None
+    """The straight chart motion (start → target, or grasp → cell for a retract)."""
+    stored: np.ndarray | None = None
+    first_hit: int = 0
+    """First piece of the stored motion whose swept AABB may meet an obstacle (`SEGMENTS`: none)."""
+    check: list = dataclasses.field(default_factory=list)
+    passed: list = dataclasses.field(default_factory=list)
+
 
 class PickPlanner:
-    """Pick planning against a live scene with a stored `CellGrid`."""
+    """Pick planning against a live scene with a stored `CellGrid`.
+
+    The scene given here (e.g. a work cell's fixed environment) plus ``params.capacity`` per primitive kind is
+    the largest live scene `set_scene` takes; every scene up to it runs the same compiled code (`warm_up`)."""
 
     def __init__(self, robot: Robot, grid: CellGrid, scene: Scene | None = None, params: PickParams = PickParams()):
         require_robot(robot, grid.robot_name, grid.robot_hash, f"grid {grid.name!r}")
         self.robot, self.grid, self.params = robot, grid, params
-        self.scene = scene if scene is not None else Scene.build()
         self.chart = chart_for(robot, robot.q_initial)
         self.gparams = grid.grid_params
         self._obj = self.gparams.geometry.object_spheres()
+        base = scene if scene is not None else Scene.build()
+        counts, cap = base.counts(), dict(params.capacity)
+        self.capacity = {k: cap[k] + counts[k] for k in KINDS}
+        """The largest live scene per primitive kind."""
+        self._near = tuple(QUERY_CAPACITY[k] + counts[k] for k in KINDS)
+        self.set_scene(base)
+        self._vmax, self._amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
         self._ok = np.nonzero(grid.status == OK)[0]
-        self._pos = grid.poses[self._ok, :3, 3].astype(np.float64)
-        self._yaw = np.arctan2(grid.poses[self._ok, 1, 0], grid.poses[self._ok, 0, 0])
+        ok = self._ok
+        self._pos = grid.poses[ok, :3, 3].astype(np.float64)
+        self._yaw = np.arctan2(grid.poses[ok, 1, 0], grid.poses[ok, 0, 0])
+        self._index = CellIndex(self._pos, params.radius)
+        self._qc = grid.q[ok].astype(np.float64)
+        if len(ok):
+            self._approach_s = path_durations(grid.approach[ok], grid.approach_len[ok], self._vmax, self._amax)
+            self._retract_s = path_durations(grid.retract[ok], grid.retract_len[ok], self._vmax, self._amax)
+        else:
+            self._approach_s = self._retract_s = np.zeros(0)
+        sym = int(robot.grasp_symmetry)
+        self._variants = 4 if sym == 0 else max(1, sym)  # any yaw (suction): four yaws a quarter turn apart
+        self._sampling = sampling(robot, params.check)
+        self._pad = resolve_margin(robot, params.check) + 1e-3
         self._named: dict[str, np.ndarray] = {}
-
-    def warm_up(self, max_states: int = 4096) -> float:
-        """Compile the query path for every padded size up to ``max_states`` dense states (with and
-        without the attached object) so that no query pays a compilation; returns the seconds spent."""
-        t = time.perf_counter()
-        q = np.asarray(self.robot.q_initial, np.float32)[None]
-        n = 1
-        while n <= max_states:
-            qs = np.repeat(q, n, 0)
-            states_valid(self.robot, self.scene, qs, self.params.check)
-            states_valid(self.robot, self.scene, qs, self.params.check, attached=self._obj)
-            n = max(65, 2 * n)
-        T = np.asarray(self.grid.poses[self._ok[0]], np.float64) if len(self._ok) else np.eye(4)
-        self.target_config(T, np.asarray(self.robot.q_initial, np.float64))
-        return time.perf_counter() - t
 
     # -- scene -------------------------------------------------------------------------------------
 
+    @property
+    def scene(self) -> Scene:
+        """The live scene as it was set."""
+        return self.live.source
+
     def set_scene(self, scene: Scene) -> None:
-        """Replace the live scene (keep the capacity buckets to avoid recompiling)."""
-        self.scene = scene
+        """Replace the live scene (any size up to `capacity`: nothing recompiles)."""
+        self.live = LiveScene(scene, self.capacity, dict(zip(KINDS, self._near)), "live scene")
 
     def set_point_cloud(self, points: np.ndarray, voxel: float = 0.05, base: Scene | None = None) -> Scene:
-        """Live scene = ``base`` primitives + the voxelised point cloud as spheres."""
-        spheres = voxel_spheres(points, voxel)
+        """Live scene = ``base`` primitives + the voxelised point cloud as spheres (coarser voxels until it fits
+        the sphere capacity)."""
         base = base if base is not None else Scene.build()
-        self.scene = base.merge(Scene.build(spheres=spheres))
+        room = self.capacity["sphere"] - base.counts()["sphere"]
+        spheres = voxel_spheres(points, voxel)
+        while len(spheres) > room and room > 0:
+            voxel *= 1.25
+            spheres = voxel_spheres(points, voxel)
+        self.set_scene(base.merge(Scene.build(spheres=spheres)) if spheres else base)
         return self.scene
 
-    # -- helpers -----------------------------------------------------------------------------------
+    # -- compiled pieces ---------------------------------------------------------------------------
+
+    def _ik(self, T: np.ndarray, q_ref: np.ndarray):
+        """`_branches_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)``, padded to a compiled size."""
+        R = len(T)
+        n = _rows(R)
+        Tp = np.empty((n, 4, 4), np.float32)
+        Qp = np.empty((n, self.robot.dof), np.float32)
+        Tp[:R], Tp[R:] = T, T[-1]
+        Qp[:R], Qp[R:] = q_ref, q_ref[-1]
+        qa, inside, best, found = _branches_core(self.robot, self.chart, Tp, Qp)
+        return (np.asarray(qa)[:R].astype(np.float64), np.asarray(inside)[:R], np.asarray(best)[:R].astype(np.float64),
+                np.asarray(found)[:R])
+
+    def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
+        """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
+        if not paths:
+            return np.zeros(0, bool)
+        P, L = pad_paths(paths, self.robot.dof)
+        return paths_valid(self.robot, self.live.full, P, L, self.params.check,
+                           attached=self._obj if attached else None, near=self._near)
+
+    def _states(self, q: np.ndarray, attached: bool = False) -> np.ndarray:
+        return states_valid(self.robot, self.live.full, q, self.params.check,
+                            attached=self._obj if attached else None, near=self._near)
+
+    def _lines(self, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
+        """Straight chart motions ``a[i] → b[i]`` (joint waypoints), all in one call."""
+        if len(a) == 0:
+            return []
+        res = math.radians(self.params.check.resolution_deg)
+        P = realize(self.robot, self.chart, np.stack([a, b], 1), res).astype(np.float64)
+        return list(P)
+
+    def _variant_poses(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The grasp-equivalent poses of ``T (N, 4, 4)`` (turned about the tool axis by the gripper's
+        symmetry): ``(N, V, 4, 4)`` and their yaws ``(N, V)``."""
+        V = self._variants
+        off = 2 * np.pi * np.arange(V) / V
+        c, s = np.cos(off), np.sin(off)
+        Rz = np.zeros((V, 4, 4))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
+        TV = np.einsum("nij,vjk->nvik", T, Rz)
+        yaw = np.arctan2(TV[..., 1, 0], TV[..., 0, 0])
+        return TV, yaw
 
     def target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
-        """The IK branch on the chart, within the restrictions, nearest ``q_ref`` (one compiled call)."""
-        q, found, _ = chart_ik_core(self.robot, self.chart, jnp.asarray(T[None], jnp.float32),
-                                    jnp.asarray(q_ref[None], jnp.float32))
-        return np.asarray(q)[0].astype(np.float64) if bool(found[0]) else None
+        """The IK branch of tool pose ``T (4, 4)`` on the chart, within the restrictions, nearest ``q_ref``."""
+        _, _, best, found = self._ik(np.asarray(T, np.float64)[None], np.asarray(q_ref, np.float64)[None])
+        return best[0] if bool(found[0]) else None
 
-    def _stored_valid(self, cells: np.ndarray, kind: int) -> np.ndarray:
-        """Re-check the stored approach (kind 0) or retract (1, object attached) of ``cells`` against the
-        live scene: the swept-AABB broad phase, then one batched dense check of those that may hit."""
-        paths, lengths = (self.grid.approach, self.grid.approach_len) if kind == 0 else (self.grid.retract, self.grid.retract_len)
-        stored = [paths[c, : lengths[c]] for c in cells]
-        ok = np.ones(len(cells), bool)
-        may = np.ones(len(cells), bool)
-        if self.params.check.resolution_deg == self.gparams.check.resolution_deg:  # same samples: exact broad phase
-            pad = resolve_margin(self.robot, self.params.check) + 1e-3
-            may = aabb_may_hit(union_aabbs(self.grid.aabb[cells, kind]), self.scene, pad)  # guard: broad phase
-        if may.any():
-            ok[may] = self._valid([p for p, m in zip(stored, may) if m], attached=kind == 1)  # guard: stored-path re-check
-        return ok
+    def goal_configs(self, T: np.ndarray, attached: bool = False, clear: bool = True) -> np.ndarray:
+        """Every configuration that grasps at tool pose ``T (4, 4)``: all IK branches of all its symmetric yaws
+        on the chart, inside the restrictions (and, if ``clear``, clear of the live scene): ``(G, dof)``."""
+        TV, _ = self._variant_poses(np.asarray(T, np.float64)[None])
+        ref = np.repeat(np.asarray(self.robot.q_initial, np.float64)[None], self._variants, 0)
+        qa, inside, _, _ = self._ik(TV[0], ref)
+        Q = qa[inside]
+        if len(Q) == 0:
+            return Q
+        Q = np.unique(np.round(Q, 6), axis=0)
+        return Q[self._states(Q, attached)] if clear else Q
 
-    def _valid(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
-        P, L = pad_paths(paths, self.robot.dof)
-        att = self._obj if attached else None
-        return paths_valid(self.robot, self.scene, P, L, self.params.check, attached=att)
+    # -- warm-up -----------------------------------------------------------------------------------
 
-    def _short(self, q_from: np.ndarray, q_to: np.ndarray, attached: bool) -> tuple[np.ndarray | None, str]:
-        """The short online motion on the chart: straight if clear, else OMPL with a small budget."""
-        res = math.radians(self.params.check.resolution_deg)
-        straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
-        if self._valid([straight], attached)[0]:  # guard: short straight motion check
-            return straight, "straight"
-        path = self._ompl(q_from, q_to, attached, self.params.short)
-        return path, "ompl" if path is not None else "blocked"
-
-    def _ompl(self, q_from, q_to, attached: bool, planner: PlannerConfig) -> np.ndarray | None:
-        att = self._obj if attached else None
-        path, _ = plan_motion(self.robot, self.scene, self.params.check, planner, self.chart,
-                              np.asarray(q_from, np.float32), np.asarray(q_to, np.float32), None, att, None,
-                              self.params.seed)
-        if path is not None and not self._valid([path], attached)[0]:  # guard: OMPL path re-check
-            return None  # never trust a path the dense checker rejects
-        return path
-
-    def _finish(self, pieces, mode, reason, cell, timings, t0) -> PickResult:
-        path, segments = concatenate_paths(pieces)
+    def warm_up(self, max_batch: int = 256) -> float:
+        """Compile everything a query can call, for every padded size up to a batch of ``max_batch`` picks
+        (IK rows, dense checks near and against the whole capacity, with and without the attached object,
+        chart maps, OMPL's checks), so that no later query compiles; returns the seconds spent."""
         t = time.perf_counter()
-        traj = parameterize(path, np.asarray(self.robot.velocity), np.asarray(self.robot.acceleration),
-                            self.robot.joint_names, segments, max_step=0.05, min_pieces=32)
-        timings["time_parameterization_s"] = time.perf_counter() - t
-        timings["total_s"] = time.perf_counter() - t0
-        return PickResult(True, path, segments, traj, mode, reason, cell, timings)
+        robot = self.robot
+        q = np.asarray(robot.q_initial, np.float64)
+        T = np.asarray(tool_pose(robot, q[None]), np.float64)
+        n = 16
+        while n <= _rows(max_batch * (self._variants + self.params.candidates)):
+            self._ik(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
+            n *= 4
+        args = (self.robot, self.live.full)
+        for n in NEAR_SIZES:  # the dense check's sizes near obstacles (`states_valid`)
+            qs = np.repeat(q[None], n, 0)
+            for att in (None, self._obj):
+                states_valid(*args, qs, self.params.check, attached=att, near=self._near)
+                if n == 64:  # the whole scene, in groups of 64 states, when more obstacles are near
+                    states_valid(*args, qs, self.params.check, attached=att)
+        n = 64
+        while n <= 16384:  # chart maps (realized paths, OMPL's states and edges)
+            qs = np.repeat(q[None], n, 0)
+            chart_to_joints(robot, self.chart, chart_from_joints(robot, self.chart, qs))
+            n *= 2
+        for k in range(1, 13):  # time parameterization: its passes are compiled per padded path length
+            W = q[None] + np.linspace(0.0, 0.05 * 2 ** k, 2 ** k)[:, None] * np.ones(robot.dof) / math.sqrt(robot.dof)
+            parameterize(W, self._vmax, self._amax, robot.joint_names, max_step=0.05, min_pieces=32)
+        if len(self._ok):
+            c = int(self._ok[0])
+            res = self.plan_approach(np.asarray(self.grid.poses[c], np.float64))
+            if res.success:
+                self.plan_retract(res.path[-1])
+        return time.perf_counter() - t
 
-    def _candidates(self, p: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
-        """Ok cells within the radius, nearest first (distance + yaw penalty), at most `CANDIDATES`."""
-        d = np.linalg.norm(self._pos - p, axis=1)
-        dyaw = np.abs(np.angle(np.exp(1j * (self._yaw - yaw))))
-        near = np.nonzero(d <= self.params.radius)[0]
-        order = near[np.argsort(d[near] + 0.05 * dyaw[near], kind="stable")]
-        return self._ok[order[: self.params.candidates]], d
+    # -- queries -----------------------------------------------------------------------------------
 
-    # -- public ------------------------------------------------------------------------------------
+    def _targets(self, targets) -> np.ndarray:
+        T = np.asarray(check_poses(targets), np.float64)
+        T = T.reshape(-1, 4, 4) if T.shape[-2:] == (4, 4) else T
+        if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) == 0:
+            raise InvalidInput(f"targets must be (4, 4) or (N, 4, 4) tool poses, got shape {np.shape(targets)}")
+        tilt = np.degrees(np.arccos(np.clip(-T[:, 2, 2], -1.0, 1.0)))
+        bad = np.nonzero(tilt > self.params.check.tilt_tol_deg)[0]
+        if len(bad):
+            raise InvalidInput(f"target pose #{int(bad[0])} is not gripper-down: tool z is {tilt[bad[0]]:.2f}° from "
+                               f"world −z (tolerance {self.params.check.tilt_tol_deg}°)")
+        return T
+
+    def _config(self, q, name: str, default) -> np.ndarray:
+        q = np.asarray(default if q is None else q, np.float64)
+        if q.shape != (self.robot.dof,) or not np.all(np.isfinite(q)):
+            raise InvalidInput(f"{name} must be {self.robot.dof} finite numbers, got {q!r}")
+        return q
+
+    def _stored_first_hit(self, rows: np.ndarray, kind: int) -> np.ndarray:
+        """The first piece of each stored motion of ok-cell rows ``rows`` whose swept AABB may meet an obstacle
+        (`SEGMENTS` when none: the motion is clear without a narrow check)."""
+        cells = self._ok[rows]
+        hit = self.live.may_hit(self.grid.aabb[cells, kind], self._pad)  # (C, S)  guard: broad phase
+        S = hit.shape[1]
+        return np.where(hit.any(1), np.argmax(hit, 1), S)
+
+    def _serve(self, options: list[list[_Option]], attached: bool) -> list[_Option | None]:
+        """The quickest option of every pick that passes the dense check; per round the next option of every
+        unserved pick (and the next one of the other kind) is checked, all picks' paths in one call."""
+        chosen: list[_Option | None] = [None] * len(options)
+        nxt = [0] * len(options)
+        pending = [i for i in range(len(options)) if options[i]]
+        while pending:
+            batch = []
+            for i in pending:  # the next option, and with it the next of the other kind (a long direct motion
+                # costs more to check than a short one from a cell: check both in the same call)
+                take = options[i][nxt[i]: nxt[i] + 1]
+                other = next((o for o in options[i][nxt[i] + 1:] if o.kind != take[0].kind), None)
+                if other is not None:
+                    options[i].remove(other)
+                    options[i].insert(nxt[i] + 1, other)
+                    take.append(other)
+                batch += [(i, o) for o in take]
+                nxt[i] += len(take)
+            paths = [p for _, o in batch for p in o.check]
+            ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
+            k = 0
+            for i, o in batch:
+                o.passed = [bool(v) for v in ok[k: k + len(o.check)]]
+                k += len(o.check)
+                if chosen[i] is None and all(o.passed):
+                    chosen[i] = o
+            pending = [i for i in pending if chosen[i] is None and nxt[i] < len(options[i])]
+        return chosen
 
     def plan_approach(self, target_pose: np.ndarray, current_q: np.ndarray | None = None) -> PickResult:
         """Motion from ``current_q`` (default: the initial configuration) to the gripper-down
-        ``target_pose (4, 4)``: stored cell approach + short online motion, or a full online plan."""
-        t0 = time.perf_counter()
-        T = np.asarray(check_poses(target_pose), np.float64)
+        ``target_pose (4, 4)`` (a TCP pose): the quickest clear option, a repair, or a full online plan."""
+        T = np.asarray(target_pose)
         if T.shape != (4, 4):
             raise InvalidInput(f"target pose must be one (4, 4) matrix, got shape {T.shape}")
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, -T[2, 2]))))
-        if tilt > self.params.check.tilt_tol_deg:
-            raise InvalidInput(f"target pose is not gripper-down: tool z is {tilt:.2f}° from world −z")
-        q_init = np.asarray(self.robot.q_initial, np.float64)
-        q_cur = q_init if current_q is None else np.asarray(current_q, np.float64)
-        if q_cur.shape != (self.robot.dof,) or not np.all(np.isfinite(q_cur)):
-            raise InvalidInput(f"current_q must be {self.robot.dof} finite numbers, got {current_q!r}")
-        timings: dict[str, float] = {}
-        p, yaw = T[:3, 3], math.atan2(T[1, 0], T[0, 0])
-        at_start = np.abs(q_cur - q_init).max() < 1e-3
-        reason = "current configuration is not the grid's initial configuration"
-        if at_start:
-            cands, d = self._candidates(p, yaw)
-            timings["lookup_s"] = time.perf_counter() - t0
-            if len(cands) == 0:
-                reason = f"no ok cell within {self.params.radius * 100:.0f} cm"
-            else:
-                t = time.perf_counter()
-                stored = [self.grid.approach[c, : self.grid.approach_len[c]] for c in cands]
-                clear = self._stored_valid(cands, 0)
-                timings["recheck_s"] = time.perf_counter() - t
-                reason = f"all {len(cands)} stored approaches within {self.params.radius * 100:.0f} cm collide"
-                for c, path, ok in zip(cands, stored, clear):
-                    if not ok:
-                        continue
-                    t = time.perf_counter()
-                    q_t = self.target_config(T, self.grid.q[c].astype(np.float64))
-                    if q_t is None:
-                        reason = "target has no IK solution on the grid's chart within the restrictions"
-                        break
-                    short, how = self._short(path[-1], q_t, attached=False)
-                    timings["short_s"] = time.perf_counter() - t
-                    if short is None:
-                        reason = f"short motion from cell {c} blocked"
-                        continue
-                    dist = float(np.linalg.norm(self.grid.poses[c, :3, 3] - p))
-                    return self._finish([(path, "stored"), (short, "online")], "grid",
-                                        f"cell {c} ({dist * 100:.1f} cm away, short motion {how})", int(c), timings, t0)
-        # Fallback: the whole motion online, same constraints.
-        t = time.perf_counter()
-        q_t = self.target_config(T, q_cur)
-        if q_t is None:
-            timings["total_s"] = time.perf_counter() - t0
-            return PickResult(False, None, [], None, "failed", reason + "; target unreachable on the chart", -1, timings)
-        full = self._full(q_cur, q_t, attached=False)
-        timings["full_plan_s"] = time.perf_counter() - t
-        if full is None:
-            timings["total_s"] = time.perf_counter() - t0
-            return PickResult(False, None, [], None, "failed", reason + "; full plan failed", -1, timings)
-        return self._finish([(full, "online")], "full_plan", reason, -1, timings, t0)
+        return self.plan_approaches(T[None], current_q)[0]
 
-    def _full(self, q_from, q_to, attached: bool) -> np.ndarray | None:
-        res = math.radians(self.params.check.resolution_deg)
-        straight = realize(self.robot, self.chart, np.stack([q_from, q_to])[None], res)[0]
-        if self._valid([straight], attached)[0]:  # guard: full straight motion check
-            return straight
-        return self._ompl(q_from, q_to, attached, self.params.full)
+    def plan_approaches(self, targets: np.ndarray, current_q: np.ndarray | None = None) -> list[PickResult]:
+        """`plan_approach` for many targets ``(N, 4, 4)`` against the same scene, in a few batched calls."""
+        t0 = time.perf_counter()
+        T = self._targets(targets)
+        q_init = np.asarray(self.robot.q_initial, np.float64)
+        q_cur = self._config(current_q, "current_q", q_init)
+        at_start = np.abs(q_cur - q_init).max() < 1e-3
+        N, V, dof = len(T), self._variants, self.robot.dof
+        TV, yawv = self._variant_poses(T)
+        # IK rows: every symmetric variant from the current configuration (direct), and per candidate cell the
+        # variant nearest the cell's yaw from the cell's configuration (so the wrist turns the least).
+        rows_T, rows_ref = [TV.reshape(-1, 4, 4)], [np.repeat(q_cur[None], N * V, 0)]
+        if at_start and len(self._ok):
+            qid, idx, dist = self._index.near(T[:, :3, 3])
+            rank = np.arange(len(qid)) - np.searchsorted(qid, qid)  # 0 = nearest within its query
+            keep = rank < self.params.candidates
+            qid, idx, dist = qid[keep], idx[keep], dist[keep]
+            var = np.argmin(np.abs(_wrap(yawv[qid] - self._yaw[idx][:, None])), 1)
+            rows_T.append(TV[qid, var])
+            rows_ref.append(self._qc[idx])
+        else:
+            qid = idx = var = dist = np.zeros(0, np.int64)
+        t = time.perf_counter()
+        _, _, q_t, found = self._ik(np.concatenate(rows_T), np.concatenate(rows_ref))
+        t_ik = time.perf_counter() - t
+        qd, fd = q_t[: N * V].reshape(N, V, dof), found[: N * V].reshape(N, V)
+        qg, fg = q_t[N * V:], found[N * V:]
+        first_hit = self._stored_first_hit(idx, 0) if len(idx) else np.zeros(0, np.int64)
+        options: list[list[_Option]] = [[] for _ in range(N)]
+        if self.params.shortcut:
+            pred = line_durations(qd - q_cur, self._vmax, self._amax)
+            for i, v in zip(*np.nonzero(fd)):
+                options[i].append(_Option(float(pred[i, v]), "direct", qd[i, v], -1, int(v)))
+        if len(idx):
+            pred = self._approach_s[idx] + line_durations(qg - self._qc[idx], self._vmax, self._amax)
+            for r in np.nonzero(fg)[0]:
+                options[qid[r]].append(_Option(float(pred[r]), "grid", qg[r], int(idx[r]), int(var[r])))
+        for o in options:
+            o.sort(key=lambda x: x.predicted)
+        # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
+        # phase may hit.
+        flat = [o for opts in options for o in opts]
+        starts = np.array([q_cur if o.kind == "direct" else self._qc[o.cell] for o in flat]).reshape(-1, dof)
+        lines = self._lines(starts, np.array([o.q_target for o in flat]).reshape(-1, dof))
+        hit_of = {int(c): int(h) for c, h in zip(idx, first_hit)}
+        for o, line in zip(flat, lines):
+            o.line = line
+            o.check = [line]
+            if o.kind == "grid":
+                c = int(self._ok[o.cell])
+                o.stored = self.grid.approach[c, : self.grid.approach_len[c]].astype(np.float64)
+                o.first_hit = hit_of[o.cell]
+                if o.first_hit < self.grid.aabb.shape[2]:
+                    o.check = [o.stored, line]
+        t = time.perf_counter()
+        chosen = self._serve(options, attached=False)
+        t_check = time.perf_counter() - t
+        out = []
+        for i in range(N):
+            timings = {"ik_s": t_ik, "check_s": t_check}
+            o = chosen[i]
+            if o is not None:
+                if o.kind == "direct":
+                    res = self._finish([(o.line, "online")], "direct", "straight chart motion from the start is "
+                                       "the quickest and clear", -1, timings, t0, o.predicted)
+                else:
+                    c = int(self._ok[o.cell])
+                    d = float(np.linalg.norm(self.grid.poses[c, :3, 3] - T[i, :3, 3]))
+                    res = self._finish([(o.stored, "stored"), (o.line, "online")], "grid",
+                                       f"cell {c} ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
+            else:
+                res = self._fallback(T[i], q_cur, options[i], at_start, timings, t0)
+            out.append(res)
+        return out
+
+    def _why(self, options: list[_Option], at_start: bool) -> str:
+        grid = [o for o in options if o.kind == "grid"]
+        if not at_start:
+            return "current configuration is not the grid's initial configuration"
+        if not grid:
+            return f"no ok cell within {self.params.radius * 100:.0f} cm with an IK solution on the chart"
+        blocked = sum(1 for o in grid if len(o.passed) == 2 and not o.passed[0])
+        return (f"{len(grid)} stored approaches within {self.params.radius * 100:.0f} cm: {blocked} collide, the "
+                f"others' short motions are blocked")
+
+    def _fallback(self, T, q_cur, options, at_start, timings, t0) -> PickResult:
+        """Repair of a stored approach blocked near its end (plan from its last clear state), else a full plan;
+        both to every valid IK branch of the target's symmetric poses."""
+        reason = self._why(options, at_start)
+        t = time.perf_counter()
+        branches = self.goal_configs(T, clear=False)
+        goals = branches[self._states(branches)] if len(branches) else branches
+        if len(goals) == 0:
+            timings["total_s"] = time.perf_counter() - t0
+            why = ("target unreachable: no IK branch on the chart within the restrictions" if len(branches) == 0 else
+                   f"all {len(branches)} IK branches of the target collide")
+            return PickResult(False, None, [], None, "failed", f"{reason}; {why}", -1, timings)
+        S = self.grid.aabb.shape[2]
+        repairable = [o for o in options if o.kind == "grid" and len(o.passed) == 2 and not o.passed[0]
+                      and o.first_hit / S >= self.params.repair_prefix]
+        for o in repairable[:2]:
+            samples, _ = densify_batch(o.stored[None], np.array([len(o.stored)]), *self._sampling)
+            ok = self._states(samples)
+            bad = int(np.argmin(ok)) if not ok.all() else len(ok)
+            if bad / len(ok) < self.params.repair_prefix:
+                continue
+            start = max(0, int(bad * 0.8) - 1)
+            path = self._ompl(samples[start], goals, False, self.params.repair)
+            if path is not None:
+                timings["repair_s"] = time.perf_counter() - t
+                c = int(self._ok[o.cell])
+                return self._finish([(samples[: start + 1], "stored"), (path, "online")], "repair",
+                                    reason + f"; cell {c}'s approach repaired from {100 * start / len(ok):.0f} % of it",
+                                    c, timings, t0)
+        path = self._ompl(q_cur, goals, False, self.params.full)
+        timings["full_plan_s"] = time.perf_counter() - t
+        if path is None:
+            timings["total_s"] = time.perf_counter() - t0
+            return PickResult(False, None, [], None, "failed", reason + f"; full plan to {len(goals)} goal "
+                              "configurations failed", -1, timings)
+        return self._finish([(path, "online")], "full_plan", reason, -1, timings, t0)
+
+    def _ompl(self, q_from, goals, attached: bool, planner: PlannerConfig) -> np.ndarray | None:
+        att = self._obj if attached else None
+        path, _ = plan_motion(self.robot, self.live.full, self.params.check, planner, self.chart,
+                              np.asarray(q_from, np.float32), np.asarray(goals, np.float32), None, att, None,
+                              self.params.seed, near=self._near)
+        if path is not None and not self._check([np.asarray(path, np.float64)], attached)[0]:  # guard: OMPL path re-check
+            return None  # never trust a path the dense checker rejects
+        return None if path is None else np.asarray(path, np.float64)
+
+    def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False) -> PickResult:
+        path, segments = concatenate_paths(pieces)
+        if self.params.blend > 0 and len(segments) > 1:
+            b = blend(path, self.params.blend, segments)
+            if self._check([b.path], attached)[0]:  # guard: blended path re-check
+                path, segments = b.path, b.segments
+        t = time.perf_counter()
+        traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, max_step=0.05,
+                            min_pieces=32)
+        timings["time_parameterization_s"] = time.perf_counter() - t
+        timings["total_s"] = time.perf_counter() - t0
+        return PickResult(True, path, segments, traj, mode, reason, cell, timings, predicted_s=predicted)
 
     def plan_retract(self, grasp_q: np.ndarray) -> PickResult:
-        """Motion from the grasp configuration to the final configuration with the object attached:
-        a short online motion to the nearest cell whose stored retract is clear, then that retract."""
+        """Motion from the grasp configuration to the final configuration with the object attached: the
+        quickest clear option of a straight chart motion and (short motion + a nearby cell's stored retract),
+        else a full plan."""
         t0 = time.perf_counter()
-        q_g = np.asarray(grasp_q, np.float64)
-        if q_g.shape != (self.robot.dof,) or not np.all(np.isfinite(q_g)):
-            raise InvalidInput(f"grasp_q must be {self.robot.dof} finite numbers, got {grasp_q!r}")
-        T = np.asarray(tool_pose(self.robot, q_g[None]))[0]
+        q_g = self._config(grasp_q, "grasp_q", None if grasp_q is None else grasp_q)
         q_on, on = align_to_chart(self.robot, self.chart, q_g[None])
+        if not bool(np.asarray(on)[0]):
+            return PickResult(False, None, [], None, "failed", "grasp configuration is not on the grid's "
+                              "tool-vertical chart", -1, {"total_s": time.perf_counter() - t0})
+        q_g = np.asarray(q_on, np.float64)[0]
+        q_f = np.asarray(self.robot.q_final, np.float64)
+        T = np.asarray(tool_pose(self.robot, q_g[None]), np.float64)[0]
+        options = []
+        if self.params.shortcut:
+            options.append(_Option(float(line_durations(q_f - q_g, self._vmax, self._amax)), "direct", q_f))
+        _, idx, _ = self._index.near(T[:3, 3][None])
+        idx = idx[: self.params.candidates]
+        if len(idx):
+            pred = line_durations(self._qc[idx] - q_g, self._vmax, self._amax) + self._retract_s[idx]
+            hit = self._stored_first_hit(idx, 1)
+            for r, p, h in zip(idx, pred, hit):
+                o = _Option(float(p), "grid", self._qc[r], int(r))
+                o.first_hit = int(h)
+                options.append(o)
+        options.sort(key=lambda x: x.predicted)
+        lines = self._lines(np.repeat(q_g[None], len(options), 0), np.array([o.q_target for o in options]).reshape(-1, self.robot.dof))
+        for o, line in zip(options, lines):
+            o.line, o.check = line, [line]
+            if o.kind == "grid":
+                c = int(self._ok[o.cell])
+                o.stored = self.grid.retract[c, : self.grid.retract_len[c]].astype(np.float64)
+                if o.first_hit < self.grid.aabb.shape[2]:
+                    o.check = [line, o.stored]
+        o = self._serve([options], attached=True)[0]
         timings: dict[str, float] = {}
-        reason = "grasp configuration is not on the grid's tool-vertical chart"
-        if bool(np.asarray(on)[0]):
-            q_g = np.asarray(q_on)[0].astype(np.float64)
-            cands, _ = self._candidates(T[:3, 3], math.atan2(T[1, 0], T[0, 0]))
-            reason = f"no ok cell within {self.params.radius * 100:.0f} cm"
-            if len(cands):
-                stored = [self.grid.retract[c, : self.grid.retract_len[c]] for c in cands]
-                clear = self._stored_valid(cands, 1)
-                reason = "every nearby stored retract collides"
-                for c, path, ok in zip(cands, stored, clear):
-                    if not ok:
-                        continue
-                    short, how = self._short(q_g, path[0], attached=True)
-                    if short is None:
-                        reason = f"short motion to cell {c} blocked"
-                        continue
-                    return self._finish([(short, "online"), (path, "stored")], "grid", f"cell {c}, short motion {how}",
-                                        int(c), timings, t0)
-        full = self._full(q_g, np.asarray(self.robot.q_final, np.float64), attached=True) if bool(np.asarray(on)[0]) else None
-        if full is None:
+        if o is not None and o.kind == "direct":
+            return self._finish([(o.line, "online")], "direct", "straight chart motion to the final configuration",
+                                -1, timings, t0, o.predicted, attached=True)
+        if o is not None:
+            c = int(self._ok[o.cell])
+            return self._finish([(o.line, "online"), (o.stored, "stored")], "grid", f"cell {c}", c, timings, t0,
+                                o.predicted, attached=True)
+        t = time.perf_counter()
+        path = self._ompl(q_g, q_f, True, self.params.full)
+        timings["full_plan_s"] = time.perf_counter() - t
+        if path is None:
             timings["total_s"] = time.perf_counter() - t0
-            return PickResult(False, None, [], None, "failed", reason + "; full plan failed", -1, timings)
-        return self._finish([(full, "online")], "full_plan", reason, -1, timings, t0)
+            return PickResult(False, None, [], None, "failed", "every nearby stored retract or its short motion is "
+                              "blocked; full plan failed", -1, timings)
+        return self._finish([(path, "online")], "full_plan", "every nearby stored retract or its short motion is "
+                            "blocked", -1, timings, t0, attached=True)
 
     # -- named stored motions (thesis §4.3.1) -----------------------------------------------------------
 
@@ -290,7 +553,7 @@ class PickPlanner:
         check = dataclasses.replace(self.params.check, tilt_tol_deg=180.0)  # named motions need not be vertical
         L = np.asarray([len(P)])
         att = self._obj if attached else None
-        ok = bool(paths_valid(self.robot, self.scene, P[None], L, check, attached=att)[0])
+        ok = bool(paths_valid(self.robot, self.live.full, P[None], L, check, attached=att, near=self._near)[0])
         if not ok:
             return PickResult(False, None, [], None, "failed", f"named motion {name!r} collides with the scene", -1,
                               {"total_s": time.perf_counter() - t0})

@@ -25,6 +25,8 @@ from jaxplan.robot import Robot
 from jaxplan.scene import Scene
 
 CHUNK = 16384
+NEAR_SIZES = (64, 128, 256, 512, 1024, 2048, 4096, 8192, CHUNK)
+"""The padded batch sizes of the check near obstacles (`states_valid` with ``near``)."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -72,6 +74,55 @@ def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vbox
     return ok & ~hit
 
 
+_KINDS = ("plane", "box", "sphere", "capsule", "cylinder")
+_FIELDS = {"plane": ("plane_n", "plane_d"), "box": ("box_center", "box_R", "box_half"),
+           "sphere": ("sphere_center", "sphere_radius"), "capsule": ("capsule_p0", "capsule_p1", "capsule_radius"),
+           "cylinder": ("cylinder_p0", "cylinder_p1", "cylinder_radius")}
+
+
+def _primitive_boxes(scene: Scene, kind: str) -> tuple[jax.Array, jax.Array]:
+    """In-jit AABBs ``lo, hi (n, 3)`` of one kind's primitives (planes: unbounded)."""
+    if kind == "plane":
+        n = scene.plane_d.shape[0]
+        return jnp.full((n, 3), -jnp.inf), jnp.full((n, 3), jnp.inf)
+    if kind == "box":
+        ext = jnp.einsum("kij,kj->ki", jnp.abs(scene.box_R), scene.box_half)
+        return scene.box_center - ext, scene.box_center + ext
+    if kind == "sphere":
+        r = scene.sphere_radius[:, None]
+        return scene.sphere_center - r, scene.sphere_center + r
+    p0, p1 = getattr(scene, f"{kind}_p0"), getattr(scene, f"{kind}_p1")
+    r = getattr(scene, f"{kind}_radius")[:, None]  # a capsule's box bounds a cylinder too
+    return jnp.minimum(p0, p1) - r, jnp.maximum(p0, p1) + r
+
+
+def _select(scene: Scene, lo: jax.Array, hi: jax.Array, capacity: tuple[int, ...]) -> tuple[Scene, jax.Array]:
+    """The primitives whose AABBs meet the box ``[lo, hi]`` (3,), gathered into a scene of ``capacity`` per kind
+    (`_KINDS` order); ``overflow`` when more meet it than fit (the caller then checks against the whole scene)."""
+    out, overflow = {}, jnp.zeros((), bool)
+    for kind, cap in zip(_KINDS, capacity):
+        plo, phi = _primitive_boxes(scene, kind)
+        hit = getattr(scene, f"{kind}_mask") & jnp.all((plo <= hi) & (phi >= lo), axis=-1)
+        count = jnp.sum(hit)
+        overflow |= count > cap
+        idx = jnp.nonzero(hit, size=cap, fill_value=0)[0] if cap else jnp.zeros((0,), jnp.int32)
+        for f in _FIELDS[kind]:
+            out[f] = getattr(scene, f)[idx]
+        out[f"{kind}_mask"] = jnp.arange(cap) < count
+    return Scene(**out), overflow
+
+
+@partial(jax.jit, static_argnames=("capacity",))
+def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, capacity):
+    """`_valid_core` against only the obstacles near the states ``q (dof, N)`` (their spheres' AABB grown by the
+    margin), gathered into a small fixed-capacity scene: the cost does not grow with the live scene. Returns
+    ``(valid (N,), overflow)``; on overflow the result is not to be used."""
+    box = _state_aabbs(robot, q, attached)
+    pad = margin + 1e-3
+    sub, overflow = _select(scene, jnp.min(box[:3], axis=1) - pad, jnp.max(box[3:], axis=1) + pad, capacity)
+    return _valid_core(robot, sub, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att), overflow
+
+
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
     """The clearance margin a check uses: ``params.margin``, or the robot's own (`Robot.margin`)."""
     return float(robot.margin) if params.margin is None else float(params.margin)
@@ -99,8 +150,13 @@ def states_valid(
     vboxes: np.ndarray | None = None,
     attached: np.ndarray | None = None,
     vboxes_attached: np.ndarray | None = None,
+    near: tuple[int, ...] | None = None,
 ) -> np.ndarray:
     """Validity of states ``q (N, dof)``.
+
+    ``near``: a capacity per primitive kind (plane, box, sphere, capsule, cylinder): each chunk is checked only
+    against the obstacles near its states, gathered into a scene of that capacity (the whole scene when more
+    are near), so the cost and the compiled shapes do not depend on the size of ``scene``.
 
     ``vboxes (N, V, 6)`` / ``vboxes_attached (N, V', 6)``: per-state axis-aligned virtual boxes
     ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
@@ -117,16 +173,30 @@ def states_valid(
     cos_tol = np.float32(math.cos(math.radians(params.tilt_tol_deg)))
     margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
-    size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))  # few shapes → few compiles
-    for s in range(0, n, size):
-        e = min(s + size, n)
+    use_near = near is not None and not params.scene_only
+    if use_near:  # NEAR_SIZES: nine shapes to compile at start-up
+        size = next(k for k in NEAR_SIZES if k >= n) if n <= CHUNK else CHUNK
+    else:  # few shapes → few compiles
+        size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))
+
+    def run(s: int, e: int, size: int, near_ok: bool) -> None:
         idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state
-        v = _valid_core(
-            robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
-            np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
-            np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))), scene_only=params.scene_only,
-        )
-        out[s:e] = np.asarray(v)[: e - s]
+        args = (robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
+                np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
+                np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))))
+        if near_ok:
+            v, overflow = _near_valid_core(*args, capacity=tuple(near))
+            if not bool(overflow):
+                out[s:e] = np.asarray(v)[: e - s]
+                return
+            if size > 64:  # more obstacles near these states than the query capacity: smaller groups of states
+                for s2 in range(s, e, 64):
+                    run(s2, min(s2 + 64, e), 64, True)
+                return
+        out[s:e] = np.asarray(_valid_core(*args, scene_only=params.scene_only))[: e - s]
+
+    for s in range(0, n, size):
+        run(s, min(s + size, n), size, use_near)
     return out
 
 
@@ -139,6 +209,7 @@ def paths_valid(
     vboxes: np.ndarray | None = None,
     attached: np.ndarray | None = None,
     vboxes_attached: np.ndarray | None = None,
+    near: tuple[int, ...] | None = None,
 ) -> np.ndarray:
     """Validity of whole padded paths ``(C, T, dof)``, densified at ``params.resolution_deg``: ``(C,)``.
 
@@ -150,7 +221,7 @@ def paths_valid(
     samples, owner = densify_batch(paths, lengths, *sampling(robot, params))  # guard: dense sampling
     vb = None if vboxes is None else np.asarray(vboxes, np.float32)[owner]
     va = None if vboxes_attached is None else np.asarray(vboxes_attached, np.float32)[owner]
-    ok = states_valid(robot, scene, samples, params, vb, attached, va)
+    ok = states_valid(robot, scene, samples, params, vb, attached, va, near)
     bad = np.zeros(C, bool)
     np.logical_or.at(bad, owner, ~ok)
     return ~bad

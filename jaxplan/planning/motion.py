@@ -31,15 +31,17 @@ def plan_motion(
     vboxes_attached: np.ndarray | None = None,
     seed: int | None = None,
     try_direct: bool = True,
+    near: tuple[int, ...] | None = None,
 ) -> tuple[np.ndarray | None, float]:
     """Plan ``q_start (dof,) → q_goal`` on ``chart``; ``q_goal`` is one configuration ``(dof,)`` or several
     ``(K, dof)`` (any of them will do: e.g. every IK branch of a target). Returns joint waypoints ``(T, dof)`` (or
     None) and the seconds spent. ``vboxes (V, 6)`` / ``attached (A, 4)`` / ``vboxes_attached`` as in
-    `states_valid`."""
+    `states_valid` (``near`` too)."""
     from jaxplan.planning.ompl import plan  # OMPL is loaded only when something is planned
 
     def is_valid(U: np.ndarray) -> np.ndarray:
-        return states_valid(robot, scene, chart_to_joints(robot, chart, U), check, vboxes, attached, vboxes_attached)
+        return states_valid(robot, scene, chart_to_joints(robot, chart, U), check, vboxes, attached, vboxes_attached,
+                            near)
 
     goals = np.atleast_2d(np.asarray(q_goal, np.float64))
     u = chart_from_joints(robot, chart, np.concatenate([np.asarray(q_start, np.float64)[None], goals])).astype(np.float64)
