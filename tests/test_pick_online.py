@@ -1,0 +1,129 @@
+"""Online picks beyond the grid's part: the direct chart motion, the gripper's symmetry, repair from the last clear
+state, batches equal to single queries, scenes of changing size without recompiling, goal sets."""
+
+import dataclasses
+
+import numpy as np
+
+import jaxplan
+from jaxplan.pick import PickParams, PickPlanner, dense_recheck
+from jaxplan.pick import planner as planner_mod
+from jaxplan.planning import checker
+from jaxplan.planning.params import PlannerConfig
+from jaxplan.scene import Scene
+from jaxplan.workspace import gripper_down
+
+FAST = PickParams(full=PlannerConfig(time_limit=0.5, attempts=1, repeats=1),
+                  repair=PlannerConfig(time_limit=0.5, attempts=1, repeats=1),
+                  short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+GRID_ONLY = dataclasses.replace(FAST, shortcut=False)
+
+
+def _yaw(T):
+    return float(np.arctan2(T[1, 0], T[0, 0]))
+
+
+def test_direct_motion_is_taken_when_it_is_quicker_and_clear(ur10, small_grid):
+    c = int(np.nonzero(small_grid.ok)[0][4])
+    T = small_grid.poses[c].astype(float).copy()
+    T[:3, 3] += [0.01, 0.02, 0.0]
+    direct = PickPlanner(ur10, small_grid, params=FAST).plan_approach(T)
+    grid = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
+    assert direct.success and direct.mode == "direct" and [lab for _, lab in direct.segments] == ["online"]
+    assert grid.success and grid.mode == "grid"
+    assert direct.predicted_s < grid.predicted_s  # ranked by predicted executed time
+    assert direct.trajectory.time_from_start[-1] < grid.trajectory.time_from_start[-1]
+    assert dense_recheck(ur10, Scene.build(), direct.path)
+    np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, direct.path[-1][None]))[0, :3, 3], T[:3, 3], atol=2e-3)
+
+
+def test_parallel_gripper_never_turns_the_wrist_the_long_way(ur10, small_grid):
+    """Symmetry 2: a target at the cell's yaw + 170° is grasped at yaw − 10°: the online segment turns wrist 3 by
+    about 10°, not 170°."""
+    assert ur10.grasp_symmetry == 2
+    pp = PickPlanner(ur10, small_grid, params=GRID_ONLY)
+    for c in np.nonzero(small_grid.ok)[0][:6]:
+        P = small_grid.poses[c].astype(float)
+        T = gripper_down(P[:3, 3][None] + [0.0, 0.01, 0.0], np.array([_yaw(P) + np.radians(170.0)]))[0]
+        res = pp.plan_approach(T)
+        assert res.success and res.mode == "grid", res.reason
+        start = res.segments[1][0]
+        turn = np.degrees(np.abs(res.path[-1][5] - res.path[start][5]))
+        assert turn <= 25.0, (c, turn)
+
+
+def test_blocked_stored_approach_is_repaired_from_its_clear_part(ur10, small_grid):
+    """A box on the late part of the cells' stored approaches: a repair keeps the stored prefix (which starts at the
+    initial configuration) and plans only the rest; every result is clear of the box."""
+    from jaxplan.paths import densify
+
+    pp = PickPlanner(ur10, small_grid, params=GRID_ONLY)
+    flange = ur10.link_names.index(ur10.tool_link)
+    modes = []
+    for c in np.nonzero(small_grid.ok)[0][::7][:5]:
+        A = small_grid.approach[c, : small_grid.approach_len[c]].astype(float)
+        dense = densify(A, np.radians(1.0))
+        q = dense[int(0.7 * len(dense))]
+        p = np.asarray(jaxplan.link_poses(ur10, q[None].astype(np.float32)))[0, flange, :3, 3]
+        scene = Scene.build(boxes=[(p + [0.0, 0.0, 0.05], None, [0.03] * 3)])
+        pp.set_scene(scene)
+        res = pp.plan_approach(small_grid.poses[c].astype(float))
+        modes.append(res.mode)
+        if res.success:
+            assert dense_recheck(ur10, scene, res.path)
+        if res.mode == "repair":
+            assert [lab for _, lab in res.segments] == ["stored", "online"]
+            np.testing.assert_allclose(res.path[0], np.asarray(ur10.q_initial), atol=1e-5)
+            assert "repaired" in res.reason
+    assert "repair" in modes, modes
+
+
+def test_batch_answers_equal_single_answers(ur10, small_grid):
+    rng = np.random.default_rng(3)
+    ok = np.nonzero(small_grid.ok)[0]
+    P = small_grid.poses[rng.choice(ok, 6), :3, 3] + rng.uniform(-0.04, 0.04, (6, 3))
+    Ts = gripper_down(P, rng.uniform(-np.pi, np.pi, 6))
+    pp = PickPlanner(ur10, small_grid, Scene.build(boxes=[([0.9, 0.4, 0.3], None, [0.1] * 3)]), params=FAST)
+    batch = pp.plan_approaches(Ts)
+    for T, b in zip(Ts, batch):
+        s = pp.plan_approach(T)
+        assert (b.mode, b.cell, b.success) == (s.mode, s.cell, s.success)
+        if b.success:
+            np.testing.assert_allclose(b.path, s.path, atol=1e-6)
+
+
+def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, small_grid):
+    """The bug this guards: every new obstacle-count bucket (1, 9, 17, 33, 65 boxes; point clouds) compiled anew."""
+    pp = PickPlanner(ur10, small_grid, params=GRID_ONLY)
+    c = int(np.nonzero(small_grid.ok)[0][2])
+    T = small_grid.poses[c].astype(float)
+    far = lambda k: [([3.0 + 0.3 * i, 2.0, 0.2], None, [0.05] * 3) for i in range(k)]  # noqa: E731
+    pp.set_scene(Scene.build(boxes=far(1)))
+    assert pp.plan_approach(T).mode == "grid"
+    cores = (checker._valid_core, checker._near_valid_core, planner_mod._branches_core)
+    before = [f._cache_size() for f in cores]
+    rng = np.random.default_rng(0)
+    for k in (9, 17, 33, 64):
+        pp.set_scene(Scene.build(boxes=far(k)))
+        assert pp.plan_approach(T).mode == "grid"
+    for n in (10, 1000, 5000):
+        pp.set_point_cloud(rng.uniform([-4.0, 3.0, 0.0], [4.0, 3.5, 2.0], (n, 3)), 0.05)
+        assert pp.plan_approach(T).mode == "grid"
+    assert [f._cache_size() for f in cores] == before
+
+
+def test_goal_set_holds_every_clear_branch(ur10, small_grid):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][0])
+    T = small_grid.poses[c].astype(float)
+    all_ = pp.goal_configs(T, clear=False)
+    assert len(all_) >= 2  # both symmetric yaws
+    for q in all_:
+        np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, q[None]))[0, :3, 3], T[:3, 3], atol=2e-3)
+    # a box at the forearm of the branches (the symmetric ones differ in wrist 3 only): none is left, and the
+    # fallback says so instead of planning to a colliding goal
+    p = np.asarray(jaxplan.link_poses(ur10, all_[:1].astype(np.float32)))[0, 3, :3, 3]
+    pp.set_scene(Scene.build(boxes=[(p, None, [0.02] * 3)]))
+    assert len(pp.goal_configs(T)) == 0
+    res = pp.plan_approach(T)
+    assert not res.success and f"all {len(all_)} IK branches of the target collide" in res.reason
