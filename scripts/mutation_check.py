@@ -37,9 +37,8 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "restrictions (lower)": [("robot.restrict_lower if", "robot.lower if")],
     "restrictions (upper)": [("robot.restrict_upper if", "robot.upper if")],
     "dense sampling": [("*sampling(robot, params))", "math.radians(20 * params.resolution_deg))")],
-    "broad phase": [("self.scene, pad)", "self.scene, pad) & False")],
-    "short straight motion check": [("if self._valid([straight], attached)[0]:", "if True:")],
-    "full straight motion check": [("if self._valid([straight], attached)[0]:", "if True:")],
+    "broad phase": [("self._pad)", "self._pad) & False")],
+    "stored-path re-check, short and direct motion checks": [("self._check(paths, attached)", "np.ones(len(paths), bool)")],
     "planned path re-validation": [("if path_valid(best, is_valid, config.resolution):", "if True:")],
     "verification": [("a_ok & r_ok & ends", "True")],
 }

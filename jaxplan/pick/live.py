@@ -42,8 +42,8 @@ class LiveScene:
 
     def __init__(self, scene: Scene, capacity: dict[str, int], query_capacity: dict[str, int], what: str = "scene"):
         counts = scene.counts()
-        for kind in KINDS:  # guard: scene capacity
-            if counts[kind] > capacity[kind]:
+        for kind in KINDS:
+            if counts[kind] > capacity[kind]:  # guard: live-scene capacity
                 plural = "boxes" if kind == "box" else kind + "s"
                 raise SceneError(f"{what}: {counts[kind]} {plural} exceed the live-scene capacity of {capacity[kind]} "
                                  f"(PickParams.capacity; a point cloud: use a coarser voxel)")

@@ -41,8 +41,6 @@ class PickParams:
     """A stored motion is repaired only if at least this share of it is clear before the first collision."""
     full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
     """OMPL for the full fallback plan (to every valid IK branch of the target)."""
-    blend: float = 0.0
-    """Round the stored/online join within this joint-space deviation [rad] (re-checked; 0: stop there)."""
     capacity: tuple[tuple[str, int], ...] = tuple(CAPACITY.items())
     """Live-scene capacity per primitive kind (`CAPACITY`)."""
     seed: int = 1
@@ -52,8 +50,6 @@ class PickParams:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInput(f"PickParams.{name} = {v!r}: must be > 0")
-        if not (isinstance(self.blend, (int, float)) and math.isfinite(self.blend) and self.blend >= 0):
-            raise InvalidInput(f"PickParams.blend = {self.blend!r}: must be >= 0")
         if isinstance(self.candidates, bool) or not isinstance(self.candidates, int) or self.candidates < 1:
             raise InvalidInput(f"PickParams.candidates = {self.candidates!r}: must be an integer >= 1")
 

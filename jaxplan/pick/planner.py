@@ -41,7 +41,7 @@ from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.timing import blend, parameterize
+from jaxplan.timing import parameterize
 from jaxplan.trajectory import concatenate_paths
 
 
@@ -268,7 +268,7 @@ class PickPlanner:
         """The first piece of each stored motion of ok-cell rows ``rows`` whose swept AABB may meet an obstacle
         (`SEGMENTS` when none: the motion is clear without a narrow check)."""
         cells = self._ok[rows]
-        hit = self.live.may_hit(self.grid.aabb[cells, kind], self._pad)  # (C, S)  guard: broad phase
+        hit = self.live.may_hit(self.grid.aabb[cells, kind], self._pad)  # guard: broad phase
         S = hit.shape[1]
         return np.where(hit.any(1), np.argmax(hit, 1), S)
 
@@ -442,10 +442,6 @@ class PickPlanner:
 
     def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False) -> PickResult:
         path, segments = concatenate_paths(pieces)
-        if self.params.blend > 0 and len(segments) > 1:
-            b = blend(path, self.params.blend, segments)
-            if self._check([b.path], attached)[0]:  # guard: blended path re-check
-                path, segments = b.path, b.segments
         t = time.perf_counter()
         traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, max_step=0.05,
                             min_pieces=32)
