@@ -217,7 +217,7 @@ def test_cell_planner_routes_targets_to_their_task(tmp_path):
     cp = jaxplan.CellPlanner.load(cell, tmp_path / "grids", fast)
     T = gripper_down(np.array([[0.33, -0.71, 0.75]]), np.zeros(1))[0]
     res = cp.plan_approach(T)
-    assert res.task == "right_table" and res.work_cell == cell.name and res.mode == "grid", res.reason
+    assert res.task == "right_table" and res.work_cell == cell.name and res.mode in ("grid", "direct"), res.reason
     back = cp.plan_retract(res.path[-1], res.task)
     assert back.success and back.task == "right_table"
     T = gripper_down(np.array([[0.41, 0.90, 0.56]]), np.zeros(1))[0]

@@ -75,7 +75,7 @@ def test_main_job_stores_verified_motions(computed):
 
 def test_picks_on_the_stored_grid(computed):
     robot, grid, _, _ = computed
-    planner = jaxplan.PickPlanner(robot, grid)
+    planner = jaxplan.PickPlanner(robot, grid, params=jaxplan.PickParams(shortcut=False))  # the grid's part
     exact = ExactChecker(robot)
     rng = np.random.default_rng(0)
     ok = np.nonzero(grid.ok)[0]
