@@ -127,3 +127,43 @@ def test_goal_set_holds_every_clear_branch(ur10, small_grid):
     assert len(pp.goal_configs(T)) == 0
     res = pp.plan_approach(T)
     assert not res.success and f"all {len(all_)} IK branches of the target collide" in res.reason
+
+
+def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid, tmp_path, monkeypatch):
+    """The README's online example, verbatim but for the grid's path; after its `warm_up` no query compiles,
+    whatever the scene's size (the benchmark's `compiles_after_warmup`)."""
+    import re
+    from pathlib import Path
+
+    import jax.monitoring as mon
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    code = re.search(r"## Online pick planning.*?```python\n(.*?)```", text, re.S).group(1)
+    small_grid.save(tmp_path / "grid")
+    assert '"grids/ur10_default"' in code
+    code = code.replace('"grids/ur10_default"', repr(str(tmp_path / "grid")))
+    code = code.replace("int(np.nonzero(grid.ok)[0][100])", "int(np.nonzero(grid.ok)[0][10])")
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "<the README example>", "exec"), ns)
+    res, planner = ns["res"], ns["planner"]
+    assert res.success and ns["back"].success and len(ns["many"]) == 2 and (tmp_path / "approach.json").is_file()
+    compiles = []
+    mon.register_event_duration_secs_listener(
+        lambda e, d, **k: compiles.append(e) if e == "/jax/core/compile/backend_compile_duration" else None)
+    rng = np.random.default_rng(1)
+    ok = np.nonzero(small_grid.ok)[0]
+    for k, n in ((0, 0), (7, 0), (30, 200), (64, 3000)):
+        boxes = [([2.5 + 0.2 * i, -2.0, 0.3], None, [0.05] * 3) for i in range(k)]
+        base = Scene.build(boxes=boxes)
+        if n:
+            planner.set_point_cloud(rng.uniform([-3.0, 2.5, 0.0], [3.0, 3.0, 1.5], (n, 3)), 0.05, base)
+        else:
+            planner.set_scene(base)
+        T = small_grid.poses[rng.choice(ok)].astype(float)
+        T[:3, 3] += rng.uniform(-0.03, 0.03, 3)
+        r = planner.plan_approach(T)
+        assert r.success, r.reason
+        planner.plan_retract(r.path[-1])
+        planner.plan_approaches(np.stack([T] * 3))
+    assert compiles == [], len(compiles)

@@ -103,8 +103,8 @@ def check_ik_fits(robot: Robot, where: str, samples: int = 16, tol: float = 1e-4
             f"URDF {robot.urdf_path!r}; fix the [ik] parameters and frames, or use family = \"numeric\"")
 
 
-def check_poses(T: object) -> jax.Array:
-    """Validate ``(*batch, 4, 4)`` poses: shape, finiteness, rotation part orthonormal."""
+def check_pose_array(T: object) -> np.ndarray:
+    """Validate ``(*batch, 4, 4)`` poses (shape, finiteness, rotation part orthonormal) on the host: float64."""
     a = np.asarray(T, dtype=np.float64)
     if a.ndim < 2 or a.shape[-2:] != (4, 4):
         raise InvalidInput(f"poses must have shape (*batch, 4, 4), got {a.shape}")
@@ -115,7 +115,12 @@ def check_poses(T: object) -> jax.Array:
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() if a.size else 0.0
     if err > 1e-4:
         raise InvalidInput(f"pose rotation is not orthonormal (max |RᵀR − I| = {err:.3g})")
-    return jnp.asarray(a.astype(np.float32))  # converted on the host: no device op to compile per shape
+    return a
+
+
+def check_poses(T: object) -> jax.Array:
+    """`check_pose_array` as a float32 device array."""
+    return jnp.asarray(check_pose_array(T).astype(np.float32))
 
 
 def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
@@ -229,6 +234,7 @@ __all__ = [
     "IK_FRAMES",
     "NUM_BRANCHES",
     "check_ik_fits",
+    "check_pose_array",
     "check_poses",
     "params_from_spec",
     "select_branch",

@@ -28,7 +28,7 @@ import numpy as np
 
 from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
-from jaxplan.ik import check_poses, select_branch, within_limits
+from jaxplan.ik import check_pose_array, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
 from jaxplan.paths import densify_batch, pad_paths
 from jaxplan.pick.index import CellIndex, line_durations, path_durations
@@ -247,7 +247,7 @@ class PickPlanner:
     # -- queries -----------------------------------------------------------------------------------
 
     def _targets(self, targets) -> np.ndarray:
-        T = np.asarray(check_poses(targets), np.float64)
+        T = check_pose_array(targets)
         T = T.reshape(-1, 4, 4) if T.shape[-2:] == (4, 4) else T
         if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) == 0:
             raise InvalidInput(f"targets must be (4, 4) or (N, 4, 4) tool poses, got shape {np.shape(targets)}")
