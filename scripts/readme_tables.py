@@ -65,19 +65,81 @@ def grid(d: dict) -> str:
     return "\n".join(out)
 
 
-def online(d: dict) -> str:
+ROBOTS = (("ur10", "UR10"), ("fanuc_m20ia20m", "FANUC /20M"))
+
+
+def _per_robot(name: str) -> list[tuple[str, dict]]:
+    """``benchmarks/NAME.json`` (the UR10) and ``NAME_<robot>.json`` for the other robots, as (label, figures)."""
+    out = []
+    for robot, label in ROBOTS:
+        d = _load(name if robot == "ur10" else f"{name}_{robot}")
+        if d is not None and d.get("robot", robot) == robot:
+            out.append((label, d))
+    return out
+
+
+def _f(x, fmt: str) -> str:
+    return "–" if x is None or (isinstance(x, float) and x != x) else format(x, fmt)
+
+
+def online(_: dict) -> str:
+    runs = _per_robot("online")
     rows = [
-        ("queries (random targets + 6 random boxes each)", str(d["queries"]), ""),
-        ("query_p50_ms (end to end incl. time parameterization)", f"{d['query_p50_ms']:.2f}", "≤ 5"),
-        ("query_p95_ms", f"{d['query_p95_ms']:.1f}", "≤ 20"),
-        ("full_plan_p50_ms (RRTConnect on the chart, same scene/checker)", f"{d['full_plan_p50_ms']:.1f}", ""),
-        ("speedup_p50", f"{d['speedup_p50']:.1f}×", "≥ 20×"),
-        ("success_rate / fallback_rate", f"{d['success_rate']:.3f} / {d['fallback_rate']:.3f}", ""),
-        ("modes", ", ".join(f"{k} {v}" for k, v in d["modes"].items()), ""),
-        ("colliding_returned (dense re-check at 0.5°)", str(d["colliding_returned"]), "0"),
-        ("warm-up (compile all padded sizes, once)", f"{d.get('warm_up_s', float('nan')):.1f} s", ""),
+        ("queries (random target, 3–8 boxes of 5–25 cm near it, far content of changing size)",
+         lambda d: f"{d['queries']} ({d['scene_primitives_min']}–{d['scene_primitives_max']} primitives)", ""),
+        ("success_rate / success_rate_peer (OMPL + coal, every goal branch, 10 s)",
+         lambda d: f"{d['success_rate']:.3f} / {d['success_rate_peer']:.3f}", "ours ≥ peer"),
+        ("lost_solvable (the peer solved, we did not)", lambda d: f"{d['lost_solvable']} ({d['lost_solvable_rate']:.1%})", "≤ 1 %"),
+        ("modes", lambda d: ", ".join(f"{k} {v}" for k, v in d["modes"].items()), ""),
+        ("query_p50_ms / p95 (served by a direct or grid motion, end to end)",
+         lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5"),
+        ("direct_p50_ms / grid_p50_ms", lambda d: f"{_f(d['direct_p50_ms'], '.1f')} / {_f(d['grid_p50_ms'], '.1f')}", ""),
+        ("repair_p50_ms / full_plan_p50_ms", lambda d: f"{_f(d['repair_p50_ms'], '.0f')} / {_f(d['full_plan_p50_ms'], '.0f')}", ""),
+        ("peer_p50_ms / p95", lambda d: f"{_f(d['peer_p50_ms'], '.0f')} / {_f(d['peer_p95_ms'], '.0f')}", ""),
+        ("retract success / p50 ms (object attached)", lambda d: f"{d['retract_success_rate']:.3f} / {_f(d['retract_p50_ms'], '.1f')}", ""),
+        ("colliding_returned_exact (coal, real meshes, approach + retract)", lambda d: str(d["colliding_returned_exact"]), "0"),
+        ("tilt_max_deg (returned approaches)", lambda d: f"{d['tilt_max_deg']:.3f}°", "≤ 1°"),
+        ("compiles_after_warmup", lambda d: str(d["compiles_after_warmup"]), "0"),
+        ("warm_up_s (first process) / cold_start_s (second process to first answer)",
+         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s", "– / ≤ 3 s"),
+        ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
+         lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×", "≥ 5×"),
     ]
-    return "\n".join(["| figure | value | target |", "|---|---|---|"] + [f"| {' | '.join(r)} |" for r in rows])
+    head = "| figure | " + " | ".join(lab for lab, _ in runs) + " | target |"
+    out = [head, "|---|" + "---|" * len(runs) + "---|"]
+    for name, fn, target in rows:
+        vals = []
+        for _, d in runs:
+            try:
+                vals.append(fn(d))
+            except KeyError:
+                vals.append("–")
+        out.append(f"| {name} | " + " | ".join(vals) + f" | {target} |")
+    m = runs[0][1]["machine"] if runs else {}
+    return "\n".join(out) + (f"\n\n({m.get('cpu', '')}, one core per benchmark process, commit "
+                             f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
+
+
+def grid_all(_: dict) -> str:
+    runs = _per_robot("grid")
+    rows = [
+        ("cells total / IK-reachable / ok", lambda d: f"{d['cells_total']} / {d['cells_ik_reachable']} / {d['cells_ok']}"),
+        ("wall_s (whole grid, 2 workers, incl. verification and save)", lambda d: f"{d['wall_s']:.1f} s"),
+        ("phases (IK, batch, OMPL, verify)", lambda d: "{ik_s:.1f} / {batch_s:.1f} / {ompl_s:.1f} ({ompl_jobs} jobs) / {verify_s:.1f} s".format(**d["phases_s"])),
+        ("speed-up vs OMPL only (thesis' way, 20-cell sample)", lambda d: f"{d['speedup_vs_ompl_only']:.0f}×"),
+        ("max_tilt_deg over every stored state", lambda d: f"{d['max_tilt_deg']:.3f}°"),
+        ("CellGrid.load", lambda d: f"{d['load_s'] * 1e3:.0f} ms"),
+    ]
+    out = ["| figure | " + " | ".join(lab for lab, _ in runs) + " |", "|---|" + "---|" * len(runs)]
+    for name, fn in rows:
+        vals = []
+        for _, d in runs:
+            try:
+                vals.append(fn(d))
+            except KeyError:
+                vals.append("–")
+        out.append(f"| {name} | " + " | ".join(vals) + " |")
+    return "\n".join(out)
 
 
 def scaling(d: dict) -> str:
@@ -142,6 +204,13 @@ def tables() -> dict[str, str]:
         d = _load(name)
         if d is not None:
             out[name] = fn(d)
+    if _per_robot("grid"):
+        out["grid_robots"] = grid_all({})
+    import sphere_tables  # scripts/, beside this file
+
+    reps = [json.loads(p.read_text()) for p in sphere_tables.reports()]
+    if reps:
+        out["spheres"] = "\n\n".join(f"**{r['name']}**\n\n" + sphere_tables.table(r) for r in reps)
     for md in ("thesis_table5_1.md", "thesis_table5_1_targets30_obstacles10.md"):
         p = B / md
         if p.is_file():

@@ -315,3 +315,16 @@ def test_no_sphere_moves_more_than_the_margin_between_samples(ur10, fanuc):
         first = owner == 0
         stretched_step = np.linalg.norm(np.diff(c[first], axis=0), axis=-1).max()
         assert stretched_step > 0.5 * max_move  # the bound is not absurdly loose on the worst case
+
+
+def test_a_grid_is_refused_for_the_same_arm_with_another_end_effector(tmp_path, ur10, tiny):
+    """The gripper is part of the robot model's fingerprint: a grid computed with the gripper is refused for the bare
+    arm, and one computed for the bare arm would be refused for the arm with the gripper (same hash comparison)."""
+    bare = jaxplan.load_robot("ur10", end_effector=False)
+    assert bare.model_hash != ur10.model_hash
+    with pytest.raises(jaxplan.JaxplanError):
+        jaxplan.PickPlanner(bare, tiny)
+    tiny.save(tmp_path / "g")
+    with pytest.raises(jaxplan.JaxplanError):
+        jaxplan.CellGrid.load(tmp_path / "g", bare)
+    jaxplan.CellGrid.load(tmp_path / "g", ur10)  # the arm it was computed for loads it

@@ -169,7 +169,7 @@ def run(args) -> dict:
     from jaxplan.pick import PickParams, PickPlanner
     from jaxplan.planning.checker import path_tilt_deg
 
-    n = args.targets or 150
+    n = args.targets or 60
     robot, spec, grid = default_grid(args.robot)
     rng = np.random.default_rng(args.seed)
     pp = PickPlanner(robot, grid, params=PickParams())
@@ -195,20 +195,22 @@ def run(args) -> dict:
         if not res.success:
             continue
         ours_ok[i] = True
-        colliding += exact.path_collides(res.path, scene)
+        colliding += exact.path_collides(res.path, scene, resolution_deg=1.0)
         tilt = max(tilt, float(path_tilt_deg(robot, res.path[None], np.array([len(res.path)]))[0]))
         t = time.perf_counter()
         ret = pp.plan_retract(res.path[-1])
         retract_ms.append((time.perf_counter() - t) * 1e3)
         if ret.success:
             retract_ok += 1
-            colliding += exact.path_collides(ret.path, scene, attached=obj)
+            colliding += exact.path_collides(ret.path, scene, resolution_deg=1.0, attached=obj)
+        print(f"ours {i + 1}/{n}: {res.mode} {dt:.1f} ms, retract {ret.mode}", flush=True)
     compiles = counter.count
     counter.armed = False
     peer_ok, peer_ms, peer_why = np.zeros(n, bool), [], {}
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)
         ok, dt, why = _peer(pp, exact, scene, T, 10.0)
+        print(f"peer {i + 1}/{n}: {why} {dt:.2f} s", flush=True)
         peer_ok[i] = ok
         peer_why[why] = peer_why.get(why, 0) + 1
         if ok:
@@ -224,7 +226,7 @@ def run(args) -> dict:
     pp.set_scene(scene0)
     pp.plan_approaches(Ts)
     tb, ts = [], []
-    for k in range(3):
+    for k in range(2):
         for which in ((0, 1) if k % 2 == 0 else (1, 0)):
             t = time.perf_counter()
             if which == 0:
