@@ -181,15 +181,16 @@ def run(args) -> dict:
     for T, scene in problems[:3]:  # the query path once more, untimed
         pp.set_scene(scene)
         pp.plan_approach(T)
-    counter.armed = True
     ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
     retract_ok, retract_ms, sizes = 0, [], []
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
+        counter.armed = True  # only the planner's own calls count, not this benchmark's checks
         pp.set_scene(scene)
         t = time.perf_counter()
         res = pp.plan_approach(T)
         dt = (time.perf_counter() - t) * 1e3
+        counter.armed = False
         modes[res.mode] = modes.get(res.mode, 0) + 1
         ms.setdefault(res.mode, []).append(dt)
         if not res.success:
@@ -197,15 +198,16 @@ def run(args) -> dict:
         ours_ok[i] = True
         colliding += exact.path_collides(res.path, scene, resolution_deg=1.0)
         tilt = max(tilt, float(path_tilt_deg(robot, res.path[None], np.array([len(res.path)]))[0]))
+        counter.armed = True
         t = time.perf_counter()
         ret = pp.plan_retract(res.path[-1])
         retract_ms.append((time.perf_counter() - t) * 1e3)
+        counter.armed = False
         if ret.success:
             retract_ok += 1
             colliding += exact.path_collides(ret.path, scene, resolution_deg=1.0, attached=obj)
         print(f"ours {i + 1}/{n}: {res.mode} {dt:.1f} ms, retract {ret.mode}", flush=True)
     compiles = counter.count
-    counter.armed = False
     peer_ok, peer_ms, peer_why = np.zeros(n, bool), [], {}
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)

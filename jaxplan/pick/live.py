@@ -79,9 +79,12 @@ class LiveScene:
     def may_hit(self, aabbs: np.ndarray, pad: float) -> np.ndarray:
         """``(...)``: whether each AABB ``(..., 6)``, grown by ``pad``, may touch an obstacle (conservative)."""
         A = np.asarray(aabbs, np.float64)
+        if A.size == 0:
+            return np.zeros(A.shape[:-1], bool)
         lo, hi = A[..., None, :3] - pad, A[..., None, 3:] + pad
-        solid = self.kind != 0
-        ob = self.aabb[solid]
+        flat = A.reshape(-1, 6)
+        ulo, uhi = flat[:, :3].min(0) - pad, flat[:, 3:].max(0) + pad  # only obstacles near any of the boxes
+        ob = self.aabb[(self.kind != 0) & np.all((self.aabb[:, :3] <= uhi) & (self.aabb[:, 3:] >= ulo), axis=1)]
         hit = np.any(np.all((lo <= ob[:, 3:]) & (hi >= ob[:, :3]), axis=-1), axis=-1) if len(ob) else np.zeros(A.shape[:-1], bool)
         p = self.arrays["plane"]
         if len(p["plane_d"]):  # the AABB corner lowest along n: the obstacle side is n·x < d

@@ -68,7 +68,8 @@ def _wrap(a):
 
 @dataclasses.dataclass
 class _Option:
-    """One way to serve a pick: ``direct`` (a straight chart motion) or ``grid`` (stored + short motion)."""
+    """One way to serve a pick: ``direct`` (a straight chart motion), ``lift`` (straight via the lift point above the
+    target) or ``grid`` (stored + short motion)."""
 
     predicted: float
     kind: str
@@ -81,6 +82,10 @@ class _Option:
     stored: np.ndarray | None = None
     first_hit: int = 0
     """First piece of the stored motion whose swept AABB may meet an obstacle (`SEGMENTS`: none)."""
+    via: np.ndarray | None = None
+    """The lift configuration above the target (``lift``)."""
+    first: np.ndarray | None = None
+    """The first straight motion of a ``lift`` option (to the lift configuration)."""
     check: list = dataclasses.field(default_factory=list)
     passed: list = dataclasses.field(default_factory=list)
 
@@ -280,10 +285,10 @@ class PickPlanner:
         pending = [i for i in range(len(options)) if options[i]]
         while pending:
             batch = []
-            for i in pending:  # the next option, and with it the next of the other kind (a long direct motion
-                # costs more to check than a short one from a cell: check both in the same call)
+            for i in pending:  # the next option, and with it the next grid option if it is not one, or the next
+                # straight one if it is (a long straight motion costs more to check than a short one from a cell)
                 take = options[i][nxt[i]: nxt[i] + 1]
-                other = next((o for o in options[i][nxt[i] + 1:] if o.kind != take[0].kind), None)
+                other = next((o for o in options[i][nxt[i] + 1:] if (o.kind == "grid") != (take[0].kind == "grid")), None)
                 if other is not None:
                     options[i].remove(other)
                     options[i].insert(nxt[i] + 1, other)
@@ -320,6 +325,8 @@ class PickPlanner:
         TV, yawv = self._variant_poses(T)
         # IK rows: every symmetric variant from the current configuration (direct), and per candidate cell the
         # variant nearest the cell's yaw from the cell's configuration (so the wrist turns the least).
+        lifted = TV.copy()
+        lifted[..., 2, 3] += self.gparams.lift
         rows_T, rows_ref = [TV.reshape(-1, 4, 4)], [np.repeat(q_cur[None], N * V, 0)]
         if at_start and len(self._ok):
             qid, idx, dist = self._index.near(T[:, :3, 3])
@@ -333,15 +340,22 @@ class PickPlanner:
             qid = idx = var = dist = np.zeros(0, np.int64)
         t = time.perf_counter()
         _, _, q_t, found = self._ik(np.concatenate(rows_T), np.concatenate(rows_ref))
-        t_ik = time.perf_counter() - t
         qd, fd = q_t[: N * V].reshape(N, V, dof), found[: N * V].reshape(N, V)
         qg, fg = q_t[N * V:], found[N * V:]
+        # The lift points above the direct targets (the grid's lift height), on the same branch as the target.
+        _, _, ql, fl = self._ik(lifted.reshape(-1, 4, 4), qd.reshape(-1, dof))
+        ql, fl = ql.reshape(N, V, dof), fl.reshape(N, V) & fd
+        t_ik = time.perf_counter() - t
         first_hit = self._stored_first_hit(idx, 0) if len(idx) else np.zeros(0, np.int64)
         options: list[list[_Option]] = [[] for _ in range(N)]
         if self.params.shortcut:
             pred = line_durations(qd - q_cur, self._vmax, self._amax)
             for i, v in zip(*np.nonzero(fd)):
                 options[i].append(_Option(float(pred[i, v]), "direct", qd[i, v], -1, int(v)))
+            pred = (line_durations(ql - q_cur, self._vmax, self._amax)
+                    + line_durations(qd - ql, self._vmax, self._amax))
+            for i, v in zip(*np.nonzero(fl)):
+                options[i].append(_Option(float(pred[i, v]), "lift", qd[i, v], -1, int(v), via=ql[i, v]))
         if len(idx):
             pred = self._approach_s[idx] + line_durations(qg - self._qc[idx], self._vmax, self._amax)
             for r in np.nonzero(fg)[0]:
@@ -351,12 +365,17 @@ class PickPlanner:
         # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
         # phase may hit.
         flat = [o for opts in options for o in opts]
-        starts = np.array([q_cur if o.kind == "direct" else self._qc[o.cell] for o in flat]).reshape(-1, dof)
+        starts = np.array([q_cur if o.kind == "direct" else o.via if o.kind == "lift" else self._qc[o.cell]
+                           for o in flat]).reshape(-1, dof)
         lines = self._lines(starts, np.array([o.q_target for o in flat]).reshape(-1, dof))
+        lifts = [o for o in flat if o.kind == "lift"]
+        up = self._lines(np.repeat(q_cur[None], len(lifts), 0), np.array([o.via for o in lifts]).reshape(-1, dof))
+        for o, line in zip(lifts, up):
+            o.first = line
         hit_of = {int(c): int(h) for c, h in zip(idx, first_hit)}
         for o, line in zip(flat, lines):
             o.line = line
-            o.check = [line]
+            o.check = [line] if o.kind != "lift" else [o.first, line]
             if o.kind == "grid":
                 c = int(self._ok[o.cell])
                 o.stored = self.grid.approach[c, : self.grid.approach_len[c]].astype(np.float64)
@@ -374,6 +393,10 @@ class PickPlanner:
                 if o.kind == "direct":
                     res = self._finish([(o.line, "online")], "direct", "straight chart motion from the start is "
                                        "the quickest and clear", -1, timings, t0, o.predicted)
+                elif o.kind == "lift":
+                    res = self._finish([(o.first, "online"), (o.line, "online")], "direct",
+                                       f"straight chart motions via the point {self.gparams.lift * 100:.0f} cm above "
+                                       "the target are the quickest and clear", -1, timings, t0, o.predicted)
                 else:
                     c = int(self._ok[o.cell])
                     d = float(np.linalg.norm(self.grid.poses[c, :3, 3] - T[i, :3, 3]))
@@ -465,6 +488,12 @@ class PickPlanner:
         options = []
         if self.params.shortcut:
             options.append(_Option(float(line_durations(q_f - q_g, self._vmax, self._amax)), "direct", q_f))
+            up = T.copy()
+            up[2, 3] += self.gparams.lift
+            _, _, ql, fl = self._ik(up[None], q_g[None])
+            if fl[0]:
+                p = line_durations(ql[0] - q_g, self._vmax, self._amax) + line_durations(q_f - ql[0], self._vmax, self._amax)
+                options.append(_Option(float(p), "lift", q_f, via=ql[0]))
         _, idx, _ = self._index.near(T[:3, 3][None])
         idx = idx[: self.params.candidates]
         if len(idx):
@@ -475,9 +504,14 @@ class PickPlanner:
                 o.first_hit = int(h)
                 options.append(o)
         options.sort(key=lambda x: x.predicted)
-        lines = self._lines(np.repeat(q_g[None], len(options), 0), np.array([o.q_target for o in options]).reshape(-1, self.robot.dof))
+        dof = self.robot.dof
+        starts = np.array([o.via if o.kind == "lift" else q_g for o in options]).reshape(-1, dof)
+        lines = self._lines(starts, np.array([o.q_target for o in options]).reshape(-1, dof))
+        lifts = [o for o in options if o.kind == "lift"]
+        for o, line in zip(lifts, self._lines(np.repeat(q_g[None], len(lifts), 0), np.array([o.via for o in lifts]).reshape(-1, dof))):
+            o.first = line
         for o, line in zip(options, lines):
-            o.line, o.check = line, [line]
+            o.line, o.check = line, [line] if o.kind != "lift" else [o.first, line]
             if o.kind == "grid":
                 c = int(self._ok[o.cell])
                 o.stored = self.grid.retract[c, : self.grid.retract_len[c]].astype(np.float64)
@@ -488,6 +522,10 @@ class PickPlanner:
         if o is not None and o.kind == "direct":
             return self._finish([(o.line, "online")], "direct", "straight chart motion to the final configuration",
                                 -1, timings, t0, o.predicted, attached=True)
+        if o is not None and o.kind == "lift":
+            return self._finish([(o.first, "online"), (o.line, "online")], "direct", "straight chart motions via "
+                                f"the point {self.gparams.lift * 100:.0f} cm above the grasp", -1, timings, t0,
+                                o.predicted, attached=True)
         if o is not None:
             c = int(self._ok[o.cell])
             return self._finish([(o.line, "online"), (o.stored, "stored")], "grid", f"cell {c}", c, timings, t0,
