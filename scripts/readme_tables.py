@@ -142,6 +142,24 @@ def grid_all(_: dict) -> str:
     return "\n".join(out)
 
 
+def cycle(d: dict) -> str:
+    rows = [("modes", lambda r: ", ".join(f"{k} {v}" for k, v in r["modes"].items()), ""),
+            ("approach_duration_p50_s", lambda r: f"{r['approach_duration_p50_s']:.2f} s", ""),
+            ("duration_ratio_vs_straight p50 / p90", lambda r: f"{r['duration_ratio_vs_straight_p50']:.2f} / "
+             f"{r['duration_ratio_vs_straight_p90']:.2f}", "≤ 1.2 / ≤ 1.5"),
+            ("online_segment p50 / p90 (grid-served)", lambda r: f"{_f(r['online_segment_p50_s'], '.2f')} / "
+             f"{_f(r['online_segment_p90_s'], '.2f')} s", "p50 ≤ 0.5 s"),
+            ("wrist_turn p50 / max (online segment)", lambda r: f"{_f(r['wrist_turn_p50_deg'], '.1f')}° / "
+             f"{_f(r['wrist_turn_max_deg'], '.1f')}°", "≤ 45° + cell offset"),
+            ("|predicted − parameterized| / parameterized, p50", lambda r: f"{_f(r['predicted_error_p50'], '.1%')}", "")]
+    out = [f"{d['targets']} random targets, empty scene, {d['robot']}; straight reference p50 "
+           f"{d['straight_duration_p50_s']:.2f} s.", "", "| figure | default (all options) | grid only (`shortcut=False`) | target |",
+           "|---|---|---|---|"]
+    for name, fn, target in rows:
+        out.append(f"| {name} | {fn(d['default'])} | {fn(d['grid_only'])} | {target} |")
+    return "\n".join(out)
+
+
 def scaling(d: dict) -> str:
     keys = ["wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "serial_s", "ompl_jobs"]
     out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else f"| {k} | {d[k]} |"
@@ -200,7 +218,7 @@ def timing(d: dict) -> str:
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
-                     ("timing", timing)):
+                     ("timing", timing), ("cycle", cycle)):
         d = _load(name)
         if d is not None:
             out[name] = fn(d)

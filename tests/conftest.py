@@ -23,6 +23,20 @@ else:
 
     jax.config.update("jax_enable_compilation_cache", False)
 
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_code():
+    """Drop every compiled executable after each test module. Each one holds a few memory maps of its machine
+    code; the whole suite in one process compiles ~15,000 of them and would pass the kernel's
+    ``vm.max_map_count`` (65,530), after which XLA crashes inside a compilation (the segfaults CI saw)."""
+    yield
+    import gc
+
+    import jax
+
+    jax.clear_caches()
+    gc.collect()
+
+
 ROBOTS = tuple(jaxplan.available_robots())  # every robot in robots/ (ur10, fanuc_m20ia20m, xarm6)
 
 

@@ -22,7 +22,7 @@ import tyro
 class Args:
     """Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures."""
 
-    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "thesis", "scaling", "timing"]]
+    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "cell", "thesis", "scaling", "timing"]]
     """Which benchmark (a module of jaxplan.bench)."""
     robot: str = "ur10"
     """Robot (grid, online, cycle, thesis): a name in robots/ or a path to a robot.toml."""
@@ -38,6 +38,8 @@ class Args:
     """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
     obstacles: int = 10
     """Random boxes per scene (thesis with --targets)."""
+    cell: Path | None = None
+    """A work-cell file (cell; default: the robot's robots/<robot>/cells/thesis_cell.toml)."""
     deviation: float = 0.02
     """Largest blend deviation from the path [rad] (timing)."""
 
