@@ -266,17 +266,35 @@ def test_pick_short_motion_is_checked(ur10, tiny):
 
 
 def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
-    """Whatever the OMPL stage returns is re-checked: a straight path into the box is not passed on."""
+    """Whatever the OMPL stage returns is re-checked: a path through the box is not passed on. The stored
+    approaches are blocked (a box halfway along them) and the shortcut is off, so repair and full plan run OMPL."""
     import jaxplan.pick.planner as pick
 
-    planner, T = _target_in_a_box(ur10, tiny)
+    c = int(np.nonzero(tiny.ok)[0][0])
+    stored = tiny.approach[c, : tiny.approach_len[c]]
+    dense = densify(stored, np.radians(1.0))
+    q_mid = dense[len(dense) // 2]
+    p = np.asarray(jaxplan.tool_pose(ur10, q_mid[None]))[0, :3, 3]
+    box = jaxplan.Scene.build(boxes=[(p, None, [0.04, 0.04, 0.04])])
+    assert not states_valid(ur10, box, q_mid[None], CheckParams())[0]
+    params = dataclasses.replace(_fast(), shortcut=False)
+    planner = jaxplan.PickPlanner(ur10, tiny, box, params)
 
     def careless(robot, scene, check, planner_cfg, chart, q0, q1, *args, **kwargs):
-        return np.stack([q0, q1]).astype(np.float32), 0.0  # never checked: through the box
+        goal = np.atleast_2d(q1)[0]
+        return np.stack([q0, q_mid, goal]).astype(np.float32), 0.0  # never checked: through the box
 
     monkeypatch.setattr(pick, "plan_motion", careless)
-    res = planner.plan_approach(T)
-    assert not res.success, res.reason
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
+    res = planner.plan_approach(gripper_down(tiny.poses[c, :3, 3][None] + [0.01, 0, 0], np.array([yaw]))[0])
+    assert res.mode != "grid" and not res.success, res.reason
+
+
+def test_live_scene_capacity_is_a_clear_error(ur10, tiny):
+    planner = jaxplan.PickPlanner(ur10, tiny, None, _fast())
+    planner.set_scene(jaxplan.Scene.build(boxes=[([3.0 + i, 3.0, 0.0], None, [0.01] * 3) for i in range(64)]))
+    with pytest.raises(jaxplan.SceneError, match=r"65 boxes exceed the live-scene capacity of 64"):
+        planner.set_scene(jaxplan.Scene.build(boxes=[([3.0 + i, 3.0, 0.0], None, [0.01] * 3) for i in range(65)]))
 
 
 def _in_chunks(fn, q: np.ndarray, size: int = 4096):
