@@ -65,7 +65,7 @@ def grid(d: dict) -> str:
     return "\n".join(out)
 
 
-ROBOTS = (("ur10", "UR10"), ("fanuc_m20ia20m", "FANUC /20M"))
+ROBOTS = (("ur10", "UR10"), ("fanuc_m20ia20m", "FANUC /20M"), ("xarm6", "xArm6"))
 
 
 def _per_robot(name: str) -> list[tuple[str, dict]]:
@@ -73,7 +73,7 @@ def _per_robot(name: str) -> list[tuple[str, dict]]:
     out = []
     for robot, label in ROBOTS:
         d = _load(name if robot == "ur10" else f"{name}_{robot}")
-        if d is not None and d.get("robot", robot) == robot:
+        if d is not None and d.get("robot", robot) in (robot, None):
             out.append((label, d))
     return out
 
@@ -84,37 +84,47 @@ def _f(x, fmt: str) -> str:
 
 def online(_: dict) -> str:
     runs = _per_robot("online")
+    yes = lambda ok: "yes" if ok else "**no**"  # noqa: E731
     rows = [
         ("queries (random target, 3–8 boxes of 5–25 cm near it, far content of changing size)",
-         lambda d: f"{d['queries']} ({d['scene_primitives_min']}–{d['scene_primitives_max']} primitives)", ""),
+         lambda d: f"{d['queries']} ({d['scene_primitives_min']}–{d['scene_primitives_max']} primitives)", "", None),
         ("success_rate / success_rate_peer (OMPL + coal, every goal branch, 10 s)",
-         lambda d: f"{d['success_rate']:.3f} / {d['success_rate_peer']:.3f}", "ours ≥ peer"),
-        ("lost_solvable (the peer solved, we did not)", lambda d: f"{d['lost_solvable']} ({d['lost_solvable_rate']:.1%})", "≤ 1 %"),
-        ("modes", lambda d: ", ".join(f"{k} {v}" for k, v in d["modes"].items()), ""),
+         lambda d: f"{d['success_rate']:.3f} / {d['success_rate_peer']:.3f}", "ours ≥ peer",
+         lambda d: d["success_rate"] >= d["success_rate_peer"]),
+        ("lost_solvable (the peer solved, we did not)", lambda d: f"{d['lost_solvable']} ({d['lost_solvable_rate']:.1%})",
+         "≤ 1 %", lambda d: d["lost_solvable_rate"] <= 0.01),
+        ("modes", lambda d: ", ".join(f"{k} {v}" for k, v in d["modes"].items()), "", None),
         ("query_p50_ms / p95 (served by a direct or grid motion, end to end)",
-         lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5"),
-        ("direct_p50_ms / grid_p50_ms", lambda d: f"{_f(d['direct_p50_ms'], '.1f')} / {_f(d['grid_p50_ms'], '.1f')}", ""),
-        ("repair_p50_ms / full_plan_p50_ms", lambda d: f"{_f(d['repair_p50_ms'], '.0f')} / {_f(d['full_plan_p50_ms'], '.0f')}", ""),
-        ("peer_p50_ms / p95", lambda d: f"{_f(d['peer_p50_ms'], '.0f')} / {_f(d['peer_p95_ms'], '.0f')}", ""),
-        ("retract success / p50 ms (object attached)", lambda d: f"{d['retract_success_rate']:.3f} / {_f(d['retract_p50_ms'], '.1f')}", ""),
-        ("colliding_returned_exact (coal, real meshes, approach + retract)", lambda d: str(d["colliding_returned_exact"]), "0"),
-        ("tilt_max_deg (returned approaches)", lambda d: f"{d['tilt_max_deg']:.3f}°", "≤ 1°"),
-        ("compiles_after_warmup", lambda d: str(d["compiles_after_warmup"]), "0"),
+         lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5",
+         lambda d: d["query_p50_ms"] <= 1 and d["query_p95_ms"] <= 5),
+        ("direct_p50_ms / grid_p50_ms", lambda d: f"{_f(d['direct_p50_ms'], '.1f')} / {_f(d['grid_p50_ms'], '.1f')}", "", None),
+        ("repair_p50_ms / full_plan_p50_ms", lambda d: f"{_f(d['repair_p50_ms'], '.0f')} / {_f(d['full_plan_p50_ms'], '.0f')}",
+         "", None),
+        ("peer_p50_ms / p95", lambda d: f"{_f(d['peer_p50_ms'], '.0f')} / {_f(d['peer_p95_ms'], '.0f')}", "", None),
+        ("retract success / p50 ms (object attached)",
+         lambda d: f"{d['retract_success_rate']:.3f} / {_f(d['retract_p50_ms'], '.1f')}", "", None),
+        ("colliding_returned_exact (coal, real meshes, approach + retract)", lambda d: str(d["colliding_returned_exact"]),
+         "0", lambda d: d["colliding_returned_exact"] == 0),
+        ("tilt_max_deg (returned approaches)", lambda d: f"{d['tilt_max_deg']:.3f}°", "≤ 1°", lambda d: d["tilt_max_deg"] <= 1),
+        ("compiles_after_warmup", lambda d: str(d["compiles_after_warmup"]), "0", lambda d: d["compiles_after_warmup"] == 0),
         ("warm_up_s (first process) / cold_start_s (second process to first answer)",
-         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s", "– / ≤ 3 s"),
+         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s", "– / ≤ 3 s", lambda d: d["cold_start_s"] <= 3),
         ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
-         lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×", "≥ 5×"),
+         lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×",
+         "≥ 5×", lambda d: d["batch_speedup"] >= 5),
     ]
-    head = "| figure | " + " | ".join(lab for lab, _ in runs) + " | target |"
-    out = [head, "|---|" + "---|" * len(runs) + "---|"]
-    for name, fn, target in rows:
-        vals = []
+    head = "| figure | " + " | ".join(lab for lab, _ in runs) + " | target | met |"
+    out = [head, "|---|" + "---|" * len(runs) + "---|---|"]
+    for name, fn, target, ok in rows:
+        vals, met = [], []
         for _, d in runs:
             try:
                 vals.append(fn(d))
+                if ok is not None:
+                    met.append(yes(ok(d)))
             except KeyError:
                 vals.append("–")
-        out.append(f"| {name} | " + " | ".join(vals) + f" | {target} |")
+        out.append(f"| {name} | " + " | ".join(vals) + f" | {target} | {' / '.join(met)} |")
     m = runs[0][1]["machine"] if runs else {}
     return "\n".join(out) + (f"\n\n({m.get('cpu', '')}, one core per benchmark process, commit "
                              f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
@@ -124,7 +134,7 @@ def grid_all(_: dict) -> str:
     runs = _per_robot("grid")
     rows = [
         ("cells total / IK-reachable / ok", lambda d: f"{d['cells_total']} / {d['cells_ik_reachable']} / {d['cells_ok']}"),
-        ("wall_s (whole grid, 2 workers, incl. verification and save)", lambda d: f"{d['wall_s']:.1f} s"),
+        ("wall_s (whole grid incl. verification and save)", lambda d: f"{d['wall_s']:.1f} s ({d['workers']} workers)"),
         ("phases (IK, batch, OMPL, verify)", lambda d: "{ik_s:.1f} / {batch_s:.1f} / {ompl_s:.1f} ({ompl_jobs} jobs) / {verify_s:.1f} s".format(**d["phases_s"])),
         ("speed-up vs OMPL only (thesis' way, 20-cell sample)", lambda d: f"{d['speedup_vs_ompl_only']:.0f}×"),
         ("max_tilt_deg over every stored state", lambda d: f"{d['max_tilt_deg']:.3f}°"),
