@@ -25,8 +25,9 @@ from jaxplan.robot import Robot
 from jaxplan.scene import Scene
 
 CHUNK = 16384
-NEAR_SIZES = (64, 128, 256, 512, 1024, 2048, 4096, 8192, CHUNK)
-"""The padded batch sizes of the check near obstacles (`states_valid` with ``near``)."""
+NEAR_SIZES = (64, 128, 256, 512, 1024)
+"""The padded batch sizes of the check near obstacles (`states_valid` with ``near``): larger batches leave the CPU
+caches (measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -174,8 +175,8 @@ def states_valid(
     margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
     use_near = near is not None and not params.scene_only
-    if use_near:  # NEAR_SIZES: nine shapes to compile at start-up
-        size = next(k for k in NEAR_SIZES if k >= n) if n <= CHUNK else CHUNK
+    if use_near:  # NEAR_SIZES: five shapes to compile at start-up
+        size = next((k for k in NEAR_SIZES if k >= n), NEAR_SIZES[-1])
     else:  # few shapes → few compiles
         size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))
 
