@@ -161,7 +161,7 @@ def cycle(d: dict) -> str:
              f"{_f(r['online_segment_p90_s'], '.2f')} s", "p50 ≤ 0.5 s"),
             ("wrist_turn p50 / max (online segment)", lambda r: f"{_f(r['wrist_turn_p50_deg'], '.1f')}° / "
              f"{_f(r['wrist_turn_max_deg'], '.1f')}°", "≤ 45° + cell offset"),
-            ("|predicted − parameterized| / parameterized, p50", lambda r: f"{_f(r['predicted_error_p50'], '.1%')}", "")]
+            ("relative error of the predicted duration, p50", lambda r: f"{_f(r['predicted_error_p50'], '.1%')}", "")]
     out = [f"{d['targets']} random targets, empty scene, {d['robot']}; straight reference p50 "
            f"{d['straight_duration_p50_s']:.2f} s.", "", "| figure | default (all options) | grid only (`shortcut=False`) | target |",
            "|---|---|---|---|"]
