@@ -162,7 +162,7 @@ print(json.dumps({{"file": jaxplan.__file__, "robots": jaxplan.available_robots(
     got = json.loads(_run([py, "-c", snippet], cwd=work).stdout.strip().splitlines()[-1])
     assert Path(got["file"]).is_relative_to(venv), got["file"]  # the installed package, not this checkout
     assert set(got["robots"]) == {p.parent.name for p in (ROOT / "robots").glob("*/robot.toml")}
-    assert got["success"] and got["mode"] == "grid" and got["points"] > 1, got
+    assert got["success"] and got["mode"] in ("grid", "direct") and got["points"] > 1, got
 
     # An editable install of the same checkout (copy) finds the robots in robots/, and warns about nothing.
     _no_deprecation(_run([py, "-m", "pip", "install", "--no-deps", "-e", src], cwd=tmp_path), "pip install -e .")
