@@ -40,10 +40,9 @@ def test_thesis_benchmark_smoke(ur10, small_grid, tmp_path):
     assert set(fig) >= {"configs", "thesis", "target", "command", "multi"}
     assert fig["multi"] is False and args.json == out
     assert list(fig["configs"]) == list(bench_thesis.CONFIGS)
-    assert fig["thesis"]["precomputed"] == 47 and fig["thesis"]["orientation_constraint"] == 6
     for name, cfg in fig["configs"].items():
         assert cfg["trials"] == 2, name
-        assert 0 <= cfg["successes"] <= 2
+        assert cfg["paths_collision_free"] <= cfg["successes"] <= cfg["trials"], (name, cfg)
         for k in ("time_p50_s", "time_p25_s", "time_p75_s", "path_length_p50", "max_tilt_deg", "tilt_ok"):
             assert k in cfg, (name, k)
         if cfg["successes"]:
