@@ -28,7 +28,12 @@ def test_small_grid_is_verified(ur10, small_grid):
     tilt = np.concatenate([path_tilt_deg(ur10, g.approach[ok], g.approach_len[ok], 0.5),
                            path_tilt_deg(ur10, g.retract[ok], g.retract_len[ok], 0.5)])
     assert tilt.max() <= 1.0
-    assert verify(ur10, g, jaxplan.Scene.build())[ok].all()
+    # Independently of the checker that stored them: coal on the real meshes (self-collision pairs) for a sample.
+    from jaxplan.exact import ExactChecker
+
+    exact = ExactChecker(ur10)
+    for c in ok[:: max(1, len(ok) // 4)]:
+        assert not exact.path_collides(g.approach[c, : g.approach_len[c]], jaxplan.Scene.build(), resolution_deg=2.0), c
     T = np.asarray(jaxplan.tool_pose(ur10, g.q[ok]))
     np.testing.assert_allclose(T[:, :3, 3], g.poses[ok, :3, 3], atol=2e-3)
 
