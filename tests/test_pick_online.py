@@ -167,3 +167,15 @@ def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid
         planner.plan_retract(r.path[-1])
         planner.plan_approaches(np.stack([T] * 3))
     assert compiles == [], len(compiles)
+
+
+def test_options_with_equal_predicted_times_are_told_apart():
+    """Options are compared by identity: two with the same predicted time (e.g. symmetric direct variants) once made
+    the check rounds fail with numpy's ambiguous truth value."""
+    from jaxplan.pick.planner import _Option
+
+    a, b, c = (_Option(1.0, "direct", np.zeros(6)), _Option(1.0, "direct", np.zeros(6)), _Option(2.0, "grid", np.ones(6)))
+    opts = [a, b, c]
+    opts.remove(c)
+    opts.insert(1, c)
+    assert opts == [a, c, b] and a != b

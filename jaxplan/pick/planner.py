@@ -66,7 +66,7 @@ def _wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(eq=False)  # compared by identity (options hold arrays)
 class _Option:
     """One way to serve a pick: ``direct`` (a straight chart motion), ``lift`` (straight via the lift point above the
     target) or ``grid`` (stored + short motion)."""
