@@ -40,7 +40,7 @@ def _quat_xyzw(R: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z, w], -1)
 
 
-def _link_meshes(robot: Robot) -> dict[str, tuple[Path, np.ndarray]]:
+def link_mesh_files(robot: Robot) -> dict[str, tuple[Path, np.ndarray]]:
     """Visual mesh file and its origin (4x4, in the link frame) per link, read with pytorch-kinematics."""
     urdf = Path(robot.urdf_path)
     chain = parse_urdf(urdf)
@@ -61,7 +61,7 @@ def log_robot_model(robot: Robot, entity: str = "world/robot") -> list[str]:
     """Log each link's mesh once (static); returns the link names that have a mesh."""
     import rerun as rr
 
-    meshes = _link_meshes(robot)
+    meshes = link_mesh_files(robot)
     if robot.end_effector_mesh:  # the end effector's mesh is in the frame of its link
         meshes[robot.link_names[-2]] = (Path(robot.end_effector_mesh), np.eye(4))
     for name, (path, T) in meshes.items():

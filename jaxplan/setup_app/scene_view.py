@@ -16,7 +16,6 @@ import viser.transforms as vtf
 
 from jaxplan.cell import Cell, rpy_matrix
 from jaxplan.collision import sphere_centers
-from jaxplan.description import parse_urdf
 from jaxplan.kinematics import link_poses, tool_pose
 from jaxplan.paths import densify
 from jaxplan.robot import Robot
@@ -43,20 +42,10 @@ def wxyz(R: np.ndarray) -> np.ndarray:
 def link_meshes(robot: Robot) -> dict[str, tuple[trimesh.Trimesh, np.ndarray]]:
     """Visual mesh and its origin (4x4, in the link frame) per link of ``robot.link_names`` (URDF visuals, and the
     end effector's mesh in the frame of its mount link)."""
-    urdf = Path(robot.urdf_path)
-    chain = parse_urdf(urdf)
-    out = {}
-    for name in robot.link_names:
-        frame = chain.find_frame(name + "_frame") or chain.find_frame(name)
-        if frame is None:
-            continue
-        for v in frame.link.visuals:
-            if v.geom_type == "mesh" and v.geom_param:
-                fn = v.geom_param[0] if isinstance(v.geom_param, (tuple, list)) else v.geom_param
-                T = np.eye(4) if v.offset is None else v.offset.get_matrix()[0].double().numpy()
-                path = urdf.parent / fn
-                if path.is_file():
-                    out[name] = (trimesh.load(path, force="mesh"), T)
+    from jaxplan.viz import link_mesh_files  # the recordings' list of URDF visuals
+
+    out = {name: (trimesh.load(path, force="mesh"), T) for name, (path, T) in link_mesh_files(robot).items()
+           if path.is_file()}
     if robot.end_effector_mesh and Path(robot.end_effector_mesh).is_file():
         out[robot.link_names[-2]] = (trimesh.load(robot.end_effector_mesh, force="mesh"), np.eye(4))
     return out
