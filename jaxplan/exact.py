@@ -182,11 +182,16 @@ class ExactChecker:
                  self_collision: bool = True) -> np.ndarray:
         """``(N,)``: configurations ``q (N, dof)`` whose meshes (or the attached object, a tuple from
         `object_geometry`) come within ``margin`` of the scene, or whose non-adjacent links touch."""
+        return self.collides_with(q, scene_geometry(scene), margin, attached, self_collision)
+
+    def collides_with(self, q: np.ndarray, obstacles: list[tuple[object, np.ndarray]], margin: float = 0.0,
+                      attached: tuple | None = None, self_collision: bool = True) -> np.ndarray:
+        """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh."""
         import coal
 
         q = np.atleast_2d(np.asarray(q, np.float64))
         poses = self.link_poses(q)
-        obstacles = [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in scene_geometry(scene)]
+        obstacles = [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in obstacles]
         tool = self._tool(q) if attached is not None else None
         req = coal.CollisionRequest()
         req.security_margin = float(margin)

@@ -70,56 +70,13 @@ def test_mesh_cover_contains_the_surface():
 def test_mesh_obstacles_are_conservative_against_coal():
     """No configuration near the bin that coal (robot meshes + gripper vs the bin mesh) finds within the
     robot's margin is called free by the batched checker; the false-hit share is reported."""
-    from jaxplan.exact import ExactChecker, mesh_geometry
-    from jaxplan.planning.checker import states_valid
-    from jaxplan.planning.params import CheckParams
+    from jaxplan.bench.cell import mesh_false_hits
 
     cell = load_cell(robots_dir() / "ur10" / "cells" / "thesis_cell.toml")
-    robot = cell.task_robot("left_bin")
-    binobj = next(o for o in cell.environment if o.kind == "mesh")
-    alone = jaxplan.Scene.build(boxes=list(binobj.boxes))
-    grid = jaxplan.grid.compute.reachability
-    from jaxplan.workspace import PoseGrid
-
-    task = cell.task("left_bin")
-    pg = PoseGrid.from_spec(task.workspace)
-    q, found, _ = grid(robot, pg)
-    rng = np.random.default_rng(0)
-    base = q[found][rng.choice(found.sum(), 200)]
-    Q = (base[:, None] + rng.normal(0, 0.08, (200, 10, robot.dof))).reshape(-1, robot.dof)  # around bin poses
-    check = CheckParams(tilt_tol_deg=180.0, restricted=False)
-    free = states_valid(robot, alone, Q, check)
-    ex = ExactChecker(robot)
-    from jaxplan.cell import rpy_matrix
-
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = rpy_matrix(binobj.params["rpy"]), binobj.params["xyz"]
-    import coal
-
-    geom = mesh_geometry(Path(binobj.params["file"]))
-    margin = float(robot.margin) - float(robot.sphere_bound)
-    poses = ex.link_poses(Q)
-    req = coal.CollisionRequest()
-    req.security_margin = margin - 1e-4
-    near = np.zeros(len(Q), bool)
-    tb = coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())
-    parts = dict(ex.geometry)
-    if ex.end_effector is not None:
-        parts[ex.end_effector[0]] = [(ex.end_effector[1], np.eye(4))]
-    for k in range(len(Q)):
-        for n, shapes in parts.items():
-            for g, To in shapes:
-                P = poses[n][k] @ To
-                if coal.collide(g, coal.Transform3s(P[:3, :3].copy(), P[:3, 3].copy()), geom, tb, req,
-                                coal.CollisionResult()) > 0:
-                    near[k] = True
-                    break
-            if near[k]:
-                break
-    assert near.sum() > 50 and (~near).sum() > 50  # the sample has both
-    assert not np.any(free & near), f"{int(np.sum(free & near))} configurations within the margin called free"
-    false_hit = float(np.mean(~free[~near]))
-    assert false_hit < 0.9
+    (m,) = mesh_false_hits(cell, "left_bin", n_base=200, per=10)
+    assert m["within_margin"] > 50 and m["configs"] - m["within_margin"] > 50  # the sample has both
+    assert m["within_margin_called_free"] == 0, m
+    assert m["false_hit_rate"] < 0.9
 
 
 def test_bad_cell_files_name_file_field_value(tmp_path):

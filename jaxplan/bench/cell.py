@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -38,6 +39,45 @@ def _target(task, rng):
     raise RuntimeError(f"no point found in region {reg.name!r}")
 
 
+def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int = 0) -> list[dict]:
+    """How the batched checker sees each mesh obstacle of the cell, against coal on the real meshes.
+
+    ``n_base`` reachable grid configurations of ``task``, each perturbed ``per`` times (σ 0.08 rad), are checked
+    against each mesh alone: by the batched checker (the mesh's covering boxes, the robot's spheres; tilt and
+    restrictions off) and by coal (robot meshes + gripper vs the mesh, within the robot's margin minus its
+    certified sphere bound). Per mesh: ``configs``, ``within_margin`` (coal), ``within_margin_called_free``
+    (must be 0: the representation is conservative) and ``false_hit_rate`` (share of the configurations coal
+    finds clear that the batched checker calls hit: how conservative it is).
+    """
+    from jaxplan.cell import rpy_matrix
+    from jaxplan.exact import ExactChecker, mesh_geometry
+    from jaxplan.grid.compute import reachability
+    from jaxplan.planning.checker import states_valid
+    from jaxplan.planning.params import CheckParams
+    from jaxplan.scene import Scene
+    from jaxplan.workspace import PoseGrid
+
+    robot = cell.task_robot(task)
+    q, found, _ = reachability(robot, PoseGrid.from_spec(cell.task(task).workspace))
+    rng = np.random.default_rng(seed)
+    base = q[found][rng.choice(int(found.sum()), n_base)]
+    Q = (base[:, None] + rng.normal(0, 0.08, (n_base, per, robot.dof))).reshape(-1, robot.dof)
+    check = CheckParams(tilt_tol_deg=180.0, restricted=False)
+    exact = ExactChecker(robot)
+    margin = float(robot.margin) - float(robot.sphere_bound)
+    out = []
+    for obj in (o for o in cell.environment if o.kind == "mesh"):
+        free = states_valid(robot, Scene.build(boxes=list(obj.boxes)), Q, check)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = rpy_matrix(obj.params.get("rpy", (0, 0, 0))), obj.params.get("xyz", (0, 0, 0))
+        geom = mesh_geometry(Path(obj.params["file"]), obj.params.get("scale", 1.0))
+        near = exact.collides_with(Q, [(geom, T)], margin - 1e-4, self_collision=False)
+        out.append({"mesh": obj.name, "task": task, "configs": len(Q), "within_margin": int(near.sum()),
+                    "within_margin_called_free": int(np.sum(free & near)),
+                    "false_hit_rate": float(np.mean(~free[~near])) if (~near).any() else math.nan})
+    return out
+
+
 def run(args) -> dict:
     from jaxplan.cell import load_cell
     from jaxplan.cell_planner import CellPlanner
@@ -65,7 +105,7 @@ def run(args) -> dict:
         ok0 = int(g0.ok.sum())
         tasks[name] = {"cells_total": len(g), "cells_ok": int(g.ok.sum()), "wall_s": wall,
                        "max_tilt_deg": _max_tilt(robot, g), "cells_ok_env_ignored": ok0,
-                       "ok_if_env_ignored_rejected": int(ok0 - np.sum(still & g0.ok))}
+                       "ok_if_env_ignored": int(ok0 - np.sum(still & g0.ok))}
         print(name, tasks[name], flush=True)
     cp = CellPlanner(cell, grids, PickParams())
     warm = cp.warm_up()
@@ -90,7 +130,9 @@ def run(args) -> dict:
     online = {"queries": n, "success_rate": ok / n, "modes": modes, "warm_up_s": warm,
               "query_p50_ms": float(np.median(ms)) if ms else math.nan}
     print("online", online, flush=True)
-    return {"cell": cell.name, "robot": cell.robot.name, "tasks": tasks, "online": online}
+    meshes = [m for name in cell.tasks for m in mesh_false_hits(cell, name)]
+    print("meshes", meshes, flush=True)
+    return {"cell": cell.name, "robot": cell.robot.name, "tasks": tasks, "online": online, "meshes": meshes}
 
 
-__all__ = ["run"]
+__all__ = ["mesh_false_hits", "run"]

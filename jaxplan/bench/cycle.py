@@ -2,8 +2,8 @@
 
 60 random gripper-down targets in the robot's default workspace, empty scene. For each, the executed duration
 of `PickPlanner.plan_approach`'s trajectory, with the default parameters (the straight chart motion from the
-start is one of the ranked options) and with the grid's part alone (``shortcut=False``: stored approach + short
-online motion), against the reference the issue names: a straight joint-space line on the tool-vertical chart
+start is one of the ranked options), with the grid's part alone (``shortcut=False``: stored approach + short
+online motion, corners blended) and the same stopping at every corner (``blend=0``), against the reference the issue names: a straight joint-space line on the tool-vertical chart
 from the initial configuration to the target configuration, timed by the same parameterization, the best over
 every IK branch of every grasp-equivalent yaw. Also the online segment's duration and wrist turn, and how well
 the ranking's predicted duration matches the parameterized one.
@@ -41,7 +41,9 @@ def run(args) -> dict:
     lo, hi = np.asarray(spec.min), np.asarray(spec.max)
     Ts = gripper_down(rng.uniform(lo, hi, (n, 3)), rng.uniform(-np.pi, np.pi, n))
     planners = {"default": PickPlanner(robot, grid, params=PickParams()),
-                "grid_only": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False))}
+                "grid_only": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False)),
+                "grid_only_stop": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False,
+                                                                                      blend=0.0))}
     vmax, amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
     q0 = np.asarray(robot.q_initial, np.float64)
     ref = planners["default"]

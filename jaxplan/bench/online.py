@@ -19,6 +19,7 @@ point cloud of 10–3,000 points), so that compilations after start-up would sho
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import subprocess
@@ -42,15 +43,26 @@ def default_grid(robot_name: str, workers: int = 2):
     return robot, spec, load_or_compute(robot, spec, workdir() / "grids" / spec.name, GridParams(seed=1), workers=workers)
 
 
-class _CompileCounter:
-    """Counts XLA compilations (and persistent-cache loads) from the moment it is armed."""
+class _CompileCounter(logging.Handler):
+    """Counts XLA compilations (and persistent-cache loads) from the moment it is armed, and keeps the names
+    of what compiled (JAX's compile log) so that a stall can be traced to its function."""
 
     def __init__(self):
+        import jax
         import jax.monitoring as mon
 
-        self.armed, self.count = False, 0
+        super().__init__(logging.WARNING)
+        self.armed, self.count, self.names = False, 0, []
         mon.register_event_duration_secs_listener(self._duration)
         mon.register_event_listener(self._event)
+        jax.config.update("jax_log_compiles", True)
+        logging.getLogger("jax").addHandler(self)  # also keeps the compile log off stderr
+
+    def emit(self, record):
+        msg = record.getMessage()
+        if self.armed and msg.startswith("Compiling "):
+            self.names.append(msg[len("Compiling "):].split(" with global shapes")[0] + " " +
+                              msg.split("global shapes and types ")[-1].split(". Argument")[0][:160])
 
     def _duration(self, event, duration, **kw):
         if self.armed and event == "/jax/core/compile/backend_compile_duration":
@@ -247,6 +259,7 @@ def run(args) -> dict:
         "capacity": pp.capacity,
         "warm_up_s": warm,
         "compiles_after_warmup": compiles,
+        "compiled_after_warmup": counter.names,
         "modes": modes,
         "success_rate": float(ours_ok.mean()),
         "success_rate_peer": float(peer_ok.mean()),

@@ -41,11 +41,18 @@ class PickParams:
     """A stored motion is repaired only if at least this share of it is clear before the first collision."""
     full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
     """OMPL for the full fallback plan (to every valid IK branch of the target)."""
+    blend: float = 0.03
+    """Corners of a returned motion (the join of stored and online segments, a via point, a planner's corners)
+    are rounded within this joint-space deviation [rad] so that the arm passes them without stopping; the
+    rounded parts are re-checked (collision, tilt, limits) and the motion keeps its corners where they fail.
+    0 stops at every corner."""
     capacity: tuple[tuple[str, int], ...] = tuple(CAPACITY.items())
     """Live-scene capacity per primitive kind (`CAPACITY`)."""
     seed: int = 1
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.blend, (int, float)) and math.isfinite(self.blend) and self.blend >= 0):
+            raise InvalidInput(f"PickParams.blend = {self.blend!r}: must be >= 0 [rad]")
         for name in ("radius", "repair_prefix"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):

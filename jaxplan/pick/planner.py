@@ -41,7 +41,7 @@ from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.timing import parameterize
+from jaxplan.timing import blend, parameterize
 from jaxplan.trajectory import concatenate_paths
 
 
@@ -466,6 +466,12 @@ class PickPlanner:
     def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False) -> PickResult:
         path, segments = concatenate_paths(pieces)
         t = time.perf_counter()
+        if self.params.blend > 0 and len(path) > 2:
+            b = blend(path, self.params.blend, segments)
+            if b.windows and self._check([b.path[i : j + 1] for i, j in b.windows], attached).all():
+                path, segments = b.path, b.segments  # the rest of the blended path lies on the checked one
+            timings["blend_s"] = time.perf_counter() - t
+            t = time.perf_counter()
         traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, max_step=0.05,
                             min_pieces=32)
         timings["time_parameterization_s"] = time.perf_counter() - t
