@@ -163,11 +163,59 @@ def cycle(d: dict) -> str:
              f"{_f(r['wrist_turn_max_deg'], '.1f')}°", "≤ 45° + cell offset"),
             ("relative error of the predicted duration, p50", lambda r: f"{_f(r['predicted_error_p50'], '.1%')}", "")]
     out = [f"{d['targets']} random targets, empty scene, {d['robot']}; straight reference p50 "
-           f"{d['straight_duration_p50_s']:.2f} s.", "", "| figure | default (all options) | grid only (`shortcut=False`) | target |",
-           "|---|---|---|---|"]
+           f"{d['straight_duration_p50_s']:.2f} s.", "",
+           "| figure | default (all options) | grid only (`shortcut=False`), corners blended | grid only, stopping at "
+           "corners (`blend=0`) | target |", "|---|---|---|---|---|"]
     for name, fn, target in rows:
-        out.append(f"| {name} | {fn(d['default'])} | {fn(d['grid_only'])} | {target} |")
+        stop = fn(d["grid_only_stop"]) if "grid_only_stop" in d else "–"
+        out.append(f"| {name} | {fn(d['default'])} | {fn(d['grid_only'])} | {stop} | {target} |")
     return "\n".join(out)
+
+
+def gripper(d: dict) -> str:
+    g, o = d["grid"], d["online"]
+    rows = [
+        ("collision spheres", str(d["spheres"]["with"]), str(d["spheres"]["without"])),
+        ("grid: cells total / IK-reachable / ok", *(f"{g[k]['cells_total']} / {g[k]['cells_ik_reachable']} / "
+                                                   f"{g[k]['cells_ok']}" for k in ("with", "without"))),
+        (f"online success_rate ({o['queries']} cluttered problems, TCP targets)",
+         *(f"{o[k]['success_rate']:.3f}" for k in ("with", "without"))),
+        ("returned approaches colliding on the real meshes with the gripper mounted (coal)",
+         *(str(o[k]["colliding_exact_gripper_on"]) for k in ("with", "without"))),
+        ("query_p50_ms (first calls compile: not a latency figure)",
+         *(f"{o[k]['query_p50_ms']:.0f}" for k in ("with", "without"))),
+    ]
+    out = [f"{d['robot']} with `{d['end_effector']}` (TCP {d['tcp_offset_m'] * 100:.1f} cm from the flange). "
+           "Without: the bare flange model, planning to the flange pose that puts the TCP on the target.", "",
+           "| figure | gripper modelled | without the gripper |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(out)
+
+
+def cell(_: dict) -> str:
+    out = []
+    for robot, label in ROBOTS:
+        d = _load(f"cell_{robot}")
+        if d is None:
+            continue
+        out += [f"**{d['cell']}** ({label})", "", "| task | cells total / ok | wall_s | max_tilt_deg | ok when computed "
+                "without the fixed environment / of those the real cell rejects (`ok_if_env_ignored`) |",
+                "|---|---|---|---|---|"]
+        for name, t in d["tasks"].items():
+            out.append(f"| {name} | {t['cells_total']} / {t['cells_ok']} | {t['wall_s']:.1f} s | "
+                       f"{t['max_tilt_deg']:.3f}° | {t['cells_ok_env_ignored']} / {t['ok_if_env_ignored']} |")
+        on = d["online"]
+        out += ["", f"Online: {on['queries']} random targets in the task regions with 2–5 extra boxes: success_rate "
+                f"{on['success_rate']:.3f}, query_p50_ms {_f(on['query_p50_ms'], '.1f')} (direct or grid), modes "
+                + ", ".join(f"{k} {v}" for k, v in on["modes"].items())
+                + (f"; returned approaches colliding on the real meshes (coal): {on['colliding_exact']}"
+                   if "colliding_exact" in on else "") + "."]
+        for m in d.get("meshes", []):
+            out.append(f"Mesh `{m['mesh']}` ({m['configs']} configurations near task {m['task']}): {m['within_margin']} "
+                       f"within the margin by coal, {m['within_margin_called_free']} of them called free by the batched "
+                       f"checker (must be 0); false-hit rate {m['false_hit_rate']:.1%} of the clear ones.")
+        out.append("")
+    return "\n".join(out).strip()
 
 
 def scaling(d: dict) -> str:
@@ -228,12 +276,14 @@ def timing(d: dict) -> str:
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
-                     ("timing", timing), ("cycle", cycle)):
+                     ("timing", timing), ("cycle", cycle), ("gripper", gripper)):
         d = _load(name)
         if d is not None:
             out[name] = fn(d)
     if _per_robot("grid"):
         out["grid_robots"] = grid_all({})
+    if any(_load(f"cell_{r}") for r, _ in ROBOTS):
+        out["cell"] = cell({})
     import sphere_tables  # scripts/, beside this file
 
     reps = [json.loads(p.read_text()) for p in sphere_tables.reports()]

@@ -52,6 +52,36 @@ def test_parallel_gripper_never_turns_the_wrist_the_long_way(ur10, small_grid):
         assert turn <= 25.0, (c, turn)
 
 
+def test_join_of_stored_and_online_motion_is_blended_and_rechecked(ur10, small_grid, monkeypatch):
+    """The arm passes the join of the stored and the online segment without stopping (quicker than stopping
+    there); a blend that fails the re-check (here: its samples tilted 29°) is dropped for the unblended motion."""
+    from jaxplan import timing
+
+    c = int(np.nonzero(small_grid.ok)[0][3])
+    P = small_grid.poses[c].astype(float)
+    T = gripper_down(P[:3, 3][None] + [0.03, -0.02, 0.0], np.array([_yaw(P) + np.radians(20.0)]))[0]
+    blended = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
+    stop = PickPlanner(ur10, small_grid, params=dataclasses.replace(GRID_ONLY, blend=0.0)).plan_approach(T)
+    assert blended.success and stop.success and blended.mode == stop.mode == "grid"
+    speed = lambda r: np.linalg.norm(r.trajectory.velocities, axis=1)[1:-1]  # noqa: E731
+    assert speed(stop).min() == 0.0  # stops at the join
+    assert speed(blended).min() > 0.0  # passes it
+    assert blended.trajectory.duration < stop.trajectory.duration
+    assert dense_recheck(ur10, Scene.build(), blended.path)
+    np.testing.assert_allclose(blended.path[-1], stop.path[-1])
+
+    def tilted(path, deviation, segments=None):
+        b = timing.blend(path, deviation, segments)
+        for i, j in b.windows:
+            b.path[i + 1 : j, 4] += 0.5  # wrist 2 off the chart: the tool tilts
+        return b
+
+    monkeypatch.setattr(planner_mod, "blend", tilted)
+    dropped = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
+    assert dropped.success
+    np.testing.assert_array_equal(dropped.path, stop.path)
+
+
 def test_blocked_stored_approach_is_repaired_from_its_clear_part(ur10, small_grid):
     """A box on the late part of the cells' stored approaches: a repair keeps the stored prefix (which starts at the
     initial configuration) and plans only the rest; every result is clear of the box."""

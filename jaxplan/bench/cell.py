@@ -78,14 +78,36 @@ def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int
     return out
 
 
+def _exact_environment(cell) -> list:
+    """The fixed environment for coal: primitives as they are, meshes as their real triangles (not the
+    covering boxes the batched checker uses)."""
+    from jaxplan.cell import rpy_matrix
+    from jaxplan.exact import mesh_geometry, scene_geometry
+    from jaxplan.scene import Scene
+
+    kw: dict = {}
+    out = []
+    for o in cell.environment:
+        if o.kind == "mesh":
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = rpy_matrix(o.params.get("rpy", (0, 0, 0))), o.params.get("xyz", (0, 0, 0))
+            out.append((mesh_geometry(Path(o.params["file"]), o.params.get("scale", 1.0)), T))
+        else:
+            for k, v in o.primitives().items():
+                kw.setdefault(k, []).extend(v)
+    return out + scene_geometry(Scene.build(**kw))
+
+
 def run(args) -> dict:
     from jaxplan.cell import load_cell
     from jaxplan.cell_planner import CellPlanner
     from jaxplan.clutter import random_box_scene
     from jaxplan.description import robots_dir
+    from jaxplan.exact import ExactChecker, scene_geometry
     from jaxplan.grid import GridParams
     from jaxplan.grid.cells import compute_task_grid
     from jaxplan.grid.verify import revalidate
+    from jaxplan.paths import densify
     from jaxplan.pick import PickParams
     from jaxplan.scene import Scene
 
@@ -111,23 +133,29 @@ def run(args) -> dict:
     warm = cp.warm_up()
     rng = np.random.default_rng(args.seed)
     n = args.targets or 40
-    ms, modes, ok = [], {}, 0
+    ms, modes, ok, colliding = [], {}, 0, 0
     names = list(cell.tasks)
+    env = _exact_environment(cell)
+    exact = {name: ExactChecker(cell.task_robot(name)) for name in names}
     for i in range(n):
         task = cell.task(names[i % len(names)])
         T = _target(task, rng)
         robot = cell.task_robot(task.name)
         keep = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)]).astype(np.float32)
-        cp.set_scene(random_box_scene(robot, rng, int(rng.integers(2, 6)), T[:2, 3], avoid_radius=0.3,
-                                      half=(0.025, 0.1), keep_clear=keep))
+        clutter = random_box_scene(robot, rng, int(rng.integers(2, 6)), T[:2, 3], avoid_radius=0.3,
+                                   half=(0.025, 0.1), keep_clear=keep)
+        cp.set_scene(clutter)
         t = time.perf_counter()
         res = cp.plan_approach(T)
         dt = (time.perf_counter() - t) * 1e3
         modes[res.mode] = modes.get(res.mode, 0) + 1
         ok += res.success
+        if res.success:  # independent re-check: coal, real robot meshes, real obstacle meshes
+            dense = densify(np.asarray(res.path, np.float64), math.radians(1.0))
+            colliding += bool(exact[res.task or task.name].collides_with(dense, env + scene_geometry(clutter)).any())
         if res.mode in ("grid", "direct"):
             ms.append(dt)
-    online = {"queries": n, "success_rate": ok / n, "modes": modes, "warm_up_s": warm,
+    online = {"queries": n, "success_rate": ok / n, "modes": modes, "warm_up_s": warm, "colliding_exact": colliding,
               "query_p50_ms": float(np.median(ms)) if ms else math.nan}
     print("online", online, flush=True)
     meshes = [m for name in cell.tasks for m in mesh_false_hits(cell, name)]
