@@ -174,12 +174,6 @@ def default_workspace(name_or_path: str | os.PathLike) -> WorkspaceSpec:
 # URDF
 
 
-def _matrix(transform: Any) -> np.ndarray:
-    if transform is None:
-        return np.eye(4)
-    return transform.get_matrix()[0].detach().cpu().double().numpy()
-
-
 def _axis_frame(axis: np.ndarray) -> np.ndarray:
     """A rotation A with A @ e_z = axis (exact permutation for ±x/±y/±z axes)."""
     a = axis / np.linalg.norm(axis)
@@ -201,10 +195,80 @@ def parse_urdf(urdf: Path) -> Any:
         raise RobotDescriptionError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
 
 
-def _chain_path(root: Any, tool_link: str | None, origin: str, urdf: Path) -> list[Any]:
+@dataclasses.dataclass(frozen=True)
+class _Frame:
+    """One link of the URDF tree with the joint into it, as plain data (from pytorch-kinematics' parse)."""
+
+    link: str
+    joint: str
+    joint_type: str
+    offset: np.ndarray
+    """(4, 4) the joint's origin in the parent link."""
+    axis: np.ndarray
+    limits: tuple[float, float] | None
+    velocity: float | None
+    children: tuple[_Frame, ...]
+
+    def to_dict(self) -> dict:
+        return {"link": self.link, "joint": self.joint, "joint_type": self.joint_type,
+                "offset": np.asarray(self.offset).tolist(), "axis": np.asarray(self.axis).tolist(),
+                "limits": None if self.limits is None else list(self.limits), "velocity": self.velocity,
+                "children": [c.to_dict() for c in self.children]}
+
+    @staticmethod
+    def from_dict(d: dict) -> _Frame:
+        return _Frame(d["link"], d["joint"], d["joint_type"], np.asarray(d["offset"], np.float64),
+                      np.asarray(d["axis"], np.float64), None if d["limits"] is None else tuple(d["limits"]),
+                      d["velocity"], tuple(_Frame.from_dict(c) for c in d["children"]))
+
+
+_TREE_FORMAT = 1
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("JAXPLAN_CACHE_DIR") or Path.home() / ".cache" / "jaxplan") / "urdf"
+
+
+def urdf_tree(urdf: Path) -> _Frame:
+    """The URDF's kinematic tree, parsed by pytorch-kinematics once per file content and then read from a
+    small JSON cache (``$JAXPLAN_CACHE_DIR/urdf``, default ``~/.cache/jaxplan/urdf``), so that a second
+    process loads a robot without importing torch (start-up time)."""
+    import hashlib
+    import json
+
+    data = urdf.read_bytes() if urdf.is_file() else None
+    if data is None:
+        raise RobotDescriptionError(f"URDF {str(urdf)!r} not found")
+    key = hashlib.sha256(data + f"format {_TREE_FORMAT}".encode()).hexdigest()[:32]
+    cached = _cache_dir() / f"{key}.json"
+    try:
+        return _Frame.from_dict(json.loads(cached.read_text()))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # not cached yet, or unreadable: parse again
+
+    def plain(frame: Any) -> _Frame:
+        j = frame.joint
+        off = np.eye(4) if j.offset is None else j.offset.get_matrix()[0].detach().cpu().double().numpy()
+        lim = None if j.limits is None else (float(j.limits[0]), float(j.limits[1]))
+        vel = None if j.velocity_limits is None else float(j.velocity_limits[1])
+        return _Frame(frame.link.name, j.name, j.joint_type, off, j.axis.detach().cpu().double().numpy(), lim, vel,
+                      tuple(plain(c) for c in frame.children))
+
+    tree = plain(parse_urdf(urdf)._root)
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(tree.to_dict()))
+        tmp.replace(cached)
+    except OSError:
+        pass  # a read-only home: parse every time
+    return tree
+
+
+def _chain_path(root: _Frame, tool_link: str | None, origin: str, urdf: Path) -> list[_Frame]:
     """Frames from the root to ``tool_link`` (default: the deepest leaf)."""
 
-    def walk(frame: Any, trail: list[Any]) -> list[list[Any]]:
+    def walk(frame: _Frame, trail: list[_Frame]) -> list[list[_Frame]]:
         trail = trail + [frame]
         if not frame.children:
             return [trail]
@@ -218,9 +282,9 @@ def _chain_path(root: Any, tool_link: str | None, origin: str, urdf: Path) -> li
         return max(paths, key=len)
     for p in paths:
         for i, f in enumerate(p):
-            if f.link.name == tool_link:
+            if f.link == tool_link:
                 return p[: i + 1]
-    names = sorted({f.link.name for p in paths for f in p})
+    names = sorted({f.link for p in paths for f in p})
     raise RobotDescriptionError(f"{origin} = {tool_link!r}: not a link of the URDF {str(urdf)!r}; links are {names}")
 
 
@@ -248,9 +312,9 @@ def _table(spec: dict, key: str, path: Path | None, known: set[str] | None = Non
 
 
 def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None, tool_link: str | None) -> Robot:
-    chain = parse_urdf(urdf)
-    path = _chain_path(chain._root, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link", urdf)
-    root = path[0].link.name
+    tree = urdf_tree(urdf)
+    path = _chain_path(tree, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link", urdf)
+    root = path[0].link
     if "base_link" in spec and spec["base_link"] != root:
         raise RobotDescriptionError(f"{where(toml, 'base_link')} = {spec['base_link']!r}: the URDF root link is "
                                     f"{root!r}")
@@ -260,27 +324,24 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     A_prev = np.eye(3)
     T_acc = np.eye(4)  # URDF frame of the current link relative to the last actuated URDF frame
     for f in path[1:]:
-        j = f.joint
-        O = _matrix(j.offset)
-        if j.joint_type == "fixed":
+        O = f.offset
+        if f.joint_type == "fixed":
             T_acc = T_acc @ O
-        elif j.joint_type == "revolute":
-            axis = j.axis.detach().cpu().double().numpy()
-            A = _axis_frame(axis)
+        elif f.joint_type == "revolute":
+            A = _axis_frame(f.axis)
             Tj = T_acc @ O
             C_R.append(A_prev.T @ Tj[:3, :3] @ A)
             C_p.append(A_prev.T @ Tj[:3, 3])
-            joint_names.append(j.name)
-            lim = j.limits if j.limits is not None else (-np.pi, np.pi)
+            joint_names.append(f.joint)
+            lim = f.limits if f.limits is not None else (-np.pi, np.pi)
             lower.append(float(lim[0]))
             upper.append(float(lim[1]))
-            vel = j.velocity_limits[1] if j.velocity_limits is not None else np.pi
-            velocity.append(float(vel))
+            velocity.append(float(f.velocity if f.velocity is not None else np.pi))
             A_prev, T_acc = A, np.eye(4)
         else:
             raise RobotDescriptionError(
-                f"URDF {str(urdf)!r}: joint {j.name!r} is {j.joint_type}; only revolute and fixed joints are supported")
-        link_names.append(f.link.name)
+                f"URDF {str(urdf)!r}: joint {f.joint!r} is {f.joint_type}; only revolute and fixed joints are supported")
+        link_names.append(f.link)
         link_frame.append(len(joint_names))
         T_int = np.eye(4)
         T_int[:3, :3] = A_prev.T
@@ -297,7 +358,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         link_frame += [link_frame[-1], link_frame[-1]]
         T_frame_link += [T_mount, T_mount @ ee.T_tcp]
     lower_a, upper_a = np.array(lower), np.array(upper)
-    name = spec.get("name", chain._root.link.name)
+    name = spec.get("name", tree.link)
 
     # Task data: configurations, restrictions, limits.
     cfg = _table(spec, "configurations", toml, {"initial", "final"})
@@ -429,7 +490,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         sphere_link=tuple(s_link),
         self_pairs=(tuple(pa), tuple(pb)),
         base_link=link_names[0],
-        tool_link=path[-1].link.name,
+        tool_link=path[-1].link,
         ik_family=family,
         model_hash="",
         C_pattern=tuple(C_code),
@@ -591,4 +652,4 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
     return centers, radii, links, float(bound)
 
 
-__all__ = ["EndEffector", "available_robots", "default_workspace", "load_end_effector", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir"]
+__all__ = ["EndEffector", "available_robots", "default_workspace", "load_end_effector", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir", "urdf_tree"]

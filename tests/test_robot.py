@@ -77,3 +77,27 @@ def test_restrictions_inside_limits(robot):
     assert np.all(lo >= np.asarray(robot.lower) - 1e-6) and np.all(hi <= np.asarray(robot.upper) + 1e-6)
     assert np.all((np.asarray(robot.q_initial) >= lo - 1e-6) & (np.asarray(robot.q_initial) <= hi + 1e-6))
     assert np.all((np.asarray(robot.q_final) >= lo - 1e-6) & (np.asarray(robot.q_final) <= hi + 1e-6))
+
+
+def test_urdf_tree_is_cached_so_a_second_process_skips_torch(tmp_path):
+    """A second process loads the robot from the URDF-tree cache without importing torch (start-up time) and
+    gets the same robot; a corrupt cache entry is parsed again."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, jaxplan; r = jaxplan.load_robot('ur10'); "
+            "print(r.model_hash, 'torch' in sys.modules, 'pytorch_kinematics' in sys.modules)")
+    env = dict(os.environ, JAXPLAN_CACHE_DIR=str(tmp_path))
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        return out.stdout.split()
+
+    first = run()
+    (entry,) = list((tmp_path / "urdf").glob("*.json"))
+    second = run()
+    assert second[0] == first[0] and second[1:] == ["False", "False"]
+    entry.write_text("{not json")
+    third = run()
+    assert third[0] == first[0] and third[2] == "True"  # parsed again
