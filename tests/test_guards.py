@@ -15,7 +15,7 @@ from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
 from jaxplan.grid.compute import fingerprint
 from jaxplan.paths import densify
 from jaxplan.planning.chart import chart_for, from_joints, to_joints
-from jaxplan.planning.checker import paths_valid, states_valid
+from jaxplan.planning.checker import path_tilt_deg, paths_valid, states_valid
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import replace
 from jaxplan.workspace import WorkspaceSpec, gripper_down
@@ -288,6 +288,27 @@ def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
     res = planner.plan_approach(gripper_down(tiny.poses[c, :3, 3][None] + [0.01, 0, 0], np.array([yaw]))[0])
     assert res.mode != "grid" and not res.success, res.reason
+
+
+def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
+    """The rounded corner of a returned motion is re-checked: a blend whose samples leave the chart (the tool
+    tilts 29°) is not passed on; the motion keeps its corner."""
+    import jaxplan.pick.planner as pick
+    from jaxplan import timing
+
+    def tilted(path, deviation, segments=None):
+        b = timing.blend(path, deviation, segments)
+        for i, j in b.windows:
+            b.path[i + 1 : j, 4] += 0.5
+        return b
+
+    monkeypatch.setattr(pick, "blend", tilted)
+    c = int(np.nonzero(tiny.ok)[0][0])
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0]) + 0.3
+    T = gripper_down(tiny.poses[c, :3, 3][None] + [0.02, 0.01, 0], np.array([yaw]))[0]
+    res = jaxplan.PickPlanner(ur10, tiny, EMPTY, dataclasses.replace(_fast(), shortcut=False)).plan_approach(T)
+    assert res.success and res.mode == "grid", res.reason
+    assert path_tilt_deg(ur10, res.path[None], np.array([len(res.path)]))[0] <= 1.0
 
 
 def test_live_scene_capacity_is_a_clear_error(ur10, tiny):

@@ -468,7 +468,7 @@ class PickPlanner:
         t = time.perf_counter()
         if self.params.blend > 0 and len(path) > 2:
             b = blend(path, self.params.blend, segments)
-            if b.windows and self._check([b.path[i : j + 1] for i, j in b.windows], attached).all():
+            if b.windows and self._check([b.path[i : j + 1] for i, j in b.windows], attached).all():  # guard: blend re-check
                 path, segments = b.path, b.segments  # the rest of the blended path lies on the checked one
             timings["blend_s"] = time.perf_counter() - t
             t = time.perf_counter()
