@@ -24,7 +24,10 @@ from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
 
-CHUNK = 16384
+CHUNK = 4096
+"""Largest padded batch of the full-scene check (and of swept boxes): measured on this 2-core machine, 64k UR10 /
+FANUC states in one core take 1.5 µs per state in chunks of 4,096, 1.6–1.7 at 2,048 or 1,024, 2.6 at 16,384
+(larger batches leave the CPU caches)."""
 NEAR_SIZES = (64, 128, 256, 512, 1024)
 """The padded batch sizes of the check near obstacles (`states_valid` with ``near``): larger batches leave the CPU
 caches (measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
