@@ -54,7 +54,13 @@ def _cos_sin(q: jax.Array) -> jax.Array:
     Computed in a `lax.map` on purpose: XLA's CPU fusion otherwise re-evaluates each sin/cos once per
     consumer (66 instead of 6 sines for one UR10 FK, measured), and the trigonometry dominates the FK.
     """
-    return jax.lax.map(lambda row: jnp.stack([jnp.cos(row), jnp.sin(row)]), q)
+    return jax.lax.map(_cos_sin_row, q)
+
+
+def _cos_sin_row(row: jax.Array) -> jax.Array:
+    # Module level, not a lambda: an eager (un-jitted) FK call then reuses the traced loop body and its
+    # compiled scan instead of compiling a new one per call (found as repeated compiles after warm-up).
+    return jnp.stack([jnp.cos(row), jnp.sin(row)])
 
 
 def frames_soa(robot: Robot, q: jax.Array) -> list[Frame]:

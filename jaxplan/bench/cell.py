@@ -125,8 +125,9 @@ def run(args) -> dict:
         g0 = compute_task_grid(empty, name, params, workers=args.workers)
         still = revalidate(robot, g0, cell.scene)
         ok0 = int(g0.ok.sum())
+        own = int(np.sum(revalidate(robot, g, cell.scene) & g.ok))  # consistency: the in-cell grid passes its cell
         tasks[name] = {"cells_total": len(g), "cells_ok": int(g.ok.sum()), "wall_s": wall,
-                       "max_tilt_deg": _max_tilt(robot, g), "cells_ok_env_ignored": ok0,
+                       "max_tilt_deg": _max_tilt(robot, g), "cells_ok_env_ignored": ok0, "cells_ok_revalidated": own,
                        "ok_if_env_ignored": int(ok0 - np.sum(still & g0.ok))}
         print(name, tasks[name], flush=True)
     cp = CellPlanner(cell, grids, PickParams())

@@ -155,12 +155,15 @@ def from_joints(robot: Robot, chart: VerticalChart, q: jax.Array) -> jax.Array:
     return jnp.concatenate([q[..., :3], yaw[..., None]], -1)
 
 
+@jax.jit
 def align_to_chart(robot: Robot, chart: VerticalChart, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Move IK solutions ``q (*B, 6)`` onto the chart's 2π-branch; ``on_chart (*B,)`` says which made it.
 
     UR: q5 must equal the chart's wrist-2 value mod 2π and q4 is shifted by 2πk so that
     q2 + q3 + q4 = C exactly. OPW: the wrist is recomputed from the chart and must match ``q``.
     """
+    # Jitted: callers on the host (one grasp configuration at a time) reuse one compiled function per shape
+    # instead of running op by op, whose FK loop (`lax.map`) compiled anew on every call.
     q = jnp.asarray(q, jnp.float32)
     if chart.family == "ur":
         d5 = _wrap(q[..., 4] - chart.q5)
