@@ -59,17 +59,37 @@ class TaskGeometry:
         return dataclasses.replace(self, grasp_depth=min(float(robot.grasp_depth), 0.9 * self.object_height))
 
     def object_spheres(self) -> np.ndarray:
-        """The grasped object as spheres ``(5, 4)`` ``[x, y, z, r]`` in the tool frame (tool z points down
-        into the object: it spans tool z in [-grasp_depth, height - grasp_depth]), inside the object's
-        cylinder with their lowest points on its bottom face."""
+        """The grasped object as spheres ``(n, 4)`` ``[x, y, z, r]`` in the tool frame (tool z points down into
+        the object: it spans tool z in [-grasp_depth, height - grasp_depth]) whose union *covers* the object's
+        cylinder (every point of it inside a sphere, so that coal on the real cylinder never finds a contact the
+        spheres miss).
+
+        Tall objects: n spheres on the axis, each over a slab of half-height a = height / 2n with radius
+        √(r² + a²); n ≈ height / diameter keeps the sideways protrusion small, fewer and taller slabs are used
+        where the cover would reach below the object by more than half the clearance it has at the start of a
+        retract (``approach_gap + grasp_depth``). Flat objects, where even one slab reaches that far: one layer
+        of k × k squares over the disc, each covered with its slab by a sphere of radius √(s²/2 + a²)."""
         r, h = self.object_diameter / 2, self.object_height
-        bottom = h - (self.grasp_depth or 0.0)
-        rs = 0.6 * r
-        out = [[0.0, 0.0, bottom - min(r, h / 2), min(r, h / 2)]]
-        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-            rr = min(rs, h / 2)
-            out.append([dx * (r - rr), dy * (r - rr), bottom - rr, rr])
-        return np.asarray(out, np.float32)
+        top = -(self.grasp_depth or 0.0)
+        room = 0.5 * (self.approach_gap + (self.grasp_depth or 0.0))
+        n = max(1, round(h / (2 * r)) * 2)
+        while n > 1 and math.sqrt(r * r + (h / (2 * n)) ** 2) - h / (2 * n) > room:
+            n -= 1
+        a = h / (2 * n)
+        if math.sqrt(r * r + a * a) - a <= room:
+            z = top + a * (2 * np.arange(n) + 1)
+            return np.stack([np.zeros(n), np.zeros(n), z, np.full(n, math.sqrt(r * r + a * a))], -1).astype(np.float32)
+        a = h / 2
+        for k in range(2, 65):
+            sq = 2 * r / k
+            R = math.sqrt(sq * sq / 2 + a * a)
+            if R - a <= room:
+                break
+        c = -r + sq * (np.arange(k) + 0.5)
+        X, Y = (g.ravel() for g in np.meshgrid(c, c))
+        near = np.maximum(np.hypot(X, Y) - sq / math.sqrt(2), 0.0) < r  # squares that meet the disc
+        X, Y = X[near], Y[near]
+        return np.stack([X, Y, np.full(len(X), top + a), np.full(len(X), R)], -1).astype(np.float32)
 
     def virtual_boxes(self, positions: np.ndarray) -> dict[str, np.ndarray]:
         """Per-cell virtual boxes ``(M, V, 6)`` ``[lo xyz, hi xyz]`` for cell tool positions ``(M, 3)``:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from jaxplan.errors import InvalidInput
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.task import TaskGeometry
@@ -36,12 +38,17 @@ class GridParams:
             raise InvalidInput(f"GridParams.seed = {self.seed!r}: must be an integer >= 0")
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The parameters, and the attached object's spheres they imply (so that a grid computed with another
+        object model is not taken for this one)."""
+        d = dataclasses.asdict(self)
+        d["object_spheres"] = np.round(self.geometry.object_spheres().astype(np.float64), 6).tolist()
+        return d
 
     @staticmethod
     def from_dict(d: dict) -> "GridParams":
         """Inverse of `to_dict` (the parameters stored in a grid's manifest)."""
         d = dict(d)
+        d.pop("object_spheres", None)
         return GridParams(check=CheckParams(**d.pop("check")), planner=PlannerConfig(**d.pop("planner")),
                           geometry=TaskGeometry(**d.pop("geometry")), **d)
 
