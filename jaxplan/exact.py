@@ -168,7 +168,7 @@ class ExactChecker:
             out[name] = root @ fk[self.robot.tool_link].get_matrix().double().numpy() @ T
         return out
 
-    def _tool(self, q: np.ndarray) -> np.ndarray:
+    def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """The TCP's world pose ``(N, 4, 4)``: the URDF tool link's, times the robot's constant tool offset."""
         import torch
 
@@ -192,7 +192,7 @@ class ExactChecker:
         q = np.atleast_2d(np.asarray(q, np.float64))
         poses = self.link_poses(q)
         obstacles = [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in obstacles]
-        tool = self._tool(q) if attached is not None else None
+        tool = self.tcp_poses(q) if attached is not None else None
         req = coal.CollisionRequest()
         req.security_margin = float(margin)
         out = np.zeros(len(q), bool)

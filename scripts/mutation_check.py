@@ -41,6 +41,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "stored-path re-check, short and direct motion checks": [("self._check(paths, attached)", "np.ones(len(paths), bool)")],
     "planned path re-validation": [("if path_valid(best, is_valid, config.resolution):", "if True:")],
     "verification": [("a_ok & r_ok & ends", "True")],
+    "exact fallback re-check": [("self.valid(dense, scene, attached).all()", "True")],
     "blend re-check": [("self._check([b.path[i : j + 1] for i, j in b.windows], attached).all()", "True")],
 }
 

@@ -198,11 +198,12 @@ def cell(_: dict) -> str:
         d = _load(f"cell_{robot}")
         if d is None:
             continue
-        out += [f"**{d['cell']}** ({label})", "", "| task | cells total / ok | wall_s | max_tilt_deg | ok when computed "
-                "without the fixed environment / of those the real cell rejects (`ok_if_env_ignored`) |",
-                "|---|---|---|---|---|"]
+        out += [f"**{d['cell']}** ({label})", "", "| task | cells total / ok (of those still ok when re-validated "
+                "against the cell) | wall_s (1 worker) | max_tilt_deg | ok when computed without the fixed environment / "
+                "of those the real cell rejects (`ok_if_env_ignored`) |", "|---|---|---|---|---|"]
         for name, t in d["tasks"].items():
-            out.append(f"| {name} | {t['cells_total']} / {t['cells_ok']} | {t['wall_s']:.1f} s | "
+            own = f" ({t['cells_ok_revalidated']})" if "cells_ok_revalidated" in t else ""
+            out.append(f"| {name} | {t['cells_total']} / {t['cells_ok']}{own} | {t['wall_s']:.1f} s | "
                        f"{t['max_tilt_deg']:.3f}° | {t['cells_ok_env_ignored']} / {t['ok_if_env_ignored']} |")
         on = d["online"]
         out += ["", f"Online: {on['queries']} random targets in the task regions with 2–5 extra boxes: success_rate "
@@ -210,7 +211,7 @@ def cell(_: dict) -> str:
                 + ", ".join(f"{k} {v}" for k, v in on["modes"].items())
                 + (f"; returned approaches colliding on the real meshes (coal): {on['colliding_exact']}"
                    if "colliding_exact" in on else "") + "."]
-        for m in d.get("meshes", []):
+        for m in (m for m in d.get("meshes", []) if m["within_margin"] > 0):  # tasks that come near the mesh
             out.append(f"Mesh `{m['mesh']}` ({m['configs']} configurations near task {m['task']}): {m['within_margin']} "
                        f"within the margin by coal, {m['within_margin_called_free']} of them called free by the batched "
                        f"checker (must be 0); false-hit rate {m['false_hit_rate']:.1%} of the clear ones.")

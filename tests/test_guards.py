@@ -311,6 +311,31 @@ def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
     assert path_tilt_deg(ur10, res.path[None], np.array([len(res.path)]))[0] <= 1.0
 
 
+def test_exact_fallback_rechecks_what_ompl_returns(ur10, tiny, monkeypatch):
+    """The fallback planned on the real meshes re-checks OMPL's path densely with coal: a path through a box between
+    two clear waypoints is not passed on."""
+    import jaxplan.pick.exact as exact_mod
+    from jaxplan.exact import object_geometry
+    from jaxplan.planning.chart import chart_from_joints
+    from jaxplan.planning.ompl import PlanResult
+
+    c = int(np.nonzero(tiny.ok)[0][0])
+    dense = densify(tiny.approach[c, : tiny.approach_len[c]], np.radians(1.0))
+    q0, q_mid, q1 = dense[0], dense[len(dense) // 2], dense[-1]
+    p = np.asarray(jaxplan.tool_pose(ur10, q_mid[None]))[0, :3, 3]
+    box = jaxplan.Scene.build(boxes=[(p, None, [0.04, 0.04, 0.04])])
+    chart = chart_for(ur10, ur10.q_initial)
+    fb = exact_mod.ExactFallback(ur10, chart, CheckParams(), object_geometry(GridParams().geometry.resolve(ur10)))
+    assert fb.valid(np.stack([q0, q1]), box).all() and not fb.valid(q_mid[None], box)[0]
+    U = chart_from_joints(ur10, chart, np.stack([q0, q_mid, q1]))
+
+    def careless(start, goal, lower, upper, is_valid, config):
+        return PlanResult(U.astype(np.float64), True, 0.0, 1, 0.0, "")  # never checked: through the box
+
+    monkeypatch.setattr(exact_mod, "plan", careless)
+    assert fb.plan(q0, q1[None], box, False, PlannerConfig(time_limit=0.5)) is None
+
+
 def test_live_scene_capacity_is_a_clear_error(ur10, tiny):
     planner = jaxplan.PickPlanner(ur10, tiny, None, _fast())
     planner.set_scene(jaxplan.Scene.build(boxes=[([3.0 + i, 3.0, 0.0], None, [0.01] * 3) for i in range(64)]))

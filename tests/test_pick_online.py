@@ -82,6 +82,30 @@ def test_join_of_stored_and_online_motion_is_blended_and_rechecked(ur10, small_g
     np.testing.assert_array_equal(dropped.path, stop.path)
 
 
+def test_exact_fallback_serves_what_the_sphere_model_rejects(ur10, small_grid, monkeypatch):
+    """Where the spheres find no clear goal (here: made to reject every state) and no option serves, the planner
+    plans on the real meshes: the motion ends at the target, keeps the tool vertical and is clear by coal."""
+    from jaxplan.exact import ExactChecker
+    from jaxplan.planning.checker import path_tilt_deg
+
+    c = int(np.nonzero(small_grid.ok)[0][2])
+    T = small_grid.poses[c].astype(float).copy()
+    T[:3, 3] += [0.02, 0.0, 0.0]
+    scene = Scene.build(boxes=[(T[:3, 3] + [0.0, 0.35, -0.1], None, [0.05, 0.05, 0.05])])
+    pp = PickPlanner(ur10, small_grid, scene, params=GRID_ONLY)
+    monkeypatch.setattr(pp, "_serve", lambda options, attached: [None] * len(options))
+    monkeypatch.setattr(pp, "_states", lambda q, attached=False: np.zeros(len(q), bool))
+    res = pp.plan_approach(T)
+    assert res.success and res.mode == "exact_plan", res.reason
+    np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, res.path[-1][None]))[0, :3, 3], T[:3, 3], atol=2e-3)
+    assert path_tilt_deg(ur10, res.path[None], np.array([len(res.path)]))[0] <= 1.0
+    assert not ExactChecker(ur10).path_collides(res.path, scene, resolution_deg=1.0)
+    off = PickPlanner(ur10, small_grid, scene, params=dataclasses.replace(GRID_ONLY, exact=None))
+    monkeypatch.setattr(off, "_serve", lambda options, attached: [None] * len(options))
+    monkeypatch.setattr(off, "_states", lambda q, attached=False: np.zeros(len(q), bool))
+    assert not off.plan_approach(T).success
+
+
 def test_blocked_stored_approach_is_repaired_from_its_clear_part(ur10, small_grid):
     """A box on the late part of the cells' stored approaches: a repair keeps the stored prefix (which starts at the
     initial configuration) and plans only the rest; every result is clear of the box."""

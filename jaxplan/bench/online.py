@@ -48,15 +48,24 @@ class _CompileCounter(logging.Handler):
     of what compiled (JAX's compile log) so that a stall can be traced to its function."""
 
     def __init__(self):
-        import jax
         import jax.monitoring as mon
 
         super().__init__(logging.WARNING)
-        self.armed, self.count, self.names = False, 0, []
+        self._armed, self.count, self.names = False, 0, []
         mon.register_event_duration_secs_listener(self._duration)
         mon.register_event_listener(self._event)
-        jax.config.update("jax_log_compiles", True)
-        logging.getLogger("jax").addHandler(self)  # also keeps the compile log off stderr
+        logging.getLogger("jax").addHandler(self)
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @armed.setter
+    def armed(self, on: bool) -> None:
+        import jax
+
+        self._armed = on
+        jax.config.update("jax_log_compiles", on)  # JAX's compile log only while armed (it also goes to stderr)
 
     def emit(self, record):
         msg = record.getMessage()

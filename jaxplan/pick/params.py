@@ -41,6 +41,9 @@ class PickParams:
     """A stored motion is repaired only if at least this share of it is clear before the first collision."""
     full: PlannerConfig = PlannerConfig(time_limit=2.0, attempts=3, repeats=1)
     """OMPL for the full fallback plan (to every valid IK branch of the target)."""
+    exact: PlannerConfig | None = PlannerConfig(time_limit=5.0, attempts=1, repeats=1)
+    """The last fallback, where the sphere model finds no clear goal or no full plan: OMPL with coal on the real
+    meshes (same margin, dense re-check; `jaxplan.pick.exact`). None: no such fallback."""
     blend: float = 0.03
     """Corners of a returned motion (the join of stored and online segments, a via point, a planner's corners)
     are rounded within this joint-space deviation [rad] so that the arm passes them without stopping; the
@@ -74,7 +77,8 @@ class PickResult:
     """Time-parameterized motion (velocity/acceleration limits)."""
     mode: str
     """``direct`` (the straight chart motion), ``grid`` (stored + short online), ``repair`` (a stored motion's
-    clear part + an online repair), ``full_plan`` (online only), ``named`` or ``failed``."""
+    clear part + an online repair), ``full_plan`` (online only), ``exact_plan`` (online only, checked on the real
+    meshes where the sphere model found none), ``named`` or ``failed``."""
     reason: str
     """Why this mode: e.g. ``cell 1234 (3.2 cm away)`` or ``no ok cell within 10 cm``."""
     cell: int

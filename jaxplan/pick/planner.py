@@ -123,6 +123,7 @@ class PickPlanner:
         sym = int(robot.grasp_symmetry)
         self._variants = 4 if sym == 0 else max(1, sym)  # any yaw (suction): four yaws a quarter turn apart
         self._sampling = sampling(robot, params.check)
+        self._exact = None  # `jaxplan.pick.exact.ExactFallback`, made on first need
         self._pad = resolve_margin(robot, params.check) + 1e-3
         self._named: dict[str, np.ndarray] = {}
 
@@ -425,9 +426,13 @@ class PickPlanner:
         branches = self.goal_configs(T, clear=False)
         goals = branches[self._states(branches)] if len(branches) else branches
         if len(goals) == 0:
-            timings["total_s"] = time.perf_counter() - t0
             why = ("target unreachable: no IK branch on the chart within the restrictions" if len(branches) == 0 else
                    f"all {len(branches)} IK branches of the target collide")
+            if len(branches):
+                res = self._exact_plan(q_cur, branches, False, f"{reason}; {why} with the spheres", timings, t0)
+                if res is not None:
+                    return res
+            timings["total_s"] = time.perf_counter() - t0
             return PickResult(False, None, [], None, "failed", f"{reason}; {why}", -1, timings)
         S = self.grid.aabb.shape[2]
         repairable = [o for o in options if o.kind == "grid" and len(o.passed) == 2 and not o.passed[0]
@@ -449,10 +454,30 @@ class PickPlanner:
         path = self._ompl(q_cur, goals, False, self.params.full)
         timings["full_plan_s"] = time.perf_counter() - t
         if path is None:
+            why = f"{reason}; full plan to {len(goals)} goal configurations failed"
+            res = self._exact_plan(q_cur, branches, False, why + " with the spheres", timings, t0)
+            if res is not None:
+                return res
             timings["total_s"] = time.perf_counter() - t0
-            return PickResult(False, None, [], None, "failed", reason + f"; full plan to {len(goals)} goal "
-                              "configurations failed", -1, timings)
+            return PickResult(False, None, [], None, "failed", why, -1, timings)
         return self._finish([(path, "online")], "full_plan", reason, -1, timings, t0)
+
+    def _exact_plan(self, q_from, goals, attached: bool, reason: str, timings, t0) -> PickResult | None:
+        """The last fallback (`jaxplan.pick.exact`): plan and check on the real meshes."""
+        if self.params.exact is None:
+            return None
+        t = time.perf_counter()
+        if self._exact is None:
+            from jaxplan.exact import object_geometry
+            from jaxplan.pick.exact import ExactFallback
+
+            self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry))
+        path = self._exact.plan(q_from, goals, self.live.full, attached, self.params.exact)
+        timings["exact_plan_s"] = time.perf_counter() - t
+        if path is None:
+            return None
+        return self._finish([(path, "online")], "exact_plan", reason + "; planned and checked on the real meshes",
+                            -1, timings, t0, attached=attached, exact=True)
 
     def _ompl(self, q_from, goals, attached: bool, planner: PlannerConfig) -> np.ndarray | None:
         att = self._obj if attached else None
@@ -463,10 +488,11 @@ class PickPlanner:
             return None  # never trust a path the dense checker rejects
         return None if path is None else np.asarray(path, np.float64)
 
-    def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False) -> PickResult:
+    def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False,
+                exact=False) -> PickResult:
         path, segments = concatenate_paths(pieces)
         t = time.perf_counter()
-        if self.params.blend > 0 and len(path) > 2:
+        if self.params.blend > 0 and len(path) > 2 and not exact:  # (an exact plan's corners stay: no sphere re-check)
             b = blend(path, self.params.blend, segments)
             if b.windows and self._check([b.path[i : j + 1] for i, j in b.windows], attached).all():  # guard: blend re-check
                 path, segments = b.path, b.segments  # the rest of the blended path lies on the checked one
@@ -540,9 +566,12 @@ class PickPlanner:
         path = self._ompl(q_g, q_f, True, self.params.full)
         timings["full_plan_s"] = time.perf_counter() - t
         if path is None:
+            why = "every nearby stored retract or its short motion is blocked; full plan failed"
+            res = self._exact_plan(q_g, q_f[None], True, why + " with the spheres", timings, t0)
+            if res is not None:
+                return res
             timings["total_s"] = time.perf_counter() - t0
-            return PickResult(False, None, [], None, "failed", "every nearby stored retract or its short motion is "
-                              "blocked; full plan failed", -1, timings)
+            return PickResult(False, None, [], None, "failed", why, -1, timings)
         return self._finish([(path, "online")], "full_plan", "every nearby stored retract or its short motion is "
                             "blocked", -1, timings, t0, attached=True)
 

@@ -1,0 +1,104 @@
+"""The last fallback of an online pick: OMPL on the tool-vertical chart with coal on the robot's real meshes as
+the state check.
+
+The sphere model is conservative (its certified cover protrudes beyond the meshes by a few cm, plus the
+clearance margin), so in clutter it can reject every IK branch of a target that the real arm reaches, or close a
+narrow passage. Only then does the planner plan the way a plain OMPL + coal planner does: states are valid when
+they keep the restrictions (and coupled limits), keep the tool vertical within the tolerance, and the real
+meshes (gripper and attached object included) clear the scene *by the same margin* the spheres are held to. The
+result is re-checked at the dense check's sampling (`jaxplan.planning.checker.sampling`: no point of the arm
+moves more than the margin between two samples), so what it returns is clear on the real geometry.
+Obstacles out of the arm's reach (horizontal distance from the base axis beyond `Robot.joint_reach`) are left
+out of the coal calls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from jaxplan.paths import densify_batch
+from jaxplan.planning.chart import VerticalChart, chart_bounds, chart_from_joints, chart_to_joints, realize
+from jaxplan.planning.checker import resolve_margin, sampling
+from jaxplan.planning.ompl import plan
+from jaxplan.planning.params import CheckParams, PlannerConfig
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene, primitive_lists
+
+
+def reachable_part(robot: Robot, scene: Scene, reach: float) -> Scene:
+    """The primitives of ``scene`` that come within ``reach`` [m] (horizontally) of the robot's base axis."""
+    c = np.asarray(robot.T_frame_link, np.float64)[0][:2, 3]
+    planes, boxes, spheres, caps, cyls = primitive_lists(scene)
+    near = lambda p, ext: np.linalg.norm(np.asarray(p, np.float64)[:2] - c) - ext <= reach  # noqa: E731
+    return Scene.build(
+        planes=planes,
+        boxes=[b for b in boxes if near(b[0], float(np.linalg.norm(b[2])))],
+        spheres=[s for s in spheres if near(s[0], s[1])],
+        capsules=[k for k in caps if near(k[0], k[2]) or near(k[1], k[2])
+                  or near((np.asarray(k[0]) + k[1]) / 2, k[2] + np.linalg.norm(np.subtract(k[1], k[0])) / 2)],
+        cylinders=[k for k in cyls if near((np.asarray(k[0]) + k[1]) / 2, k[2] + np.linalg.norm(np.subtract(k[1], k[0])) / 2)],
+    )
+
+
+class ExactFallback:
+    """Plans and checks on the real meshes with coal (see the module docstring). Building it reads the meshes
+    (pytorch-kinematics + coal): the planner makes one on first need."""
+
+    def __init__(self, robot: Robot, chart: VerticalChart, check: CheckParams, attached_geometry: tuple):
+        from jaxplan.exact import ExactChecker
+
+        self.robot, self.chart, self.check = robot, chart, check
+        self.exact = ExactChecker(robot)
+        self.attached_geometry = attached_geometry
+        self.margin = resolve_margin(robot, check)
+        self._sampling = sampling(robot, check)
+        self._cos_tol = math.cos(math.radians(check.tilt_tol_deg))
+        self._reach = float(np.max(np.asarray(robot.joint_reach, np.float64))) + self.margin + 0.05
+
+    def valid(self, q: np.ndarray, scene: Scene, attached: bool = False) -> np.ndarray:
+        """``(N,)``: restrictions, coupled limits, tool tilt, and the real meshes clear of ``scene`` (and each other)
+        by the margin."""
+        r = self.robot
+        q = np.atleast_2d(np.asarray(q, np.float64))
+        lo, hi = ((r.restrict_lower, r.restrict_upper) if self.check.restricted else (r.lower, r.upper))
+        ok = np.all((q >= np.asarray(lo) - 1e-6) & (q <= np.asarray(hi) + 1e-6), axis=1)
+        A = np.asarray(r.coupled_A, np.float64)
+        if len(A):
+            s = q @ A.T
+            ok &= np.all((s >= np.asarray(r.coupled_lower)) & (s <= np.asarray(r.coupled_upper)), axis=1)
+        if ok.any():
+            tool = self.exact.tcp_poses(q[ok])
+            ok[ok] = -tool[:, 2, 2] >= self._cos_tol
+        if ok.any():
+            ok[ok] = ~self.exact.collides(q[ok], scene, self.margin, self.attached_geometry if attached else None)
+        return ok
+
+    def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
+             config: PlannerConfig) -> np.ndarray | None:
+        """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
+        meshes, or None."""
+        scene = reachable_part(self.robot, scene, self._reach)
+        r, chart = self.robot, self.chart
+        goals = np.atleast_2d(np.asarray(goals, np.float64))
+        goals = goals[self.valid(goals, scene, attached)]
+        q0 = np.asarray(q_from, np.float64)
+        if len(goals) == 0 or not self.valid(q0[None], scene, attached)[0]:
+            return None
+        u = chart_from_joints(r, chart, np.concatenate([q0[None], goals])).astype(np.float64)
+        blo, bhi = chart_bounds(r, chart, u[0], u[1])
+        for g in u[2:]:
+            lo2, hi2 = chart_bounds(r, chart, u[0], g)
+            blo, bhi = np.minimum(blo, lo2), np.maximum(bhi, hi2)
+        res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,
+                   lambda U: self.valid(chart_to_joints(r, chart, U), scene, attached), config)
+        if not res.success:
+            return None
+        path = realize(r, chart, chart_to_joints(r, chart, res.path)[None].astype(np.float64),
+                       self._sampling[0]).astype(np.float64)[0]
+        dense, _ = densify_batch(path[None], np.array([len(path)]), *self._sampling)
+        return path if self.valid(dense, scene, attached).all() else None  # guard: exact fallback re-check
+
+
+__all__ = ["ExactFallback", "reachable_part"]
