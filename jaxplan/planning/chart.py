@@ -328,10 +328,10 @@ def chart_bounds(robot: Robot, chart: VerticalChart, u0: np.ndarray, u1: np.ndar
     """The box in chart coordinates a planner samples for a motion ``u0 → u1`` (both ``(4,)``): the
     restrictions of the first three joints; the fourth coordinate (wrist 3 / yaw) at most a half turn
     beyond the endpoints (more is never needed)."""
-    lo = np.asarray(robot.restrict_lower, np.float64)[:4].copy()
-    hi = np.asarray(robot.restrict_upper, np.float64)[:4].copy()
+    rlo, rhi = np.asarray(robot.restrict_lower, np.float64), np.asarray(robot.restrict_upper, np.float64)  # host
+    lo, hi = rlo[:4].copy(), rhi[:4].copy()
     if chart.family == "ur":
-        lo[3], hi[3] = robot.restrict_lower[5], robot.restrict_upper[5]
+        lo[3], hi[3] = rlo[5], rhi[5]
     else:
         lo[3], hi[3] = -10.0, 10.0
     lo[3] = max(lo[3], min(u0[3], u1[3]) - np.pi)
