@@ -57,16 +57,22 @@ def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, wei
     if weights is not None:
         n = np.maximum(n, _steps(delta @ np.asarray(weights, np.float64), max_move))
     n = np.where(seg_ok, n, 0)
-    owners, samples = [np.arange(C)], [paths[:, 0]]
     cnt = n.ravel()
-    if cnt.sum():
-        seg = np.repeat(np.arange(cnt.size), cnt)
-        k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
-        c, t = np.divmod(seg, T - 1)
-        frac = (k / cnt[seg])[:, None]
-        samples.append(paths[c, t] + (paths[c, t + 1] - paths[c, t]) * frac)
-        owners.append(c)
-    return np.concatenate(samples), np.concatenate(owners)
+    total = int(cnt.sum())
+    out = np.empty((C + total, paths.shape[2]), np.float64)
+    owner = np.empty(C + total, np.int64)
+    out[:C], owner[:C] = paths[:, 0], np.arange(C)
+    if total:
+        live = np.nonzero(cnt)[0]  # segments with samples: repeat over them only (most padded ones have none)
+        cl = cnt[live]
+        seg = np.repeat(live, cl)
+        first = np.repeat(np.cumsum(cl) - cl, cl)
+        frac = (np.arange(1, total + 1) - first) / np.repeat(cl, cl)
+        a = paths[:, :-1].reshape(-1, paths.shape[2])
+        np.multiply(np.diff(paths, axis=1).reshape(-1, paths.shape[2])[seg], frac[:, None], out=out[C:])
+        out[C:] += a[seg]
+        owner[C:] = seg // (T - 1)
+    return out, owner
 
 
 def sample_positions(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
