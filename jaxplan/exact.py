@@ -186,7 +186,10 @@ class ExactChecker:
 
     def collides_with(self, q: np.ndarray, obstacles: list[tuple[object, np.ndarray]], margin: float = 0.0,
                       attached: tuple | None = None, self_collision: bool = True) -> np.ndarray:
-        """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh."""
+        """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh.
+
+        As in the planner's check, the links before the first joint (the base) are not checked against obstacles:
+        they never move, and a cell's mount surface touches them (self-collision pairs still include them)."""
         import coal
 
         q = np.atleast_2d(np.asarray(q, np.float64))
@@ -204,8 +207,9 @@ class ExactChecker:
         geometry = dict(self.geometry)
         if self.end_effector is not None:
             geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
+        moving = {n for n in geometry if self.robot.link_frame[self.robot.link_names.index(n)] >= 1}
         for k in range(len(q)):
-            bodies = [(g, poses[n][k] @ T) for n, shapes in geometry.items() for g, T in shapes]
+            bodies = [(g, poses[n][k] @ T) for n, shapes in geometry.items() if n in moving for g, T in shapes]
             if attached is not None:
                 bodies.append((attached[0], tool[k] @ attached[1]))
             if any(hit(g, T, og, ot) for g, T in bodies for og, ot in obstacles):
