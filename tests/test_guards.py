@@ -238,8 +238,10 @@ def test_pick_never_returns_a_stored_motion_that_the_live_scene_blocks(ur10, tin
 
 
 def _fast():
+    """Quick planners, and no mesh-exact last fallback: these tests feed the sphere pipeline's guards (the
+    fallback has its own guard test, `test_exact_fallback_rechecks_what_ompl_returns`)."""
     return jaxplan.PickParams(full=PlannerConfig(time_limit=0.2, attempts=1, repeats=1),
-                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
+                              short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1), exact=None)
 
 
 def _target_in_a_box(ur10, tiny):
