@@ -192,6 +192,18 @@ def gripper(d: dict) -> str:
     return "\n".join(out)
 
 
+def mutation(d: dict) -> str:
+    out = [f"{d['mutants']} mutants of the marked guard lines, {d['killed']} killed, {d['survived']} survived, "
+           f"{d['wall_s'] / 60:.0f} min with 2 workers (tests: {', '.join(d['tests'])}).", "",
+           "| guard | file:line | mutation | killed by |", "|---|---|---|---|"]
+    for r in d["details"]:
+        by = r.get("by", r["status"]).replace("FAILED ", "").split("::")[-1].split(" ")[0]
+        mut = r["mutation"].strip()[:60].replace("|", "\\|")  # a pipe would end the table cell
+        out.append(f"| {r['guard']} | `{r['file']}:{r['line']}` | `{mut}` | "
+                   f"{by if r['status'] == 'killed' else '**' + r['status'] + '**'} |")
+    return "\n".join(out)
+
+
 def cell(_: dict) -> str:
     out = []
     for robot, label in ROBOTS:
@@ -277,7 +289,8 @@ def timing(d: dict) -> str:
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
-                     ("timing", timing), ("cycle", cycle), ("gripper", gripper)):
+                     ("timing", timing), ("cycle", cycle), ("gripper", gripper),
+                     ("mutation", mutation)):
         d = _load(name)
         if d is not None:
             out[name] = fn(d)
