@@ -83,6 +83,15 @@ def test_no_cell_near_is_a_documented_fallback(ur10, small_grid):
     assert res.mode in ("full_plan", "failed") and "no ok cell within 10 cm" in res.reason
 
 
+_EXACT = {}
+
+
+def _exact(robot):
+    from jaxplan.exact import ExactChecker
+
+    return _EXACT.setdefault(robot.model_hash, ExactChecker(robot))
+
+
 def test_reliability_200_random_scenes(ur10, small_grid):
     """Never a colliding or tilted trajectory: dense re-check of every result, coal on a subset."""
     rng = np.random.default_rng(7)
@@ -98,7 +107,10 @@ def test_reliability_200_random_scenes(ur10, small_grid):
         modes[res.mode] = modes.get(res.mode, 0) + 1
         if not res.success:
             continue
-        assert dense_recheck(ur10, pp.scene, res.path), f"query {i} returned a colliding/tilted path"
+        if res.mode == "exact_plan":  # planned and checked on the real meshes (the spheres rejected it): coal
+            assert not _exact(ur10).path_collides(res.path, pp.scene, resolution_deg=1.0), f"query {i} collides"
+        else:
+            assert dense_recheck(ur10, pp.scene, res.path), f"query {i} returned a colliding/tilted path"
         np.testing.assert_allclose(np.asarray(jaxplan.tool_pose(ur10, res.path[-1][None]))[0, :3, 3], T[:3, 3], atol=2e-3)
         tilt = np.degrees(np.asarray(jaxplan.tool_tilt(ur10, densify(res.path, np.radians(0.5)).astype(np.float32))))
         assert tilt.max() <= 1.0

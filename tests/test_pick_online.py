@@ -167,7 +167,7 @@ def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, sma
 
 
 def test_goal_set_holds_every_clear_branch(ur10, small_grid):
-    pp = PickPlanner(ur10, small_grid, params=FAST)
+    pp = PickPlanner(ur10, small_grid, params=dataclasses.replace(FAST, exact=None))  # the spheres' goal set alone
     c = int(np.nonzero(small_grid.ok)[0][0])
     T = small_grid.poses[c].astype(float)
     all_ = pp.goal_configs(T, clear=False)
