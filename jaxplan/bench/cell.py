@@ -39,6 +39,16 @@ def _target(task, rng):
     raise RuntimeError(f"no point found in region {reg.name!r}")
 
 
+def _mesh_obstacle(obj) -> tuple:
+    """A mesh object of the cell as (coal BVH of its real triangles, pose in the cell frame)."""
+    from jaxplan.cell import rpy_matrix
+    from jaxplan.exact import mesh_geometry
+
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = rpy_matrix(obj.params.get("rpy", (0, 0, 0))), obj.params.get("xyz", (0, 0, 0))
+    return mesh_geometry(Path(obj.params["file"]), obj.params.get("scale", 1.0)), T
+
+
 def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int = 0) -> list[dict]:
     """How the batched checker sees each mesh obstacle of the cell, against coal on the real meshes.
 
@@ -49,8 +59,7 @@ def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int
     (must be 0: the representation is conservative) and ``false_hit_rate`` (share of the configurations coal
     finds clear that the batched checker calls hit: how conservative it is).
     """
-    from jaxplan.cell import rpy_matrix
-    from jaxplan.exact import ExactChecker, mesh_geometry
+    from jaxplan.exact import ExactChecker
     from jaxplan.grid.compute import reachability
     from jaxplan.planning.checker import states_valid
     from jaxplan.planning.params import CheckParams
@@ -68,10 +77,7 @@ def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int
     out = []
     for obj in (o for o in cell.environment if o.kind == "mesh"):
         free = states_valid(robot, Scene.build(boxes=list(obj.boxes)), Q, check)
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = rpy_matrix(obj.params.get("rpy", (0, 0, 0))), obj.params.get("xyz", (0, 0, 0))
-        geom = mesh_geometry(Path(obj.params["file"]), obj.params.get("scale", 1.0))
-        near = exact.collides_with(Q, [(geom, T)], margin - 1e-4, self_collision=False)
+        near = exact.collides_with(Q, [_mesh_obstacle(obj)], margin - 1e-4, self_collision=False)
         out.append({"mesh": obj.name, "task": task, "configs": len(Q), "within_margin": int(near.sum()),
                     "within_margin_called_free": int(np.sum(free & near)),
                     "false_hit_rate": float(np.mean(~free[~near])) if (~near).any() else math.nan})
@@ -81,17 +87,14 @@ def mesh_false_hits(cell, task: str, n_base: int = 200, per: int = 10, seed: int
 def _exact_environment(cell) -> list:
     """The fixed environment for coal: primitives as they are, meshes as their real triangles (not the
     covering boxes the batched checker uses)."""
-    from jaxplan.cell import rpy_matrix
-    from jaxplan.exact import mesh_geometry, scene_geometry
+    from jaxplan.exact import scene_geometry
     from jaxplan.scene import Scene
 
     kw: dict = {}
     out = []
     for o in cell.environment:
         if o.kind == "mesh":
-            T = np.eye(4)
-            T[:3, :3], T[:3, 3] = rpy_matrix(o.params.get("rpy", (0, 0, 0))), o.params.get("xyz", (0, 0, 0))
-            out.append((mesh_geometry(Path(o.params["file"]), o.params.get("scale", 1.0)), T))
+            out.append(_mesh_obstacle(o))
         else:
             for k, v in o.primitives().items():
                 kw.setdefault(k, []).extend(v)

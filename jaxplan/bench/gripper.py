@@ -18,7 +18,7 @@ import numpy as np
 from jaxplan.workdir import workdir
 
 
-def _online(pp, problems, goal, exact, scene_of):
+def _online(pp, problems, goal, exact):
     ok, colliding, ms = 0, 0, []
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)
@@ -27,7 +27,7 @@ def _online(pp, problems, goal, exact, scene_of):
         ms.append((time.perf_counter() - t) * 1e3)
         if res.success:
             ok += 1
-            colliding += exact.path_collides(res.path, scene_of(scene), resolution_deg=1.0)
+            colliding += exact.path_collides(res.path, scene, resolution_deg=1.0)
     return {"success_rate": ok / len(problems), "colliding_exact_gripper_on": int(colliding),
             "query_p50_ms": float(np.median(ms))}
 
@@ -58,8 +58,8 @@ def run(args) -> dict:
     for pp in (with_g, without):  # compile the query path once, untimed
         pp.set_scene(problems[0][1])
         pp.plan_approach(problems[0][0] if pp is with_g else problems[0][0] @ np.linalg.inv(tcp))
-    on = _online(with_g, problems, lambda T: T, exact, lambda s: s)
-    off = _online(without, problems, lambda T: T @ np.linalg.inv(tcp), exact, lambda s: s)
+    on = _online(with_g, problems, lambda T: T, exact)
+    off = _online(without, problems, lambda T: T @ np.linalg.inv(tcp), exact)
     fig = {
         "robot": robot.name,
         "end_effector": robot.end_effector,

@@ -130,10 +130,7 @@ def _peer(pp, exact, scene, T, time_limit: float):
         return False, time.perf_counter() - t, "every goal branch collides"
     q0 = np.asarray(robot.q_initial, np.float64)
     u = chart_from_joints(robot, chart, np.concatenate([q0[None], goals])).astype(np.float64)
-    blo, bhi = chart_bounds(robot, chart, u[0], u[1])
-    for g in u[2:]:
-        l2, h2 = chart_bounds(robot, chart, u[0], g)
-        blo, bhi = np.minimum(blo, l2), np.maximum(bhi, h2)
+    blo, bhi = chart_bounds(robot, chart, u[0], u[1:])
     cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1,
                         resolution=math.radians(pp.params.check.resolution_deg) / 2, seed=1)
     res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,

@@ -87,10 +87,7 @@ class ExactFallback:
         if len(goals) == 0 or not self.valid(q0[None], scene, attached)[0]:
             return None
         u = chart_from_joints(r, chart, np.concatenate([q0[None], goals])).astype(np.float64)
-        blo, bhi = chart_bounds(r, chart, u[0], u[1])
-        for g in u[2:]:
-            lo2, hi2 = chart_bounds(r, chart, u[0], g)
-            blo, bhi = np.minimum(blo, lo2), np.maximum(bhi, hi2)
+        blo, bhi = chart_bounds(r, chart, u[0], u[1:])
         res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,
                    lambda U: self.valid(chart_to_joints(r, chart, U), scene, attached), config)
         if not res.success:

@@ -325,18 +325,20 @@ def chart_ik(robot: Robot, chart: VerticalChart, T: object, q_ref: object) -> tu
 
 
 def chart_bounds(robot: Robot, chart: VerticalChart, u0: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The box in chart coordinates a planner samples for a motion ``u0 → u1`` (both ``(4,)``): the
-    restrictions of the first three joints; the fourth coordinate (wrist 3 / yaw) at most a half turn
-    beyond the endpoints (more is never needed)."""
+    """The box in chart coordinates a planner samples for a motion ``u0 (4,)`` → ``u1`` (one goal ``(4,)`` or a
+    goal set ``(G, 4)``: the box holds every goal): the restrictions of the first three joints; the fourth
+    coordinate (wrist 3 / yaw) at most a half turn beyond the endpoints (more is never needed)."""
+    ends = np.concatenate([np.asarray(u0, np.float64)[None], np.atleast_2d(np.asarray(u1, np.float64))])
+    emin, emax = ends.min(0), ends.max(0)
     rlo, rhi = np.asarray(robot.restrict_lower, np.float64), np.asarray(robot.restrict_upper, np.float64)  # host
     lo, hi = rlo[:4].copy(), rhi[:4].copy()
     if chart.family == "ur":
         lo[3], hi[3] = rlo[5], rhi[5]
     else:
         lo[3], hi[3] = -10.0, 10.0
-    lo[3] = max(lo[3], min(u0[3], u1[3]) - np.pi)
-    hi[3] = min(hi[3], max(u0[3], u1[3]) + np.pi)
-    return np.minimum(lo, np.minimum(u0, u1)), np.maximum(hi, np.maximum(u0, u1))
+    lo[3] = max(lo[3], emin[3] - np.pi)
+    hi[3] = min(hi[3], emax[3] + np.pi)
+    return np.minimum(lo, emin), np.maximum(hi, emax)
 
 
 __all__ = ["VerticalChart", "align_to_chart", "chart_bounds", "chart_branch", "chart_for", "chart_ik", "chart_ik_core",

@@ -46,10 +46,7 @@ def plan_motion(
     goals = np.atleast_2d(np.asarray(q_goal, np.float64))
     u = chart_from_joints(robot, chart, np.concatenate([np.asarray(q_start, np.float64)[None], goals])).astype(np.float64)
     u0, ug = u[0], u[1:]
-    lo, hi = chart_bounds(robot, chart, u0, ug[0])
-    for g in ug[1:]:
-        l2, h2 = chart_bounds(robot, chart, u0, g)
-        lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
+    lo, hi = chart_bounds(robot, chart, u0, ug)
     cfg = dataclasses.replace(planner, resolution=math.radians(check.resolution_deg) / 2, seed=seed,
                               try_direct=try_direct)
     res = plan(u0, ug if len(ug) > 1 else ug[0], lo, hi, is_valid, cfg)
