@@ -40,6 +40,16 @@ def densify(path: np.ndarray, resolution: float) -> np.ndarray:
     return np.concatenate(parts, axis=0)
 
 
+def _segment_counts(paths: np.ndarray, lengths: np.ndarray, resolution: float, weights: np.ndarray | None,
+                    max_move: float | None) -> np.ndarray:
+    """Samples after the start of each segment of padded paths ``(C, T, n)`` → ``(C, T-1)`` (0 past a path's end)."""
+    delta = np.abs(np.diff(paths, axis=1))
+    n = _steps(delta.max(-1), resolution)
+    if weights is not None:
+        n = np.maximum(n, _steps(delta @ np.asarray(weights, np.float64), max_move))
+    return np.where(np.arange(paths.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1), n, 0)
+
+
 def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, weights: np.ndarray | None = None,
                   max_move: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Padded paths ``(C, T, n)`` with ``lengths (C,)`` → dense samples ``(N, n)`` and owner ``(N,)``.
@@ -47,17 +57,11 @@ def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, wei
     Each segment gets enough samples that no coordinate moves more than ``resolution`` between two, and,
     with ``weights (n,)`` and ``max_move``, that ``Σ_j weights_j |Δ_j| ≤ max_move`` too (for joints: the
     distance any point of the arm can travel, `jaxplan.planning.checker.sampling`). Without weights these
-    are the samples `densify` gives for each path."""
+    are the samples `densify` gives for each path. Order: the C first waypoints, then each path's further
+    samples in order along it, path after path (so owner and position are non-decreasing after the first C)."""
     paths = np.asarray(paths, np.float64)
     C, T, _ = paths.shape
-    seg_ok = np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)
-    delta = np.abs(np.diff(paths, axis=1))
-    d = delta.max(-1)
-    n = _steps(d, resolution)
-    if weights is not None:
-        n = np.maximum(n, _steps(delta @ np.asarray(weights, np.float64), max_move))
-    n = np.where(seg_ok, n, 0)
-    cnt = n.ravel()
+    cnt = _segment_counts(paths, lengths, resolution, weights, max_move).ravel()
     total = int(cnt.sum())
     out = np.empty((C + total, paths.shape[2]), np.float64)
     owner = np.empty(C + total, np.int64)
@@ -73,6 +77,27 @@ def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, wei
         out[C:] += a[seg]
         owner[C:] = seg // (T - 1)
     return out, owner
+
+
+GROUP_SAMPLES = 1 << 18
+"""Dense samples per group of paths (`path_groups`): ~12 MB of float64 states, so that the work arrays of a
+large batch are allocated once and reused (a fresh 100 MB array costs seconds of page faults here)."""
+
+
+def path_groups(paths: np.ndarray, lengths: np.ndarray, resolution: float, weights: np.ndarray | None = None,
+                max_move: float | None = None, budget: int | None = None) -> list[slice]:
+    """Consecutive groups of padded paths whose `densify_batch` samples add up to about ``budget`` each (of equal
+    size, so that none is much smaller than the others; one group when all fit)."""
+    C = len(paths)
+    budget = GROUP_SAMPLES if budget is None else budget
+    per_path = 1 + _segment_counts(np.asarray(paths, np.float64), lengths, resolution, weights, max_move).sum(1)
+    total = int(per_path.sum())
+    g = max(1, -(-total // budget))
+    if g == 1:
+        return [slice(0, C)]
+    edges = np.searchsorted(np.cumsum(per_path), np.arange(1, g) * (total / g))
+    bounds = [0] + sorted(set(int(e) + 1 for e in edges if 0 <= e < C - 1)) + [C]
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
 def sample_positions(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -116,4 +141,4 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["densify", "densify_batch", "pad_paths", "path_length", "path_lengths", "sample_positions", "segment_points"]
+__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "pad_paths", "path_groups", "path_length", "path_lengths", "sample_positions", "segment_points"]

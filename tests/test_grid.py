@@ -91,8 +91,15 @@ def test_bad_grid_parameters():
         GridParams(planner="RRTConnect")
     with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.lift = -1.0: must be >= 0"):
         GridParams(lift=-1.0)
-    p = GridParams(check=jaxplan.CheckParams(margin=0.02), seed=4)
-    assert GridParams.from_dict(p.to_dict()) == p
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.neighbours = -1: must be an integer >= 0"):
+        GridParams(neighbours=-1)
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.neighbour_reach = 0.0: must be > 0"):
+        GridParams(neighbour_reach=0.0)
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.fill_waves = \(0.5, -1.0\): must be a sequence"):
+        GridParams(fill_waves=(0.5, -1.0))
+    p = GridParams(check=jaxplan.CheckParams(margin=0.02), seed=4, fill_waves=[0.5])
+    assert p.fill_waves == (0.5,)
+    assert GridParams.from_dict(json.loads(json.dumps(p.to_dict()))) == p  # as stored in a manifest
 
 
 def test_unreachable_workspace_is_an_error(ur10):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from jaxplan.paths import densify, densify_batch, pad_paths
+from jaxplan.paths import densify, densify_batch, pad_paths, path_groups
 
 
 def test_densify_batch_equals_densify_per_path_and_keeps_the_weighted_step():
@@ -20,3 +20,39 @@ def test_densify_batch_equals_densify_per_path_and_keeps_the_weighted_step():
         np.testing.assert_allclose(mine[-1], p[-1], atol=1e-12)
         step = np.abs(np.diff(mine, axis=0))
         assert (step.max(initial=0) <= 0.05 + 1e-12) and ((step @ w).max(initial=0) <= 0.01 + 1e-12)
+
+
+def test_path_groups_cover_the_batch_in_even_consecutive_groups():
+    rng = np.random.default_rng(4)
+    paths = [rng.normal(0, 1, (int(rng.integers(1, 7)), 6)) for _ in range(300)]
+    P, L = pad_paths(paths, 6, np.float64)
+    counts = np.bincount(densify_batch(P, L, 0.05)[1], minlength=len(paths))
+    groups = path_groups(P, L, 0.05, budget=2000)
+    assert groups[0].start == 0 and groups[-1].stop == len(paths)
+    assert all(a.stop == b.start for a, b in zip(groups[:-1], groups[1:]))
+    sizes = np.array([counts[g].sum() for g in groups])
+    assert len(groups) == -(-counts.sum() // 2000) and sizes.max() <= 2000 + counts.max()
+    assert sizes.min() >= counts.sum() / len(groups) - counts.max()
+    assert path_groups(P, L, 0.05, budget=10**9) == [slice(0, len(paths))]
+
+
+def test_grouped_checks_equal_one_group(ur10, monkeypatch):
+    """paths_valid, swept_aabbs and path_tilt_deg stream large batches in groups: the same answers as in one."""
+    import jaxplan
+    import jaxplan.paths as jp
+    from jaxplan.planning.checker import path_tilt_deg, paths_valid, swept_aabbs
+
+    rng = np.random.default_rng(5)
+    q0 = np.asarray(ur10.q_initial)
+    paths = [q0 + np.cumsum(rng.normal(0, 0.15, (int(rng.integers(2, 6)), 6)), 0) for _ in range(60)]
+    P, L = pad_paths(paths, 6)
+    scene = jaxplan.Scene.build(boxes=[((0.0, -0.8, 0.6), None, (0.3, 0.3, 0.3))])
+    check = jaxplan.CheckParams(scene_only=True)  # random paths tilt the tool: compare the scene check
+    one = (paths_valid(ur10, scene, P, L, check), swept_aabbs(ur10, P, L), path_tilt_deg(ur10, P, L))
+    monkeypatch.setattr(jp, "GROUP_SAMPLES", 700)
+    assert len(jp.path_groups(P, L, np.radians(1.0))) > 3
+    many = (paths_valid(ur10, scene, P, L, check), swept_aabbs(ur10, P, L), path_tilt_deg(ur10, P, L))
+    assert 0 < one[0].sum() < len(P), one[0].sum()  # some of both
+    np.testing.assert_array_equal(one[0], many[0])
+    np.testing.assert_array_equal(one[1], many[1])
+    np.testing.assert_array_equal(one[2], many[2])

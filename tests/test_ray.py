@@ -17,7 +17,7 @@ from jaxplan.workspace import WorkspaceSpec
 
 # High cells on the far side whose retract needs OMPL (straight, lift and via-initial candidates fail).
 SPEC = WorkspaceSpec(name="rr", min=(0.35, -0.44, 0.56), max=(0.49, -0.44, 0.56), step_xy=0.07, step_z=0.14)
-PARAMS = GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3)
+PARAMS = GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3, neighbours=0)  # every job to OMPL
 # ray.init starts its processes with fork + exec, which JAX's fork warning cannot tell apart from a bare fork.
 pytestmark = pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")
 FIELDS = ("status", "q", "approach", "approach_len", "retract", "retract_len", "source")

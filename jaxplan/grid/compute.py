@@ -9,8 +9,10 @@ pool. Every stored trajectory is then verified densely (§4.2.5, `jaxplan.grid.v
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -23,10 +25,13 @@ import numpy as np
 
 from jaxplan._pytree import tree_fingerprint
 from jaxplan.errors import GridFileError, WorkspaceError
+from jaxplan.grid.executors import LocalExecutor
 from jaxplan.grid.fill import Executor, ResumeStore, fill_in
+from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, UNREACHABLE, VERIFY_FAILED, CellGrid
 from jaxplan.grid.verify import verify
+from jaxplan.grid.worker import worker_inputs
 from jaxplan.ik import check_poses
 from jaxplan.paths import pad_paths, path_lengths
 from jaxplan.planning.chart import VerticalChart, align_to_chart, chart_for, chart_ik, chart_ik_core, realize
@@ -160,57 +165,44 @@ def compute_grid(
             f"({int(ik_any.sum())} of {M} have any IK solution)"
         )
 
-    # 2. Batch candidates for every reachable cell.
+    # 2. Batch candidates for every reachable cell; the fill-in workers start loading meanwhile.
     t1 = time.perf_counter()
     boxes = params.geometry.virtual_boxes(grid.positions)
     obj = params.geometry.object_spheres()
-    cells = np.nonzero(found)[0]
-    app, ret = _Motions.empty(M), _Motions.empty(M)
-    src, paths = batch_candidates(
-        robot, scene, params, chart, np.asarray(robot.q_initial), q_cell, q_lift, lift_ok, cells, boxes["storage"]
-    )
-    for c, s, p in zip(cells, src, paths):
-        app.source[c], app.paths[c] = s, p
-    src, paths = batch_candidates(
-        robot, scene, params, chart, q_cell, np.asarray(robot.q_final), q_lift, lift_ok, cells, boxes["storage"],
-        obj, boxes["storage_attached"],
-    )
-    for c, s, p in zip(cells, src, paths):
-        ret.source[c], ret.paths[c] = s, p
-    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
-    timings["batch_s"] = time.perf_counter() - t1
-    n_batch = int(sum(1 for c in cells if app.paths[c] is not None and ret.paths[c] is not None))
-    _log(progress, "batch", len(cells), len(cells), both=n_batch)
+    own = executor is None
+    executor = executor if executor is not None else LocalExecutor(workers)
+    with contextlib.ExitStack() as stack:
+        if own:
+            stack.callback(executor.close)  # the pool's processes end with stage 3, also on an error
+        if hasattr(executor, "prepare"):
+            executor.prepare(worker_inputs(robot, scene, params, chart, q_cell, boxes))
+        cells = np.nonzero(found)[0]
+        app, ret = _Motions.empty(M), _Motions.empty(M)
+        via: set = set()  # cells whose via-initial retracts were tried
+        src, paths = batch_candidates(
+            robot, scene, params, chart, np.asarray(robot.q_initial), q_cell, q_lift, lift_ok, cells, boxes["storage"]
+        )
+        for c, s, p in zip(cells, src, paths):
+            app.source[c], app.paths[c] = s, p
+        src, paths = batch_candidates(
+            robot, scene, params, chart, q_cell, np.asarray(robot.q_final), q_lift, lift_ok, cells, boxes["storage"],
+            obj, boxes["storage_attached"],
+        )
+        for c, s, p in zip(cells, src, paths):
+            ret.source[c], ret.paths[c] = s, p
+        _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, via)
+        timings["batch_s"] = time.perf_counter() - t1
+        n_batch = int(sum(1 for c in cells if app.paths[c] is not None and ret.paths[c] is not None))
+        _log(progress, "batch", len(cells), len(cells), both=n_batch)
 
-    # 3. OMPL fill-in for the motions the batch could not serve.
-    t2 = time.perf_counter()
-    jobs = []
-    for c in cells:
-        if app.paths[c] is None:
-            jobs.append((int(c), "approach"))
-        elif ret.paths[c] is None:
-            jobs.append((int(c), "retract"))
-    store = ResumeStore(checkpoint_dir, fingerprint(robot, spec, params, scene)) if checkpoint_dir else None
-    results = fill_in(robot, scene, params, chart, q_cell, boxes, jobs, workers=workers, store=store, progress=progress,
-                      executor=executor)
-    for (c, kind), (path, dt) in results.items():
-        m = app if kind == "approach" else ret
-        m.time[c] += dt
-        if path is not None:
-            m.paths[c], m.source[c] = path, 3
-    # A cell whose approach needed OMPL may still lack its retract: try its reverse, then OMPL again.
-    _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok)
-    jobs2 = [(int(c), "retract") for c in cells if app.paths[c] is not None and ret.paths[c] is None
-             and (int(c), "retract") not in results]
-    if jobs2:
-        res2 = fill_in(robot, scene, params, chart, q_cell, boxes, jobs2, workers=workers, store=store,
-                       progress=progress, executor=executor)
-        for (c, kind), (path, dt) in res2.items():
-            ret.time[c] += dt
-            if path is not None:
-                ret.paths[c], ret.source[c] = path, 3
+        # 3. OMPL fill-in for the motions the batch could not serve, in waves, neighbours reused in between.
+        t2 = time.perf_counter()
+        store = ResumeStore(checkpoint_dir, fingerprint(robot, spec, params, scene)) if checkpoint_dir else None
+        n_jobs, n_reused = _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok,
+                                       via, executor, store, progress)
     timings["ompl_s"] = time.perf_counter() - t2
-    timings["ompl_jobs"] = len(jobs) + len(jobs2)
+    timings["ompl_jobs"] = n_jobs
+    timings["neighbour_reused"] = n_reused
 
     # 4. Assemble and verify (§4.2.5).
     t3 = time.perf_counter()
@@ -242,15 +234,60 @@ def compute_grid(
     return g
 
 
-def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok) -> None:
+def _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, via, executor,
+                store, progress) -> tuple[int, int]:
+    """Stage 3 of `compute_grid`: before each OMPL wave, every cell still lacking a motion tries its served
+    neighbours' (`NeighbourReuse`) and, for retracts, the batch's via-initial candidates; then OMPL plans a
+    spread-out subset of the rest (``params.fill_waves``; the last wave all of them). A job OMPL failed is not
+    planned again. Returns the OMPL job count and the motions served by neighbours."""
+    reuse = {
+        "approach": NeighbourReuse(robot, scene, params.check, chart, q_cell, boxes["storage"], "approach",
+                                   k=params.neighbours, reach=params.neighbour_reach),
+        "retract": NeighbourReuse(robot, scene, params.check, chart, q_cell, boxes["storage"], "retract", obj,
+                                  boxes["storage_attached"], k=params.neighbours, reach=params.neighbour_reach),
+    }
+    planned: set = set()
+    n_jobs = n_reused = 0
+    for wave in itertools.count():
+        for kind, m in (("approach", app), ("retract", ret)):
+            if kind == "retract":  # the cell's own candidates first, for cells whose approach is new
+                _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, via)
+            need = [c for c in cells if m.paths[c] is None and (kind == "approach" or app.paths[c] is not None)]
+            for c, p in reuse[kind].serve(m.paths, np.asarray(need, int)).items():
+                m.paths[c], m.source[c] = p, 5
+                n_reused += 1
+        jobs = []
+        for kind, m in (("approach", app), ("retract", ret)):
+            need = np.asarray([c for c in cells if m.paths[c] is None and (int(c), kind) not in planned
+                               and (kind == "approach" or app.paths[c] is not None)], int)
+            spacing = params.fill_waves[wave] if wave < len(params.fill_waves) else 0.0
+            jobs += [(int(c), kind) for c in need[spread(q_cell[need], spacing)]]
+        if not jobs:
+            return n_jobs, n_reused
+        planned.update(jobs)
+        n_jobs += len(jobs)
+        results = fill_in(robot, scene, params, chart, q_cell, boxes, jobs, store=store, progress=progress,
+                          executor=executor)
+        for (c, kind), (path, dt) in results.items():
+            m = app if kind == "approach" else ret
+            m.time[c] += dt
+            if path is not None:
+                m.paths[c], m.source[c] = path, 3
+    raise AssertionError("unreachable")
+
+
+def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, tried) -> None:
     """More batch candidates for retracts, each one batched call for all cells still lacking one,
     checked with the object attached: (a) the cell's own approach reversed, then initial → final;
-    (b) straight up to the lift waypoint, then to the initial and the final configuration."""
+    (b) straight up to the lift waypoint, then to the initial and the final configuration. A cell is tried
+    once (``tried``, the set of cells tried so far, is updated)."""
     res = math.radians(params.check.resolution_deg)
     ends = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)])[None]
     tail = realize(robot, chart, ends, res)[0]
+    todo = [c for c in cells if ret.paths[c] is None and app.paths[c] is not None and c not in tried]
+    tried.update(todo)
     for variant in ("reverse", "lift"):
-        need = [c for c in cells if ret.paths[c] is None and app.paths[c] is not None]
+        need = [c for c in todo if ret.paths[c] is None]
         if variant == "lift":
             need = [c for c in need if lift_ok[c]]
         need = np.asarray(need, int)

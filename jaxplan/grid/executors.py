@@ -23,40 +23,80 @@ class Executor(Protocol):
 
     def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]: ...
 
+    # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).
+
+
+def same_inputs(a: tuple | None, b: tuple) -> bool:
+    """Whether two `worker_inputs` tuples hold the very same objects (the waves of one grid), so that loaded
+    workers can keep them."""
+    return a is not None and len(a) == len(b) and all(x is y for x, y in zip(a, b))
+
 
 class LocalExecutor:
     """The fill-in on this machine: inline for ``workers <= 1``, else a spawn process pool whose
-    processes load the grid inputs once (pool initializer) and run single-threaded XLA."""
+    processes load the grid inputs once (pool initializer) and run single-threaded XLA. The pool lives
+    across `map_chunks` calls with the same ``init`` (the waves of one grid) until `close`."""
 
     def __init__(self, workers: int = 1, chunk_jobs: int = CHUNK_JOBS):
         if workers < 1 or chunk_jobs < 1:
             raise InvalidInput(f"LocalExecutor needs workers >= 1 and chunk_jobs >= 1, got {workers}, {chunk_jobs}")
         self.workers, self.chunk_jobs = workers, chunk_jobs
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._init: tuple | None = None
+
+    def _pool_for(self, init: tuple) -> cf.ProcessPoolExecutor:
+        if self._pool is not None and same_inputs(self._init, init):
+            return self._pool
+        self.close()
+        ctx = mp.get_context("spawn")  # JAX is not fork-safe
+        env_flags = os.environ.get("XLA_FLAGS", "")
+        os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
+        try:
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=init_worker,
+                                                initargs=init)
+            for _ in range(self.workers):  # each submit spawns a process (on demand) while the flags are set
+                self._pool.submit(int)
+        finally:
+            os.environ["XLA_FLAGS"] = env_flags
+        self._init = init
+        return self._pool
+
+    def prepare(self, init: tuple) -> None:
+        """Start the worker processes now (they load ``init`` and compile while the caller does other work)."""
+        if self.workers > 1:
+            self._pool_for(init)
 
     def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
         if not chunks:
             return
         if self.workers <= 1:
-            init_worker(*init)
+            if not same_inputs(self._init, init):
+                init_worker(*init)
+                self._init = init
             for ch in chunks:
                 yield run_chunk(ch)
             return
-        ctx = mp.get_context("spawn")  # JAX is not fork-safe
-        env_flags = os.environ.get("XLA_FLAGS", "")
-        os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
+        ex = self._pool_for(init)
+        futs = [ex.submit(run_chunk, ch) for ch in chunks]
         try:
-            with cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=init_worker,
-                                        initargs=init) as ex:
-                futs = [ex.submit(run_chunk, ch) for ch in chunks]
-                try:
-                    for f in cf.as_completed(futs):
-                        yield f.result()
-                except BaseException:  # includes GeneratorExit: the driver stopped listening
-                    for f in futs:
-                        f.cancel()
-                    raise
-        finally:
-            os.environ["XLA_FLAGS"] = env_flags
+            for f in cf.as_completed(futs):
+                yield f.result()
+        except BaseException:  # includes GeneratorExit: the driver stopped listening
+            for f in futs:
+                f.cancel()
+            raise
+
+    def close(self) -> None:
+        """Shut the process pool down (waiting for nothing still queued)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool, self._init = None, None
+
+    def __enter__(self) -> "LocalExecutor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:
@@ -81,4 +121,4 @@ def make_executor(name: str, workers: int = 1, address: str | None = None) -> Ex
     raise InvalidInput(f"unknown executor {name!r}; choose one of {list(EXECUTORS)}")
 
 
-__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor"]
+__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor", "same_inputs"]

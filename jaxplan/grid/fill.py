@@ -7,6 +7,7 @@ so an interrupted run loses at most the shards in flight.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
@@ -68,11 +69,14 @@ def fill_in(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart
     """Plan every ``(cell, kind)`` job; returns ``{job: (path or None, seconds)}``.
 
     ``q_cell (M, dof)`` and ``boxes`` (`TaskGeometry.virtual_boxes`) are the grid's; the jobs are cut into
-    shards of ``executor.chunk_jobs`` (default: a `LocalExecutor` of ``workers``); every shard is added to
+    shards of at most ``executor.chunk_jobs`` (default: a `LocalExecutor` of ``workers``); every shard is added to
     ``store`` as soon as it arrives, and jobs already in ``store`` are skipped. Each job is seeded by its
     cell and kind alone, so the results do not depend on the executor.
     """
-    executor = executor if executor is not None else LocalExecutor(workers)
+    if executor is None:
+        with LocalExecutor(workers) as own:
+            return fill_in(robot, scene, params, chart, q_cell, boxes, jobs, store=store, progress=progress,
+                           executor=own)
     results: dict[Job, JobResult] = {}
     if store is not None:
         done = store.load()
@@ -80,7 +84,10 @@ def fill_in(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart
     todo = [j for j in jobs if j not in results]
     total = len(jobs)
     init = worker_inputs(robot, scene, params, chart, q_cell, boxes)
-    n = executor.chunk_jobs
+    # Shards no larger than the executor's, and small enough that every worker gets a few (one long job in a
+    # big shard would bound the wave's wall time).
+    par = getattr(executor, "workers", None) or 1
+    n = max(1, min(executor.chunk_jobs, math.ceil(len(todo) / (3 * par))))
     chunks = [todo[i : i + n] for i in range(0, len(todo), n)]
     t0 = time.perf_counter()
     n0 = len(results)

@@ -27,6 +27,14 @@ class GridParams:
     """Height of the lift waypoint above a cell for the second batch candidate [m]."""
     seed: int = 0
     """Seed of the OMPL fill-in (per job: seed + 2 · cell + is_retract)."""
+    neighbours: int = 3
+    """Before OMPL plans a cell, its nearest this many served cells (within ``neighbour_reach``) are tried:
+    their motion plus a short chart segment (`jaxplan.grid.neighbours`); 0 turns the reuse off."""
+    neighbour_reach: float = 1.0
+    """Farthest neighbour whose motion is reused [rad, joint space]."""
+    fill_waves: tuple[float, ...] = (0.6, 0.3)
+    """Spacing [rad, joint space] of the cells OMPL plans in each wave before the last (which plans all
+    that are left); neighbours are reused between waves. Empty: one wave."""
 
     def __post_init__(self) -> None:
         for name, cls in (("check", CheckParams), ("planner", PlannerConfig), ("geometry", TaskGeometry)):
@@ -34,13 +42,24 @@ class GridParams:
                 raise InvalidInput(f"GridParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
         if not (isinstance(self.lift, (int, float)) and math.isfinite(self.lift) and self.lift >= 0):
             raise InvalidInput(f"GridParams.lift = {self.lift!r}: must be >= 0")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InvalidInput(f"GridParams.seed = {self.seed!r}: must be an integer >= 0")
+        for name in ("seed", "neighbours"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise InvalidInput(f"GridParams.{name} = {v!r}: must be an integer >= 0")
+        if not (isinstance(self.neighbour_reach, (int, float)) and math.isfinite(self.neighbour_reach)
+                and self.neighbour_reach > 0):
+            raise InvalidInput(f"GridParams.neighbour_reach = {self.neighbour_reach!r}: must be > 0")
+        waves = self.fill_waves
+        if not isinstance(waves, (tuple, list)) or not all(
+                isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w > 0 for w in waves):
+            raise InvalidInput(f"GridParams.fill_waves = {waves!r}: must be a sequence of spacings > 0")
+        object.__setattr__(self, "fill_waves", tuple(float(w) for w in waves))
 
     def to_dict(self) -> dict:
         """The parameters, and the attached object's spheres they imply (so that a grid computed with another
         object model is not taken for this one)."""
         d = dataclasses.asdict(self)
+        d["fill_waves"] = list(self.fill_waves)
         d["object_spheres"] = np.round(self.geometry.object_spheres().astype(np.float64), 6).tolist()
         return d
 

@@ -2,7 +2,7 @@
 
 The driver (`jaxplan.grid.fill.fill_in`) cuts the fill-in jobs into shards; each shard becomes one
 Ray task. The task inputs (robot, scene, cell configurations, virtual boxes) are put into the object
-store once per `fill_in` call and passed to the tasks *unresolved*, so a worker process fetches and
+store once per grid (the fill-in's waves share them) and passed to the tasks *unresolved*, so a worker process fetches and
 loads them only on its first shard and keeps them (and its compiled JAX functions) for the next ones.
 At most ``workers`` shards are in flight; results stream back with ``ray.wait`` and are checkpointed by
 the driver on arrival (`ResumeStore`). A worker that dies mid-shard is replaced by Ray and the shard
@@ -22,6 +22,7 @@ import uuid
 from typing import Any, Iterator
 
 from jaxplan.errors import InvalidInput
+from jaxplan.grid.executors import same_inputs
 from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk
 
 try:
@@ -70,6 +71,8 @@ class RayExecutor:
         self.submitted = 0
         """Shards submitted so far (a retry by Ray is not counted again)."""
         self.rounds = 0
+        self._init: tuple | None = None
+        self._key, self._boxed = "", []
         """`map_chunks` calls so far; each shard's stats carry its ``round``."""
 
     def _connect(self) -> None:
@@ -90,8 +93,9 @@ class RayExecutor:
             env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]
         task = _remote_fill_shard.options(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False,
                                           runtime_env={"env_vars": env})
-        key = uuid.uuid4().hex
-        boxed = [ray.put(init)]  # in a list: Ray hands the ref over unresolved, the worker gets it once
+        if not same_inputs(self._init, init):  # a new grid: new inputs in the object store, workers reload
+            self._init, self._key, self._boxed = init, uuid.uuid4().hex, [ray.put(init)]
+        key, boxed = self._key, self._boxed  # boxed in a list: Ray hands the ref over unresolved
         round_ = self.rounds
         self.rounds += 1
         todo = iter(chunks)

@@ -22,7 +22,7 @@ from jaxplan.workspace import WorkspaceSpec
 
 STATUS = ("ok", "unreachable", "approach_failed", "retract_failed", "verify_failed")
 OK, UNREACHABLE, APPROACH_FAILED, RETRACT_FAILED, VERIFY_FAILED = range(5)
-SOURCE = ("none", "direct", "lift", "ompl", "via_initial")
+SOURCE = ("none", "direct", "lift", "ompl", "via_initial", "neighbour")
 FORMAT_VERSION = 4
 """4: swept AABBs per piece of every motion; 3: parameters stored nested, model hash of the parsed robot."""
 

@@ -19,7 +19,7 @@ import numpy as np
 from jaxplan.collision import attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
 from jaxplan.kinematics import frames_soa, link_soa, tool_tilt
 from jaxplan.errors import InvalidInput
-from jaxplan.paths import densify_batch, sample_positions
+from jaxplan.paths import densify_batch, path_groups, sample_positions
 from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -220,23 +220,25 @@ def paths_valid(
     ``vboxes``/``vboxes_attached`` are per path, ``(C, V, 6)``.
     """
     C = len(paths)
-    if C == 0:
-        return np.zeros(0, bool)
-    samples, owner = densify_batch(paths, lengths, *sampling(robot, params))  # guard: dense sampling
-    vb = None if vboxes is None else np.asarray(vboxes, np.float32)[owner]
-    va = None if vboxes_attached is None else np.asarray(vboxes_attached, np.float32)[owner]
-    ok = states_valid(robot, scene, samples, params, vb, attached, va, near)
     bad = np.zeros(C, bool)
-    np.logical_or.at(bad, owner, ~ok)
+    samp = sampling(robot, params)
+    for g in path_groups(paths, lengths, *samp):  # bounded work arrays, however many paths
+        samples, owner = densify_batch(paths[g], lengths[g], *samp)  # guard: dense sampling
+        vb = None if vboxes is None else np.asarray(vboxes[g], np.float32)[owner]
+        va = None if vboxes_attached is None else np.asarray(vboxes_attached[g], np.float32)[owner]
+        ok = states_valid(robot, scene, samples, params, vb, attached, va, near)
+        bad[g] |= np.bincount(owner, weights=~ok, minlength=g.stop - g.start) > 0
     return ~bad
 
 
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
     """Maximum tool tilt along each densified path [deg], ``(C,)`` (sampled as the dense check samples)."""
-    samples, owner = densify_batch(paths, lengths, *sampling(robot, CheckParams(resolution_deg=resolution_deg)))
-    tilt = np.degrees(np.asarray(tool_tilt(robot, samples.astype(np.float32))))
+    samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
     out = np.zeros(len(paths))
-    np.maximum.at(out, owner, tilt)
+    for g in path_groups(paths, lengths, *samp):
+        samples, owner = densify_batch(paths[g], lengths[g], *samp)
+        tilt = np.degrees(np.asarray(tool_tilt(robot, samples.astype(np.float32))))
+        np.maximum.at(out[g], owner, tilt)
     return out
 
 
@@ -282,19 +284,24 @@ def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution
     C = len(paths)
     out = np.empty((C, segments, 6), np.float32)
     out[..., :3], out[..., 3:] = np.inf, -np.inf
-    if C == 0:
-        return out
-    samples, owner = densify_batch(paths, lengths, *sampling(robot, CheckParams(resolution_deg=resolution_deg)))
-    pos, n = sample_positions(owner, C)
-    key = owner * segments + segment_of(pos, n[owner], segments)
-    flat = out.reshape(C * segments, 6)
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
-    for s in range(0, len(samples), CHUNK):
-        e = min(s + CHUNK, len(samples))
-        idx = np.minimum(np.arange(s, s + CHUNK), e - 1)
-        b = np.asarray(_state_aabbs(robot, np.ascontiguousarray(samples[idx].T.astype(np.float32)), att))[:, : e - s]
-        np.minimum.at(flat[:, :3], key[s:e], b[:3].T)
-        np.maximum.at(flat[:, 3:], key[s:e], b[3:].T)
+    samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
+    for g in path_groups(paths, lengths, *samp) if C else []:
+        samples, owner = densify_batch(paths[g], lengths[g], *samp)
+        pos, n = sample_positions(owner, g.stop - g.start)
+        key = owner * segments + segment_of(pos, n[owner], segments)
+        flat = out[g].reshape(-1, 6)
+        for s in range(0, len(samples), CHUNK):
+            e = min(s + CHUNK, len(samples))
+            idx = np.minimum(np.arange(s, s + CHUNK), e - 1)
+            b = np.asarray(_state_aabbs(robot, np.ascontiguousarray(samples[idx].T.astype(np.float32)), att))[:, : e - s].T
+            k = key[s:e]
+            # After the paths' first samples the keys do not decrease (densify_batch's order): reduce runs of equal
+            # keys at once, then merge the few runs into the output.
+            starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+            uk = k[starts]
+            np.minimum.at(flat[:, :3], uk, np.minimum.reduceat(b[:, :3], starts, axis=0))
+            np.maximum.at(flat[:, 3:], uk, np.maximum.reduceat(b[:, 3:], starts, axis=0))
     return out
 
 
