@@ -51,8 +51,9 @@ def grid(d: dict) -> str:
         ("cells ok", str(d["cells_ok"]), "≥ 2,600"),
         ("statuses", ", ".join(f"{k} {v}" for k, v in d["counts"].items()), ""),
         ("wall_s (whole grid, 2 workers, incl. verification and save)", f"{d['wall_s']:.1f} s", "≤ 60 s"),
-        ("phases", f"IK {p['ik_s']:.1f} s, batch {p['batch_s']:.1f} s, OMPL {p['ompl_s']:.1f} s ({p['ompl_jobs']} jobs), "
-         f"verify {p['verify_s']:.1f} s", ""),
+        ("phases", f"IK {p['ik_s']:.1f} s, batch {p['batch_s']:.1f} s, OMPL {p['ompl_s']:.1f} s ({p['ompl_jobs']} jobs"
+         + (f"; {p['neighbour_reused']} motions served by neighbours" if "neighbour_reused" in p else "")
+         + f"), verify {p['verify_s']:.1f} s", ""),
         ("wall_s_ompl_only (each cell by OMPL as the thesis did; 20-cell sample extrapolated)",
          f"{d['wall_s_ompl_only']:.0f} s (median cell {d['ompl_only_median_cell_s']:.2f} s)", ""),
         ("speed-up vs OMPL only", f"{d['speedup_vs_ompl_only']:.0f}×", "≥ 20×"),
@@ -136,6 +137,7 @@ def grid_all(_: dict) -> str:
         ("cells total / IK-reachable / ok", lambda d: f"{d['cells_total']} / {d['cells_ik_reachable']} / {d['cells_ok']}"),
         ("wall_s (whole grid incl. verification and save)", lambda d: f"{d['wall_s']:.1f} s ({d['workers']} workers)"),
         ("phases (IK, batch, OMPL, verify)", lambda d: "{ik_s:.1f} / {batch_s:.1f} / {ompl_s:.1f} ({ompl_jobs} jobs) / {verify_s:.1f} s".format(**d["phases_s"])),
+        ("motions served by neighbours (before OMPL)", lambda d: str(d["phases_s"]["neighbour_reused"])),
         ("speed-up vs OMPL only (thesis' way, 20-cell sample)", lambda d: f"{d['speedup_vs_ompl_only']:.0f}×"),
         ("max_tilt_deg over every stored state", lambda d: f"{d['max_tilt_deg']:.3f}°"),
         ("CellGrid.load", lambda d: f"{d['load_s'] * 1e3:.0f} ms"),
@@ -286,11 +288,29 @@ def timing(d: dict) -> str:
     return "\n".join(out)
 
 
+def density(d: dict) -> str:
+    out = ["| poses | step xy / z, yaws | cells ok | wall_s | IK / batch / OMPL / verify [s] | OMPL jobs | served by "
+           "neighbours | size on disk | load |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in d["scaling_curve"]:
+        out.append(f"| {r['poses']:,} | {r['step_xy'] * 100:g} / {r['step_z'] * 100:g} cm, {r['yaws']} | {r['cells_ok']:,} "
+                   f"| {r['wall_s']:.1f} s | {r['ik_s']:.1f} / {r['batch_s']:.1f} / {r['ompl_s']:.1f} / {r['verify_s']:.1f} "
+                   f"| {r['ompl_jobs']} | {r['neighbour_reused']} | {r['size_mb']:.1f} MB | {r['load_s'] * 1e3:.0f} ms |")
+    rows = [("dense_wall_s", f"{d['dense_wall_s']:.0f} s", "≤ 600 s"), ("dense_size_mb", f"{d['dense_size_mb']:.1f} MB", "≤ 100 MB"),
+            ("dense_load_s", f"{d['dense_load_s']:.2f} s", "≤ 1 s")]
+    if "hit_rate_dense" in d:
+        rows += [("hit_rate_default / hit_rate_dense (grid part alone, " + f"{d['hit_problems']} cluttered problems)",
+                  f"{d['hit_rate_default']:.3f} / {d['hit_rate_dense']:.3f}", "dense ≥ default"),
+                 ("grid-served query p50, default / dense", f"{_f(d['grid_p50_ms_default'], '.1f')} / "
+                  f"{_f(d['grid_p50_ms_dense'], '.1f')} ms", "independent of the grid's size")]
+    out += ["", "| figure (densest grid) | value | target |", "|---|---|---|"] + [f"| {' | '.join(r)} |" for r in rows]
+    return "\n".join(out) + f"\n\n({d['robot']}, {d['workers']} workers, commit {d['commit']})"
+
+
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
                      ("timing", timing), ("cycle", cycle), ("gripper", gripper),
-                     ("mutation", mutation)):
+                     ("mutation", mutation), ("density", density)):
         d = _load(name)
         if d is not None:
             out[name] = fn(d)

@@ -6,7 +6,7 @@ Their extra peers (matplotlib, py-opw-kinematics, toppra, ruckig; Ray for ``scal
 they are used: ``pip install 'jaxplan[bench]'``.
 """
 
-BENCHMARKS = ("kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing")
+BENCHMARKS = ("kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing", "density")
 """The modules ``jaxplan.bench.<name>``."""
 
 __all__ = ["BENCHMARKS"]

@@ -70,7 +70,8 @@ def run(args) -> dict:
     grids = {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
     try:
-        wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=LocalExecutor(workers))
+        with LocalExecutor(workers) as ex:
+            wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=ex)
         fig["wall_s_local"], fig["phases_s_local"], grids["local"] = wall, tm, g
         for n in (1, 2):
             t = time.perf_counter()

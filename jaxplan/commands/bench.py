@@ -22,7 +22,8 @@ import tyro
 class Args:
     """Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures."""
 
-    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing"]]
+    which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing",
+                                         "density"]]
     """Which benchmark (a module of jaxplan.bench)."""
     robot: str = "ur10"
     """Robot (grid, online, cycle, thesis): a name in robots/ or a path to a robot.toml."""
