@@ -8,7 +8,7 @@ import os
 from typing import Iterator, Protocol
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk
+from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, same_inputs
 
 EXECUTORS = ("local", "ray")
 
@@ -24,12 +24,6 @@ class Executor(Protocol):
     def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]: ...
 
     # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).
-
-
-def same_inputs(a: tuple | None, b: tuple) -> bool:
-    """Whether two `worker_inputs` tuples hold the very same objects (the waves of one grid), so that loaded
-    workers can keep them."""
-    return a is not None and len(a) == len(b) and all(x is y for x, y in zip(a, b))
 
 
 class LocalExecutor:
@@ -121,4 +115,4 @@ def make_executor(name: str, workers: int = 1, address: str | None = None) -> Ex
     raise InvalidInput(f"unknown executor {name!r}; choose one of {list(EXECUTORS)}")
 
 
-__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor", "same_inputs"]
+__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor"]

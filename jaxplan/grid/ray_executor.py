@@ -22,8 +22,7 @@ import uuid
 from typing import Any, Iterator
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.executors import same_inputs
-from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk
+from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, same_inputs
 
 try:
     import ray

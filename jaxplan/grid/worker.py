@@ -39,6 +39,12 @@ def worker_inputs(robot: Robot, scene: Scene, params: GridParams, chart: Vertica
     return (robot, scene, params, chart, np.asarray(q_cell), boxes)
 
 
+def same_inputs(a: tuple | None, b: tuple) -> bool:
+    """Whether two `worker_inputs` tuples hold the very same objects (the waves of one grid), so that loaded
+    workers can keep them."""
+    return a is not None and len(a) == len(b) and all(x is y for x, y in zip(a, b))
+
+
 def init_worker(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart, q_cell: np.ndarray,
                 boxes: dict[str, np.ndarray]) -> None:
     """Load one grid's inputs into this process and compile the checker shapes OMPL's callbacks use."""
@@ -63,4 +69,4 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
     return out
 
 
-__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "worker_inputs"]
+__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "same_inputs", "worker_inputs"]
