@@ -5,11 +5,13 @@ accepted, and a pair is checked once."""
 import math
 
 import numpy as np
+import pytest
 
 import jaxplan
 from jaxplan.grid import GridParams
 from jaxplan.grid.compute import reachability
 from jaxplan.grid.neighbours import NeighbourReuse, spread
+from jaxplan.paths import pad_paths
 from jaxplan.planning.chart import chart_for, realize
 from jaxplan.planning.checker import paths_valid
 from jaxplan.workspace import PoseGrid
@@ -30,14 +32,19 @@ def test_spread_keeps_points_apart_and_covers_the_rest():
     assert len(spread(q[:0], 1.0)) == 0
 
 
-def test_neighbour_motions_end_at_the_cell_and_are_valid(ur10):
+@pytest.fixture(scope="module")
+def small(ur10):
+    """The small UR10 workspace's poses, chart configurations, reachable cells, chart and virtual boxes."""
     grid = PoseGrid.from_spec(SMALL)
     q, found, _ = reachability(ur10, grid)
-    cells = np.nonzero(found)[0]
     params = GridParams()
-    chart = chart_for(ur10, ur10.q_initial)
+    return (grid, q, np.nonzero(found)[0], params, chart_for(ur10, ur10.q_initial),
+            params.geometry.virtual_boxes(grid.positions))
+
+
+def test_neighbour_motions_end_at_the_cell_and_are_valid(ur10, small):
+    grid, q, cells, params, chart, boxes = small
     res = math.radians(params.check.resolution_deg)
-    boxes = params.geometry.virtual_boxes(grid.positions)
     # A box on one cell's pose: nothing may serve that cell; every other cell is served from cell 0's approach.
     blocked = int(cells[-1])
     p = grid.positions[blocked]
@@ -53,8 +60,7 @@ def test_neighbour_motions_end_at_the_cell_and_are_valid(ur10):
         np.testing.assert_allclose(path[0], ur10.q_initial, atol=1e-6)
         np.testing.assert_allclose(path[-1], q[c], atol=1e-6)
         assert np.abs(np.diff(path, axis=0)).max() <= res + 1e-5 or chart.linear
-    P = np.stack([np.pad(v, ((0, 200 - len(v)), (0, 0)), mode="edge") for v in out.values()])
-    L = np.array([len(v) for v in out.values()])
+    P, L = pad_paths(list(out.values()), ur10.dof)
     assert paths_valid(ur10, scene, P, L, params.check, boxes["storage"][list(out)]).all()
     # The pairs tried are not tried again: a second call finds nothing new to check.
     n = len(reuse.tried)
@@ -68,15 +74,10 @@ def test_neighbour_motions_end_at_the_cell_and_are_valid(ur10):
     assert rout and all(np.allclose(v[0], q[c]) and np.allclose(v[-1], ur10.q_final) for c, v in rout.items())
 
 
-def test_reach_and_k_bound_the_candidates(ur10):
-    grid = PoseGrid.from_spec(SMALL)
-    q, found, _ = reachability(ur10, grid)
-    cells = np.nonzero(found)[0]
-    params = GridParams()
-    chart = chart_for(ur10, ur10.q_initial)
+def test_reach_and_k_bound_the_candidates(ur10, small):
+    grid, q, cells, params, chart, boxes = small
     paths = [None] * len(grid)
     paths[int(cells[0])] = realize(ur10, chart, np.stack([ur10.q_initial, q[cells[0]]])[None], 0.02)[0]
-    boxes = params.geometry.virtual_boxes(grid.positions)
     far = NeighbourReuse(ur10, jaxplan.Scene.build(), params.check, chart, q, boxes["storage"], "approach", reach=1e-3)
     assert far.serve(paths, cells[1:]) == {} and not far.tried
     off = NeighbourReuse(ur10, jaxplan.Scene.build(), params.check, chart, q, boxes["storage"], "approach", k=0)
