@@ -234,11 +234,22 @@ def cell(_: dict) -> str:
 
 
 def scaling(d: dict) -> str:
-    keys = ["wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "serial_s", "ompl_jobs"]
-    out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else f"| {k} | {d[k]} |"
+    keys = ["wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "serial_s", "ompl_jobs",
+            "model_error", "order"]
+    out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
+                                                 f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
                                                  for k in keys if k in d]
     ex = d.get("extrapolation", {})
-    if ex:
+    err = d.get("model_error")
+    if err is None and "check_2_cores_s" in ex:  # figures from before the key: the same formula
+        err = abs(ex["check_2_cores_s"] - d["wall_s_ray_2"]) / d["wall_s_ray_2"]
+    if err is not None and "model_error" not in d:
+        out.append(f"| model_error (from the extrapolation's 2-core check) | {err:.3g} |")
+    if ex and (err is None or err > 0.15):
+        out += ["", f"Extrapolation not quoted: its 2-core estimate ({ex.get('check_2_cores_s', float('nan')):.1f} s) "
+                f"misses the measured 2-worker run ({d['wall_s_ray_2']:.1f} s) by "
+                f"{'?' if err is None else format(err, '.0%')} (model_error > 15 %)."]
+    elif ex:
         out.append("")
         out.append(f"Extrapolation ({ex.get('method', '')}): " +
                    ", ".join(f"{n} machines {v:.1f} s" for n, v in ex.get("wall_s_by_machines", {}).items()))

@@ -7,11 +7,14 @@ checkpoint directory. Ray runs on a local instance with as many CPUs as workers,
 timer (as a cluster would be); its start-up time is reported apart (``ray_init_s``). Per-shard times of
 the Ray runs give the N-machine extrapolation: the serial part (IK + batch + verify + save, on the
 driver) plus, for each of the two fill-in rounds, the larger of (sum of shard times / cores) and the
-longest shard, plus one worker warm-up (first shard on a worker: loading the inputs, compiling).
+longest shard, plus one worker warm-up (first shard on a worker: loading the inputs, compiling). The
+model's error against the measured 2-worker run (``model_error``) says whether the extrapolation may be quoted.
+An untimed small grid first fills the compilation cache, and the three timed runs go in a random order.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import statistics
@@ -69,11 +72,20 @@ def run(args) -> dict:
     fig: dict = {"workers_local": workers, "ray": ray.__version__}
     grids = {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
+    # Untimed first: a small grid through the same code fills the compilation cache, so that no timed run is the
+    # cold one; then the three runs in a random order (reported).
+    with LocalExecutor(workers) as ex:
+        _grid_run(robot, dataclasses.replace(spec, step_xy=0.21, step_z=0.28), params, tmp / "warm", executor=ex)
+    order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(["local", "ray_1", "ray_2"])]
+    fig["order"] = order
     try:
-        with LocalExecutor(workers) as ex:
-            wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=ex)
-        fig["wall_s_local"], fig["phases_s_local"], grids["local"] = wall, tm, g
-        for n in (1, 2):
+        for run_name in order:
+            if run_name == "local":
+                with LocalExecutor(workers) as ex:
+                    wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=ex)
+                fig["wall_s_local"], fig["phases_s_local"], grids["local"] = wall, tm, g
+                continue
+            n = int(run_name[-1])
             t = time.perf_counter()
             ray.init(num_cpus=n, include_dashboard=False, logging_level="warning")
             fig[f"ray_init_s_{n}"] = time.perf_counter() - t
@@ -125,9 +137,12 @@ def run(args) -> dict:
                   f"round max(sum of warm shard times / cores, longest shard); {CORES_PER_MACHINE} cores per machine",
         "cores_per_machine": CORES_PER_MACHINE,
         "check_2_cores_s": extrapolate(serial, fig["shards_ray_1"], 2),
+        "measured_2_workers_s": fig["wall_s_ray_2"],
         "wall_s_by_machines": {str(m): extrapolate(serial, fig["shards_ray_1"], m * CORES_PER_MACHINE)
                                for m in MACHINES},
     }
+    # The model is quoted only when it predicts the measured 2-worker run from the 1-worker run's shards.
+    fig["model_error"] = abs(fig["extrapolation"]["check_2_cores_s"] - fig["wall_s_ray_2"]) / fig["wall_s_ray_2"]
     print(f"{'executor':12s} {'wall s':>8s} {'ompl s':>8s}")
     for k in ("local", "ray_1", "ray_2"):
         print(f"{k:12s} {fig['wall_s_' + k]:8.1f} {fig['phases_s_' + k]['ompl_s']:8.1f}")
