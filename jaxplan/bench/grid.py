@@ -1,4 +1,5 @@
-"""`jaxplan bench grid`: the robot's default grid end to end (wall time, phases, load), the thesis' way
+"""`jaxplan bench grid`: the robot's default grid end to end (wall time, phases, load; first run and a rerun
+with the persistent compilation cache filled), the thesis' way
 (every cell by OMPL) extrapolated from a sample, and re-validation against a new scene of 20 boxes.
 
     jaxplan bench grid [--robot ur10] [--workers 2] --json benchmarks/grid.json
@@ -6,6 +7,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -27,19 +29,41 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
     from jaxplan.planning.checker import path_tilt_deg
     from jaxplan.planning.motion import plan_motion
 
+    work = Path(tempfile.mkdtemp(prefix="jaxplan-bench-"))
+    # As the grid command runs: JAX's persistent compilation cache on (here a fresh, empty one), for this process
+    # and the fill-in workers. The first run compiles everything (wall_s); the second, after dropping this
+    # process's in-memory caches, gets its compiled code from the persistent cache, as a rerun does (e.g. after
+    # the cell changed): wall_s_warm_cache.
+    import jax
+
+    from jaxplan.cache import enable_compilation_cache
+
+    cache = Path(tempfile.mkdtemp(prefix="jaxplan-bench-cache-"))  # kept until the end: later checks compile too
+    old_env = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = str(cache)
+    enable_compilation_cache(cache)
     robot = jaxplan.load_robot(robot_name)
     spec = jaxplan.default_workspace(robot_name)
     params = GridParams(seed=1)
-    work = Path(tempfile.mkdtemp(prefix="jaxplan-bench-"))
     try:
-        t0 = time.perf_counter()
-        g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=work / "ck")
-        g.save(work / "grid")
-        wall = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        stored = CellGrid.load(work / "grid", robot)
-        load_s = time.perf_counter() - t1
+        walls = []
+        for run_ in ("cold", "warm"):
+            jax.clear_caches()
+            t0 = time.perf_counter()
+            g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=work / f"ck_{run_}")
+            g.save(work / f"grid_{run_}")
+            walls.append(time.perf_counter() - t0)
+            if run_ == "cold":
+                t1 = time.perf_counter()
+                stored = CellGrid.load(work / "grid_cold", robot)
+                load_s = time.perf_counter() - t1
+        wall, wall_warm, warm_phases = walls[0], walls[1], g.params["timings"]
+        same_warm = bool(np.array_equal(g.status, stored.status))
     finally:
+        if old_env is None:
+            os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
+        else:
+            os.environ["JAX_COMPILATION_CACHE_DIR"] = old_env
         shutil.rmtree(work, ignore_errors=True)
     ok = np.nonzero(stored.ok)[0]
     tilt = max(path_tilt_deg(robot, stored.approach[ok], stored.approach_len[ok]).max(),
@@ -92,6 +116,9 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
         "counts": stored.counts(),
         "wall_s": wall,
         "phases_s": stored.params["timings"],
+        "wall_s_warm_cache": wall_warm,
+        "phases_s_warm_cache": warm_phases,
+        "warm_cache_same_statuses": same_warm,
         "load_s": load_s,
         "workers": workers,
         "wall_s_ompl_only": ompl_only,
@@ -104,8 +131,9 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
         "revalidate_cells_still_ok": int(still[ok].sum()),
         "verify_full_s": verify_s,
     }
+    shutil.rmtree(cache, ignore_errors=True)
     print(f"{'cells total':28s} {fig['cells_total']}\n{'cells ok':28s} {fig['cells_ok']}")
-    for k in ("wall_s", "wall_s_ompl_only", "speedup_vs_ompl_only", "max_tilt_deg", "revalidate_s", "load_s"):
+    for k in ("wall_s", "wall_s_warm_cache", "wall_s_ompl_only", "speedup_vs_ompl_only", "max_tilt_deg", "revalidate_s", "load_s"):
         print(f"{k:28s} {fig[k]:.3f}")
     return fig
 

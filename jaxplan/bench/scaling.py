@@ -9,12 +9,11 @@ the Ray runs give the N-machine extrapolation: the serial part (IK + batch + ver
 driver) plus, for each of the two fill-in rounds, the larger of (sum of shard times / cores) and the
 longest shard, plus one worker warm-up (first shard on a worker: loading the inputs, compiling). The
 model's error against the measured 2-worker run (``model_error``) says whether the extrapolation may be quoted.
-An untimed small grid first fills the compilation cache, and the three timed runs go in a random order.
+An untimed run of the same grid first fills the compilation cache, and the three timed runs go in a random order.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import shutil
 import statistics
@@ -72,10 +71,10 @@ def run(args) -> dict:
     fig: dict = {"workers_local": workers, "ray": ray.__version__}
     grids = {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
-    # Untimed first: a small grid through the same code fills the compilation cache, so that no timed run is the
-    # cold one; then the three runs in a random order (reported).
+    # Untimed first: the same grid once, which fills the compilation cache (every shape the timed runs use), so
+    # that no timed run is the cold one; then the three runs in a random order (reported).
     with LocalExecutor(workers) as ex:
-        _grid_run(robot, dataclasses.replace(spec, step_xy=0.21, step_z=0.28), params, tmp / "warm", executor=ex)
+        _grid_run(robot, spec, params, tmp / "warm", executor=ex)
     order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(["local", "ray_1", "ray_2"])]
     fig["order"] = order
     try:
