@@ -4,7 +4,9 @@ Pipeline, batch first: every grid pose is solved by the analytic IK at once; the
 configuration's tool-vertical chart nearest the initial configuration is kept; cheap candidate paths
 (straight, and via a lift waypoint above the cell) are checked for all cells in one batched call; only
 the cells left over go to OMPL (`jaxplan.grid.fill`), planning in the chart's 4 coordinates in a process
-pool. Every stored trajectory is then verified densely (§4.2.5, `jaxplan.grid.verify`).
+pool, in waves: a spread-out subset first, and between waves the others try their served neighbours'
+motions (`jaxplan.grid.neighbours`). Every stored trajectory is then verified densely (§4.2.5,
+`jaxplan.grid.verify`).
 """
 
 from __future__ import annotations
