@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -250,7 +249,8 @@ def _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell
     }
     planned: set = set()
     n_jobs = n_reused = 0
-    for wave in itertools.count():
+    wave = 0
+    while True:
         for kind, m in (("approach", app), ("retract", ret)):
             if kind == "retract":  # the cell's own candidates first, for cells whose approach is new
                 _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, via)
@@ -275,7 +275,7 @@ def _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell
             m.time[c] += dt
             if path is not None:
                 m.paths[c], m.source[c] = path, 3
-    raise AssertionError("unreachable")
+        wave += 1
 
 
 def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, tried) -> None:
