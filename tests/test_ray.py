@@ -17,7 +17,9 @@ from jaxplan.workspace import WorkspaceSpec
 
 # High cells on the far side whose retract needs OMPL (straight, lift and via-initial candidates fail).
 SPEC = WorkspaceSpec(name="rr", min=(0.35, -0.44, 0.56), max=(0.49, -0.44, 0.56), step_xy=0.07, step_z=0.14)
-PARAMS = GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3, neighbours=0)  # every job to OMPL
+# Every job to OMPL, on a budget of planner iterations (time only a safety cap): a run on a loaded machine plans
+# the same paths, so the runs below can be compared with the local one array for array.
+PARAMS = GridParams(planner=PlannerConfig(time_limit=10.0, attempts=2, iterations=1000), seed=3, neighbours=0)
 # ray.init starts its processes with fork + exec, which JAX's fork warning cannot tell apart from a bare fork.
 pytestmark = pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")
 FIELDS = ("status", "q", "approach", "approach_len", "retract", "retract_len", "source")
