@@ -136,7 +136,7 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     spec.write_text('name = "r"\nmin = [0.35, -0.44, 0.56]\nmax = [0.49, -0.37, 0.56]\nstep_xy = 0.07\nstep_z = 0.14\n')
     out = tmp_path / "g"
     cmd = [sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--spec", str(spec), "--out",
-           str(out), "--workers", "1", "--time-limit", "0.5", "--attempts", "2"]
+           str(out), "--workers", "1", "--time-limit", "10", "--attempts", "2", "--iterations", "1000"]
     work = out.with_name("g.work")
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     import time
@@ -158,7 +158,8 @@ def test_resume_after_kill_keeps_finished_cells(tmp_path, ur10):
     assert "ompl 0/0" not in r.stdout
     assert {f.name for f in work.rglob("chunk-*.npz")} >= finished_before
     assert (g.status == OK).sum() >= 1
-    # The same command uninterrupted, from scratch, gives the same cells (OMPL is seeded per job).
+    # The same command uninterrupted, from scratch, gives the same cells (OMPL is seeded per job and budgeted in
+    # iterations, not seconds).
     out2 = tmp_path / "h"
     r2 = subprocess.run([*cmd[:cmd.index("--out") + 1], str(out2), *cmd[cmd.index("--out") + 2:]],
                         capture_output=True, text=True, timeout=600)

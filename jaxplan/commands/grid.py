@@ -67,6 +67,9 @@ class Args:
     """Seconds per OMPL attempt (thesis: 2.0)."""
     attempts: int = 5
     """OMPL attempts per motion (thesis: 5)."""
+    iterations: int | None = None
+    """Also end an OMPL attempt after this many planner iterations: a budget of work, so the grid does not depend
+    on the machine's load (``--time-limit`` is then only a safety cap)."""
     seed: int = 1
 
 
@@ -102,7 +105,8 @@ def main(args: Args) -> int:
                                                "yaw_samples") if getattr(args, f) is not None}
     if overrides:
         spec = dataclasses.replace(spec, **overrides)  # validated again by WorkspaceSpec
-    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts)
+    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts,
+                                      iterations=args.iterations)
     params = GridParams(planner=planner, seed=args.seed)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or workdir() / "grids" / spec.name
@@ -165,7 +169,8 @@ def _cell_main(args: Args) -> int:
         raise InvalidInput(f"--cell defines the robot and the tasks' regions: drop {['--' + g.replace('_', '-') for g in given]}")
     cell = jaxplan.load_cell(args.cell)
     tasks = [cell.task(args.task).name] if args.task is not None else list(cell.tasks)
-    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts)
+    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts,
+                                      iterations=args.iterations)
     params = GridParams(planner=planner, seed=args.seed)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or workdir() / "grids"
