@@ -1,4 +1,4 @@
-"""Joint-space (or chart-space) polylines: dense sampling, lengths and padding to one array.
+"""Joint-space (or chart-space) polylines: dense sampling, lengths, duration estimates and padding to one array.
 
 A path is a polyline of waypoints ``(T, n)``; a batch of paths is padded to ``(C, T, n)`` with the last
 waypoint repeated and a length per path. Every planner and checker in jaxplan samples paths with these
@@ -127,6 +127,56 @@ def path_lengths(paths: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return (seg * mask).sum(-1)
 
 
+def line_durations(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
+    """Time-optimal rest-to-rest durations [s] of straight joint motions ``delta (..., dof)`` (a trapezoid or a
+    triangle along the line, the slowest joint binding)."""
+    d = np.abs(np.asarray(delta, np.float64))
+    L = np.linalg.norm(d, axis=-1)
+    u = d / np.maximum(L, 1e-12)[..., None]
+    with np.errstate(divide="ignore"):
+        vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
+        a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
+    vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
+    tri = L < vs * vs / a_s
+    return np.where(L <= 1e-12, 0.0, np.where(tri, 2.0 * np.sqrt(L / a_s), L / vs + vs / a_s))
+
+
+def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+                   corner: float = np.radians(10.0)) -> np.ndarray:
+    """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: each edge at its line speed,
+    plus one acceleration + deceleration per stop (a corner sharper than ``corner``, and the ends)."""
+    P = np.asarray(paths, np.float64)
+    C, T, dof = P.shape
+    d = np.diff(P, axis=1)
+    L = np.linalg.norm(d, axis=-1)
+    live = (np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
+    u = np.abs(d) / np.maximum(L, 1e-12)[..., None]
+    with np.errstate(divide="ignore"):
+        vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
+        a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
+    vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
+    cruise = np.where(live, L / vs, 0.0).sum(1)
+    ramp = np.where(live, vs / a_s, 0.0)
+    stops = 1 + _corners(d, L, live, corner)
+    return cruise + stops * np.where(live.any(1), ramp.max(1, initial=0.0), 0.0)
+
+
+def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
+    dirs = d / np.maximum(L, 1e-12)[..., None]
+    cos = np.sum(dirs[:, :-1] * dirs[:, 1:], -1)
+    return np.sum(live[:, 1:] & live[:, :-1] & (cos < np.cos(corner)), axis=1)
+
+
+def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
+    """Number of corners sharper than ``corner`` [rad] of padded polylines ``(C, T, dof)`` → ``(C,)`` (the
+    stops `path_durations` counts besides the ends)."""
+    P = np.asarray(paths, np.float64)
+    d = np.diff(P, axis=1)
+    L = np.linalg.norm(d, axis=-1)
+    live = (np.arange(P.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
+    return _corners(d, L, live, corner)
+
+
 def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
     """A list of polylines (None for "no path") → padded ``(C, T, n)`` (last waypoint repeated; zeros for None)
     and lengths ``(C,)`` (0 for None)."""
@@ -141,4 +191,5 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "pad_paths", "path_groups", "path_length", "path_lengths", "sample_positions", "segment_points"]
+__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
+           "path_lengths", "sample_positions", "segment_points"]

@@ -134,6 +134,20 @@ def online(_: dict) -> str:
                              f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
 
 
+KINDS = ("approach", "retract")
+
+
+def _stored(kind: str, what: str):
+    """A grid_all cell: the stored motions' figure with the offline shortcuts and, in brackets, without."""
+    def cell(d: dict) -> str:
+        m = d["stored_motions"]
+        if what == "mean":
+            return "{:.2f} s ({:.2f} s)".format(*(m[v][kind]["duration_mean_s"] for v in ("shortcut", "as_planned")))
+        return "{:.2f} / {:.2f} ({:.2f} / {:.2f})".format(*(m[v][kind][f"ratio_vs_straight_{p}"]
+                                                         for v in ("shortcut", "as_planned") for p in ("p50", "p90")))
+    return cell
+
+
 def grid_all(_: dict) -> str:
     runs = _per_robot("grid")
     rows = [
@@ -145,6 +159,12 @@ def grid_all(_: dict) -> str:
         ("speed-up vs OMPL only (thesis' way, 20-cell sample)", lambda d: f"{d['speedup_vs_ompl_only']:.0f}×"),
         ("max_tilt_deg over every stored state", lambda d: f"{d['max_tilt_deg']:.3f}°"),
         ("CellGrid.load", lambda d: f"{d['load_s'] * 1e3:.0f} ms"),
+        ("offline shortcuts: time, motions shortened (approach / retract)",
+         lambda d: f"{d['phases_s']['shortcut_s']:.1f} s, {d['phases_s']['shortcut_approach']} / "
+                   f"{d['phases_s']['shortcut_retract']}"),
+        *((f"stored {k}s: estimated duration mean, shortcut (as planned)", _stored(k, "mean")) for k in KINDS),
+        *((f"stored {k}s / straight chart motion between their ends, p50 / p90: shortcut (as planned)",
+           _stored(k, "ratio")) for k in KINDS),
     ]
     out = ["| figure | " + " | ".join(lab for lab, _ in runs) + " |", "|---|" + "---|" * len(runs)]
     for name, fn in rows:
@@ -175,6 +195,16 @@ def cycle(d: dict) -> str:
     for name, fn, target in rows:
         stop = fn(d["grid_only_stop"]) if "grid_only_stop" in d else "–"
         out.append(f"| {name} | {fn(d['default'])} | {fn(d['grid_only'])} | {stop} | {target} |")
+    c = d.get("clutter")
+    if c:
+        out += ["", f"In clutter ({c['problems']} of the online benchmark's problems; the peer is plain OMPL + coal, 10 s, "
+                "its simplified path timed by the same parameterization):", "",
+                "| figure | value |", "|---|---|",
+                f"| solved by both / only ours / only the peer | {c['both_solved']} / {c['only_ours']} / {c['only_peer']} |",
+                f"| approach duration p50: ours / peer's | {_f(c['approach_duration_p50_s'], '.2f')} s / "
+                f"{_f(c['peer_duration_p50_s'], '.2f')} s |",
+                f"| duration_ratio_vs_peer p50 / p90 (ours / peer's, both solved) | "
+                f"{_f(c['duration_ratio_vs_peer_p50'], '.2f')} / {_f(c['duration_ratio_vs_peer_p90'], '.2f')} |"]
     return "\n".join(out)
 
 

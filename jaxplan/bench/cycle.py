@@ -6,7 +6,9 @@ start is one of the ranked options), with the grid's part alone (``shortcut=Fals
 online motion, corners blended) and the same stopping at every corner (``blend=0``), against the reference the issue names: a straight joint-space line on the tool-vertical chart
 from the initial configuration to the target configuration, timed by the same parameterization, the best over
 every IK branch of every grasp-equivalent yaw. Also the online segment's duration and wrist turn, and how well
-the ranking's predicted duration matches the parameterized one.
+the ranking's predicted duration matches the parameterized one. In clutter (the online benchmark's problems),
+the default planner's executed approach against the simplified path of the online benchmark's peer (plain OMPL
++ coal), timed by the same parameterization.
 """
 
 from __future__ import annotations
@@ -87,7 +89,44 @@ def run(args) -> dict:
             "predicted_error_p50": float(np.median(pred_err)) if pred_err else math.nan,
         }
         print(name, fig[name], flush=True)
+    fig["clutter"] = _clutter(args, robot, spec, planners["default"], vmax, amax)
+    print("clutter", fig["clutter"], flush=True)
     return fig
+
+
+def _clutter(args, robot, spec, pp, vmax, amax) -> dict:
+    """The online benchmark's cluttered problems: our executed approach against the peer's simplified path (plain
+    OMPL + coal, `jaxplan.bench.online.peer_plan`, 10 s), the peer's path timed by the same parameterization."""
+    from jaxplan.bench.online import peer_plan, problem
+    from jaxplan.exact import ExactChecker
+    from jaxplan.scene import Scene
+    from jaxplan.timing import parameterize
+
+    n = args.clutter
+    rng = np.random.default_rng(args.seed + 1)
+    exact = ExactChecker(robot)
+    ratio, ours, theirs, both, only_ours, only_peer = [], [], [], 0, 0, 0
+    for _ in range(n):
+        T, scene = problem(robot, spec, rng)
+        pp.set_scene(scene)
+        res = pp.plan_approach(T)
+        ok, _, _, path = peer_plan(pp, exact, scene, T, 10.0)
+        if res.success and ok:
+            both += 1
+            d = float(res.trajectory.time_from_start[-1])
+            dp = float(parameterize(np.asarray(path, np.float64), vmax, amax, robot.joint_names, max_step=0.05,
+                                    min_pieces=32).time_from_start[-1])
+            ours.append(d)
+            theirs.append(dp)
+            ratio.append(d / dp)
+        only_ours += int(res.success and not ok)
+        only_peer += int(ok and not res.success)
+    pp.set_scene(Scene.build())  # the empty scene again
+    return {"problems": n, "both_solved": both, "only_ours": only_ours, "only_peer": only_peer,
+            "approach_duration_p50_s": float(np.median(ours)) if ours else math.nan,
+            "peer_duration_p50_s": float(np.median(theirs)) if theirs else math.nan,
+            "duration_ratio_vs_peer_p50": float(np.median(ratio)) if ratio else math.nan,
+            "duration_ratio_vs_peer_p90": float(np.percentile(ratio, 90)) if ratio else math.nan}
 
 
 __all__ = ["run"]

@@ -1,12 +1,15 @@
 """`jaxplan bench grid`: the robot's default grid end to end (wall time, phases, load; first run and a rerun
 with the persistent compilation cache filled), the thesis' way
-(every cell by OMPL) extrapolated from a sample, and re-validation against a new scene of 20 boxes.
+(every cell by OMPL) extrapolated from a sample, re-validation against a new scene of 20 boxes, and the stored
+motions' estimated durations against the straight chart motion, with and without the offline shortcuts.
 
     jaxplan bench grid [--robot ur10] [--workers 2] --json benchmarks/grid.json
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 import time
 from pathlib import Path
@@ -17,6 +20,29 @@ import numpy as np
 def run(args) -> dict:
     """The dispatcher's entry point: ``args.robot``, ``args.workers``."""
     return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2))
+
+
+def stored_motions(robot, chart, grid) -> dict:
+    """Per motion kind over the ok cells: the estimated executed duration (`jaxplan.paths.path_durations`) of the
+    stored motions, and its ratio to the straight chart motion between the same ends (the lower bound where the
+    cell is free)."""
+    from jaxplan.paths import pad_paths, path_durations
+    from jaxplan.planning.chart import realize
+
+    vmax, amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
+    ok = np.nonzero(grid.ok)[0]
+    out = {}
+    for kind in ("approach", "retract"):
+        P, L = getattr(grid, kind)[ok], getattr(grid, kind + "_len")[ok]
+        d = path_durations(P, L, vmax, amax)
+        ends = np.stack([P[:, 0], P[np.arange(len(ok)), L - 1]], 1)
+        S, SL = pad_paths(list(realize(robot, chart, ends, math.radians(1.0))), robot.dof, np.float64)
+        ratio = d / np.maximum(path_durations(S, SL, vmax, amax), 1e-9)
+        out[kind] = {"duration_mean_s": float(d.mean()), "duration_p50_s": float(np.median(d)),
+                     "ratio_vs_straight_p50": float(np.median(ratio)),
+                     "ratio_vs_straight_p90": float(np.percentile(ratio, 90)),
+                     "longer_than_straight": int((ratio > 1.0 + 1e-6).sum())}
+    return out
 
 
 def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20) -> dict:
@@ -59,6 +85,9 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
                 load_s = time.perf_counter() - t1
         wall, wall_warm, warm_phases = walls[0], walls[1], g.params["timings"]
         same_warm = bool(np.array_equal(g.status, stored.status))
+        # The same grid with its motions stored as planned (no offline shortcuts), for the stored-motion figures.
+        plain = compute_grid(robot, spec, dataclasses.replace(params, shortcut_rounds=0), workers=workers,
+                             checkpoint_dir=work / "ck_plain")
     finally:
         if old_env is None:
             os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
@@ -130,6 +159,8 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
         "revalidate_s": revalidate_s,
         "revalidate_cells_still_ok": int(still[ok].sum()),
         "verify_full_s": verify_s,
+        "stored_motions": {"shortcut": stored_motions(robot, chart, stored),
+                           "as_planned": stored_motions(robot, chart, plain)},
     }
     shutil.rmtree(cache, ignore_errors=True)
     print(f"{'cells total':28s} {fig['cells_total']}\n{'cells ok':28s} {fig['cells_ok']}")

@@ -102,8 +102,9 @@ def problem(robot, spec, rng):
     return T, near.merge(Scene.build(boxes=far_boxes, spheres=spheres))
 
 
-def _peer(pp, exact, scene, T, time_limit: float):
-    """OMPL RRTConnect on the chart, every IK branch of ``T`` as goals, coal on the real meshes."""
+def peer_plan(pp, exact, scene, T, time_limit: float):
+    """OMPL RRTConnect on the chart, every IK branch of ``T`` as goals, coal on the real meshes, the path
+    simplified (OMPL's simplifier): (solved and clear on the meshes, seconds, why, joint path or None)."""
     from jaxplan.planning.chart import chart_bounds, chart_from_joints, chart_to_joints, realize
     from jaxplan.planning.ompl import plan
     from jaxplan.planning.params import PlannerConfig
@@ -124,10 +125,10 @@ def _peer(pp, exact, scene, T, time_limit: float):
     goals = pp.goal_configs(T, clear=False)
     t = time.perf_counter()
     if len(goals) == 0:
-        return False, time.perf_counter() - t, "no IK branch"
+        return False, time.perf_counter() - t, "no IK branch", None
     goals = goals[ok_q(goals)]
     if len(goals) == 0:
-        return False, time.perf_counter() - t, "every goal branch collides"
+        return False, time.perf_counter() - t, "every goal branch collides", None
     q0 = np.asarray(robot.q_initial, np.float64)
     u = chart_from_joints(robot, chart, np.concatenate([q0[None], goals])).astype(np.float64)
     blo, bhi = chart_bounds(robot, chart, u[0], u[1:])
@@ -137,9 +138,9 @@ def _peer(pp, exact, scene, T, time_limit: float):
                lambda U: ok_q(chart_to_joints(robot, chart, U).astype(np.float64)), cfg)
     dt = time.perf_counter() - t
     if not res.success:
-        return False, dt, "unsolved"
+        return False, dt, "unsolved", None
     path = realize(robot, chart, chart_to_joints(robot, chart, res.path)[None], math.radians(1.0))[0]
-    return not exact.path_collides(path, scene), dt, "solved"
+    return not exact.path_collides(path, scene), dt, "solved", path
 
 
 COLD = """
@@ -229,7 +230,7 @@ def run(args) -> dict:
     peer_ok, peer_ms, peer_why = np.zeros(n, bool), [], {}
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)
-        ok, dt, why = _peer(pp, exact, scene, T, 10.0)
+        ok, dt, why, _ = peer_plan(pp, exact, scene, T, 10.0)
         print(f"peer {i + 1}/{n}: {why} {dt:.2f} s", flush=True)
         peer_ok[i] = ok
         peer_why[why] = peer_why.get(why, 0) + 1
@@ -298,4 +299,4 @@ def run(args) -> dict:
     return fig
 
 
-__all__ = ["cold_start", "default_grid", "problem", "run"]
+__all__ = ["cold_start", "default_grid", "peer_plan", "problem", "run"]

@@ -39,6 +39,8 @@ class Args:
     """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
     obstacles: int = 10
     """Random boxes per scene (thesis with --targets)."""
+    clutter: int = 30
+    """Cluttered problems timed against the OMPL + coal peer's simplified path (cycle)."""
     cell: Path | None = None
     """A work-cell file (cell; default: the robot's robots/<robot>/cells/thesis_cell.toml)."""
     deviation: float = 0.02

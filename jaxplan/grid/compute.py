@@ -30,6 +30,7 @@ from jaxplan.grid.executors import LocalExecutor
 from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
+from jaxplan.grid.shortcut import shortcut
 from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, UNREACHABLE, VERIFY_FAILED, CellGrid
 from jaxplan.grid.verify import verify
 from jaxplan.grid.worker import worker_inputs
@@ -204,6 +205,18 @@ def compute_grid(
     timings["ompl_s"] = time.perf_counter() - t2
     timings["ompl_jobs"] = n_jobs
     timings["neighbour_reused"] = n_reused
+
+    # 3b. Shorten the stored motions that have corners (random chart shortcuts, checked in batches).
+    t = time.perf_counter()
+    rng = np.random.default_rng(params.seed)
+    both = {c for c in cells if app.paths[c] is not None and ret.paths[c] is not None}
+    for m, att, vba in ((app, None, None), (ret, obj, boxes["storage_attached"])):
+        short, n = shortcut(robot, scene, params.check, chart, [m.paths[c] if c in both else None for c in range(M)],
+                            boxes["storage"], params.shortcut_rounds, rng, att, vba)
+        for c in both:
+            m.paths[c] = short[c]
+        timings["shortcut_" + ("approach" if m is app else "retract")] = n
+    timings["shortcut_s"] = time.perf_counter() - t
 
     # 4. Assemble and verify (§4.2.5).
     t3 = time.perf_counter()

@@ -36,13 +36,17 @@ class GridParams:
     """Spacing [rad, joint space] of the cells OMPL plans in each wave before the last (which plans all
     that are left); neighbours are reused between waves. Empty: one wave."""
 
+    shortcut_rounds: int = 24
+    """Rounds of random chart shortcuts over the stored motions with corners, each round one batched check
+    (`jaxplan.grid.shortcut`); 0 stores the motions as planned."""
+
     def __post_init__(self) -> None:
         for name, cls in (("check", CheckParams), ("planner", PlannerConfig), ("geometry", TaskGeometry)):
             if not isinstance(getattr(self, name), cls):
                 raise InvalidInput(f"GridParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
         if not (isinstance(self.lift, (int, float)) and math.isfinite(self.lift) and self.lift >= 0):
             raise InvalidInput(f"GridParams.lift = {self.lift!r}: must be >= 0")
-        for name in ("seed", "neighbours"):
+        for name in ("seed", "neighbours", "shortcut_rounds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidInput(f"GridParams.{name} = {v!r}: must be an integer >= 0")

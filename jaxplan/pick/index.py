@@ -1,5 +1,5 @@
 """The ok cells of a grid for neighbourhood queries (spatial hashing, so a query's cost does not grow with
-the grid), and the cheap duration estimates that rank candidates by executed time."""
+the grid)."""
 
 from __future__ import annotations
 
@@ -42,40 +42,4 @@ class CellIndex:
         return qid[o], idx[o], d[o]
 
 
-def line_durations(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
-    """Time-optimal rest-to-rest durations [s] of straight joint motions ``delta (..., dof)`` (a trapezoid or a
-    triangle along the line, the slowest joint binding)."""
-    d = np.abs(np.asarray(delta, np.float64))
-    L = np.linalg.norm(d, axis=-1)
-    u = d / np.maximum(L, 1e-12)[..., None]
-    with np.errstate(divide="ignore"):
-        vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
-        a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
-    vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
-    tri = L < vs * vs / a_s
-    return np.where(L <= 1e-12, 0.0, np.where(tri, 2.0 * np.sqrt(L / a_s), L / vs + vs / a_s))
-
-
-def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
-                   corner: float = np.radians(10.0)) -> np.ndarray:
-    """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: each edge at its line speed,
-    plus one acceleration + deceleration per stop (a corner sharper than ``corner``, and the ends)."""
-    P = np.asarray(paths, np.float64)
-    C, T, dof = P.shape
-    d = np.diff(P, axis=1)
-    L = np.linalg.norm(d, axis=-1)
-    live = (np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
-    u = np.abs(d) / np.maximum(L, 1e-12)[..., None]
-    with np.errstate(divide="ignore"):
-        vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
-        a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
-    vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
-    cruise = np.where(live, L / vs, 0.0).sum(1)
-    ramp = np.where(live, vs / a_s, 0.0)
-    dirs = d / np.maximum(L, 1e-12)[..., None]
-    cos = np.sum(dirs[:, :-1] * dirs[:, 1:], -1)
-    stops = 1 + np.sum(live[:, 1:] & live[:, :-1] & (cos < np.cos(corner)), axis=1)
-    return cruise + stops * np.where(live.any(1), ramp.max(1, initial=0.0), 0.0)
-
-
-__all__ = ["CellIndex", "line_durations", "path_durations"]
+__all__ = ["CellIndex"]

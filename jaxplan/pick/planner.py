@@ -30,8 +30,8 @@ from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
 from jaxplan.ik import check_pose_array, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
-from jaxplan.paths import densify_batch, pad_paths
-from jaxplan.pick.index import CellIndex, line_durations, path_durations
+from jaxplan.paths import densify_batch, line_durations, pad_paths, path_durations
+from jaxplan.pick.index import CellIndex
 from jaxplan.pick.live import KINDS, LiveScene
 from jaxplan.pick.params import QUERY_CAPACITY, PickParams, PickResult
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,

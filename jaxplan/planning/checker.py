@@ -28,6 +28,9 @@ CHUNK = 4096
 """Largest padded batch of the full-scene check (and of swept boxes): measured on this 2-core machine, 64k UR10 /
 FANUC states in one core take 1.5 µs per state in chunks of 4,096, 1.6–1.7 at 2,048 or 1,024, 2.6 at 16,384
 (larger batches leave the CPU caches)."""
+FULL_SIZES = (64, 256, 1024, CHUNK)
+"""The padded batch sizes of the full-scene check: four shapes to compile (a new shape costs ~1.4 s here; padding
+a 65-state batch to 256 costs about 0.3 ms). OMPL's edges (100–200 states) share one shape."""
 NEAR_SIZES = (64, 128, 256, 512, 1024)
 """The padded batch sizes of the check near obstacles (`states_valid` with ``near``): larger batches leave the CPU
 caches (measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
@@ -180,8 +183,8 @@ def states_valid(
     use_near = near is not None and not params.scene_only
     if use_near:  # NEAR_SIZES: five shapes to compile at start-up
         size = next((k for k in NEAR_SIZES if k >= n), NEAR_SIZES[-1])
-    else:  # few shapes → few compiles
-        size = CHUNK if n > CHUNK else max(64, 1 << max(0, (n - 1).bit_length()))
+    else:  # few shapes → few compiles (padding a small batch costs far less than compiling one more shape)
+        size = next(k for k in FULL_SIZES if k >= min(n, CHUNK))
 
     def run(s: int, e: int, size: int, near_ok: bool) -> None:
         idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state

@@ -1,0 +1,135 @@
+"""Shortening the stored motions offline: random shortcuts on the tool-vertical chart, checked in batches.
+
+The batch candidates and the fill-in leave detours in some stored motions: a retract via the lift point or
+the initial configuration, a neighbour's motion plus the segment to it, an OMPL path. Every round picks,
+for every motion with a corner, two points along it (arc-length positions, so a shortcut may start or end
+inside a segment; every third round the cut ends at the motion's end, every third one starts at its start) and replaces the part between them by the chart segment joining them, if that shortens
+the estimated executed time (`jaxplan.paths.path_durations`) and the changed part is clear: one batched
+dense check per round for all motions with a corner (the object attached for retracts). The changed part is checked
+with the same sampling the grid's verification uses, so a shortcut never costs a cell.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from jaxplan.paths import pad_paths, path_corners, path_durations
+from jaxplan.planning.chart import VerticalChart, realize
+from jaxplan.planning.checker import paths_valid
+from jaxplan.planning.params import CheckParams
+from jaxplan.robot import Robot
+from jaxplan.scene import Scene
+
+MIN_GAIN = 0.01
+"""A shortcut is kept only if it saves at least this share of the motion's estimated duration."""
+
+
+def _at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[int, np.ndarray]:
+    """The segment index ``i`` holding arc position ``s`` and the point there (``path (T, dof)``,
+    ``cum (T,)`` its cumulative arc length)."""
+    i = int(np.clip(np.searchsorted(cum, s, "right") - 1, 0, len(path) - 2))
+    L = cum[i + 1] - cum[i]
+    t = 0.0 if L <= 1e-12 else (s - cum[i]) / L
+    return i, path[i] + (path[i + 1] - path[i]) * t
+
+
+def _joined(*parts: np.ndarray) -> np.ndarray:
+    """The polylines ``parts`` end to end, a state equal to the one before it dropped."""
+    p = np.concatenate(parts)
+    keep = np.concatenate([[True], np.abs(np.diff(p, axis=0)).max(axis=1) > 1e-9])
+    return p[keep]
+
+
+def _cornered(robot: Robot, paths: list, cells: list) -> list:
+    """The ``cells`` whose path has a corner (a chart-straight motion, however densely sampled, has none)."""
+    if not cells:
+        return []
+    P, L = pad_paths([paths[c] for c in cells], robot.dof, np.float64)
+    return [c for c, k in zip(cells, path_corners(P, L)) if k > 0]
+
+
+def _durations(robot: Robot, paths: list, chunk: int = 128) -> np.ndarray:
+    """`path_durations` of a list of paths, padded in chunks of similar length (dense paths vary a lot)."""
+    vmax, amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
+    out = np.zeros(len(paths))
+    order = np.argsort([len(p) for p in paths], kind="stable")
+    for k in range(0, len(order), chunk):
+        idx = order[k : k + chunk]
+        P, L = pad_paths([paths[i] for i in idx], robot.dof, np.float64)
+        out[idx] = path_durations(P, L, vmax, amax)
+    return out
+
+
+def shortcut(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChart, paths: list,
+             vboxes: np.ndarray, rounds: int, rng: np.random.Generator, attached: np.ndarray | None = None,
+             vboxes_attached: np.ndarray | None = None) -> tuple[list, int]:
+    """Shortened copies of the joint paths ``paths`` (``(T, dof)`` or None per cell; endpoints kept) and the
+    number of paths shortened. ``vboxes (M, V, 6)`` (and ``vboxes_attached``) are the cells' virtual boxes,
+    ``attached`` the object held (retracts)."""
+    out = [None if p is None else np.asarray(p, np.float32) for p in paths]
+    res = math.radians(check.resolution_deg)
+    active = _cornered(robot, out, [c for c, p in enumerate(out) if p is not None and len(p) >= 3])
+    cur = dict(zip(active, _durations(robot, [out[c] for c in active])))
+    lo: dict[int, float] = {}
+    hi: dict[int, float] = {}
+    changed: set[int] = set()
+    for r in range(rounds):
+        if not active:
+            break
+        cand, parts, cells, at = [], [], [], []
+        for c in active:
+            p = out[c].astype(np.float64)
+            cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+            a, b = np.sort(rng.uniform(0.0, cum[-1], 2))
+            # Every third round a cut to the end, every third one from the start: a cut ending inside a segment
+            # adds a corner, which is not worth it where one corner (a lift, a via point) is the whole detour.
+            # A cut to the end bisects for the earliest clear departure (``lo`` blocked or not worth it, ``hi``
+            # clear; arc lengths, which a cut to the end leaves valid before it).
+            if r % 3 == 0:
+                lo.setdefault(c, 0.0)
+                hi[c] = min(hi.get(c, cum[-1]), cum[-1])
+                a, b = 0.5 * (lo[c] + hi[c]), cum[-1]
+            elif r % 3 == 1:
+                a = 0.0
+            ia, pa = _at(p, cum, a)
+            ib, pb = _at(p, cum, b)
+            if ib - ia < 1:  # both in one segment: nothing to cut
+                continue
+            cells.append(c)
+            parts.append((p[: ia + 1], pa, pb, p[ib + 1:]))
+            at.append((r % 3 == 0, a))
+        better: list[int] = []
+        if cells:
+            segs = realize(robot, chart, np.stack([np.stack([pa, pb]) for _, pa, pb, _ in parts]), res)
+            cand = [_joined(head, seg, tail).astype(np.float32) for (head, _, _, tail), seg in zip(parts, segs)]
+            new_d = _durations(robot, cand)
+            worth = [i for i, c in enumerate(cells) if new_d[i] <= (1.0 - MIN_GAIN) * cur[c]]
+            for i, c in enumerate(cells):
+                if at[i][0] and i not in worth:  # departing here gains too little: try earlier
+                    hi[c] = at[i][1]
+            if worth:
+                # The changed part: from the last kept corner before the cut to the first kept one after it (the
+                # same segments, sampled the same way, as the verification of the whole motion will see).
+                P, L = pad_paths([_joined(parts[i][0][-1:], segs[i], parts[i][3][:1]) for i in worth], robot.dof)
+                cs = np.asarray([cells[i] for i in worth])
+                ok = paths_valid(robot, scene, P, L, check, vboxes[cs], attached,
+                                 None if vboxes_attached is None else vboxes_attached[cs])
+                for i, c in enumerate(cs.tolist()):
+                    end_cut, a = at[worth[i]]
+                    if ok[i]:
+                        out[c], cur[c] = cand[worth[i]], float(new_d[worth[i]])
+                        better.append(c)
+                        if end_cut:
+                            hi[c] = a
+                        else:  # the head changed: arc lengths start over
+                            lo.pop(c, None), hi.pop(c, None)
+                    elif end_cut:
+                        lo[c] = a
+        changed.update(better)
+        active = sorted([c for c in active if c not in better] + _cornered(robot, out, better))
+    return out, len(changed)
+
+
+__all__ = ["MIN_GAIN", "shortcut"]
