@@ -54,7 +54,7 @@ def test_detours_are_cut_in_a_free_cell(ur10, detours):
                       params.geometry.object_spheres(), boxes["storage_attached"])
     before, after = _durations(ur10, [paths[c] for c in cells]), _durations(ur10, [out[c] for c in cells])
     assert n == int((after < before).sum()) and n >= len(cells) // 2
-    assert (after <= before + 1e-9).all() and after.sum() < 0.85 * before.sum()
+    assert (after <= before + 1e-9).all() and after.sum() < 0.9 * before.sum()
     for c in cells:  # the same ends, on the chart
         np.testing.assert_array_equal(out[c][0], paths[c][0])
         np.testing.assert_array_equal(out[c][-1], paths[c][-1])

@@ -1,12 +1,12 @@
-"""Shortening the stored motions offline: random shortcuts on the tool-vertical chart, checked in batches.
+"""Shortening the stored motions offline: chart shortcuts, checked in batches.
 
 The batch candidates and the fill-in leave detours in some stored motions: a retract via the lift point or
-the initial configuration, a neighbour's motion plus the segment to it, an OMPL path. Every round picks,
-for every motion with a corner, two points along it (arc-length positions, so a shortcut may start or end
-inside a segment; every third round the cut ends at the motion's end, every third one starts at its start) and replaces the part between them by the chart segment joining them, if that shortens
-the estimated executed time (`jaxplan.paths.path_durations`) and the changed part is clear: one batched
-dense check per round for all motions with a corner (the object attached for retracts). The changed part is checked
-with the same sampling the grid's verification uses, so a shortcut never costs a cell.
+the initial configuration, a neighbour's motion plus the segment to it, an OMPL path. Every round tries one
+cut on every motion with a corner, in turn: from a random point along it (an arc-length position, so a cut
+may start inside a segment) to its end; from its start to a random point; between two random points. The part cut is replaced by the chart segment joining its ends if that shortens
+the estimated executed time (`jaxplan.paths.path_durations`) and the changed part is clear: one batched dense
+check per round for all motions (the object attached for retracts). The changed part is checked with the
+same sampling the grid's verification uses, so a shortcut never costs a cell.
 """
 
 from __future__ import annotations
@@ -72,25 +72,20 @@ def shortcut(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChar
     res = math.radians(check.resolution_deg)
     active = _cornered(robot, out, [c for c, p in enumerate(out) if p is not None and len(p) >= 3])
     cur = dict(zip(active, _durations(robot, [out[c] for c in active])))
-    lo: dict[int, float] = {}
-    hi: dict[int, float] = {}
     changed: set[int] = set()
     for r in range(rounds):
         if not active:
             break
-        cand, parts, cells, at = [], [], [], []
+        cand, parts, cells = [], [], []
         for c in active:
             p = out[c].astype(np.float64)
             cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+            # Rounds take turns: a cut from a random point to the end, from the start to a random point, between
+            # two random points (around a via point). A cut ending inside a segment adds a corner, which is not
+            # worth it where one corner (a lift point) is the whole detour.
             a, b = np.sort(rng.uniform(0.0, cum[-1], 2))
-            # Every third round a cut to the end, every third one from the start: a cut ending inside a segment
-            # adds a corner, which is not worth it where one corner (a lift, a via point) is the whole detour.
-            # A cut to the end bisects for the earliest clear departure (``lo`` blocked or not worth it, ``hi``
-            # clear; arc lengths, which a cut to the end leaves valid before it).
             if r % 3 == 0:
-                lo.setdefault(c, 0.0)
-                hi[c] = min(hi.get(c, cum[-1]), cum[-1])
-                a, b = 0.5 * (lo[c] + hi[c]), cum[-1]
+                b = cum[-1]
             elif r % 3 == 1:
                 a = 0.0
             ia, pa = _at(p, cum, a)
@@ -99,16 +94,12 @@ def shortcut(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChar
                 continue
             cells.append(c)
             parts.append((p[: ia + 1], pa, pb, p[ib + 1:]))
-            at.append((r % 3 == 0, a))
         better: list[int] = []
         if cells:
             segs = realize(robot, chart, np.stack([np.stack([pa, pb]) for _, pa, pb, _ in parts]), res)
             cand = [_joined(head, seg, tail).astype(np.float32) for (head, _, _, tail), seg in zip(parts, segs)]
             new_d = _durations(robot, cand)
             worth = [i for i, c in enumerate(cells) if new_d[i] <= (1.0 - MIN_GAIN) * cur[c]]
-            for i, c in enumerate(cells):
-                if at[i][0] and i not in worth:  # departing here gains too little: try earlier
-                    hi[c] = at[i][1]
             if worth:
                 # The changed part: from the last kept corner before the cut to the first kept one after it (the
                 # same segments, sampled the same way, as the verification of the whole motion will see).
@@ -116,17 +107,10 @@ def shortcut(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChar
                 cs = np.asarray([cells[i] for i in worth])
                 ok = paths_valid(robot, scene, P, L, check, vboxes[cs], attached,
                                  None if vboxes_attached is None else vboxes_attached[cs])
-                for i, c in enumerate(cs.tolist()):
-                    end_cut, a = at[worth[i]]
-                    if ok[i]:
-                        out[c], cur[c] = cand[worth[i]], float(new_d[worth[i]])
-                        better.append(c)
-                        if end_cut:
-                            hi[c] = a
-                        else:  # the head changed: arc lengths start over
-                            lo.pop(c, None), hi.pop(c, None)
-                    elif end_cut:
-                        lo[c] = a
+                for i in np.nonzero(ok)[0]:
+                    c = int(cs[i])
+                    out[c], cur[c] = cand[worth[i]], float(new_d[worth[i]])
+                    better.append(c)
         changed.update(better)
         active = sorted([c for c in active if c not in better] + _cornered(robot, out, better))
     return out, len(changed)
