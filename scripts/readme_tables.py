@@ -134,7 +134,7 @@ def online(_: dict) -> str:
                              f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
 
 
-KINDS = ("approach", "retract")
+KINDS = ("approach", "retract")  # as stored: the kinds of motion of a grid cell
 
 
 def _stored(kind: str, what: str):
@@ -162,8 +162,8 @@ def grid_all(_: dict) -> str:
         ("offline shortcuts: time, motions shortened (approach / retract)",
          lambda d: f"{d['phases_s']['shortcut_s']:.1f} s, {d['phases_s']['shortcut_approach']} / "
                    f"{d['phases_s']['shortcut_retract']}"),
-        *((f"stored {k}s: estimated duration mean, shortcut (as planned)", _stored(k, "mean")) for k in KINDS),
-        *((f"stored {k}s / straight chart motion between their ends, p50 / p90: shortcut (as planned)",
+        *((f"stored {k} motions: estimated duration mean, shortcut (as planned)", _stored(k, "mean")) for k in KINDS),
+        *((f"stored {k} motions / straight chart motion between their ends, p50 / p90: shortcut (as planned)",
            _stored(k, "ratio")) for k in KINDS),
     ]
     out = ["| figure | " + " | ".join(lab for lab, _ in runs) + " |", "|---|" + "---|" * len(runs)]
