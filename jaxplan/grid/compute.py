@@ -31,7 +31,7 @@ from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.shortcut import shortcut
-from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, UNREACHABLE, VERIFY_FAILED, CellGrid
+from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, SOURCE, UNREACHABLE, VERIFY_FAILED, CellGrid
 from jaxplan.grid.verify import verify
 from jaxplan.grid.worker import worker_inputs
 from jaxplan.ik import check_poses
@@ -269,7 +269,7 @@ def _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell
                 _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell, q_lift, lift_ok, via)
             need = [c for c in cells if m.paths[c] is None and (kind == "approach" or app.paths[c] is not None)]
             for c, p in reuse[kind].serve(m.paths, np.asarray(need, int)).items():
-                m.paths[c], m.source[c] = p, 5
+                m.paths[c], m.source[c] = p, SOURCE.index("neighbour")
                 n_reused += 1
         jobs = []
         for kind, m in (("approach", app), ("retract", ret)):
@@ -287,7 +287,7 @@ def _fill_waves(robot, scene, params, chart, cells, app, ret, boxes, obj, q_cell
             m = app if kind == "approach" else ret
             m.time[c] += dt
             if path is not None:
-                m.paths[c], m.source[c] = path, 3
+                m.paths[c], m.source[c] = path, SOURCE.index("ompl")
         wave += 1
 
 
@@ -317,7 +317,7 @@ def _retract_via_initial(robot, scene, params, chart, cells, app, ret, boxes, ob
         ok = paths_valid(robot, scene, P, L, params.check, boxes["storage"][need], obj, boxes["storage_attached"][need])
         for i in np.nonzero(ok)[0]:
             c = need[i]
-            ret.paths[c], ret.source[c] = P[i, : L[i]], 4
+            ret.paths[c], ret.source[c] = P[i, : L[i]], SOURCE.index("via_initial")
 
 
 def fingerprint(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene) -> str:

@@ -57,12 +57,16 @@ class NeighbourReuse:
 
     def _candidates(self, need: np.ndarray, served: np.ndarray) -> list[tuple[int, int]]:
         pairs = []
-        for c in need:
-            d = np.linalg.norm(self.q[served] - self.q[c], axis=1)
-            order = np.argsort(d, kind="stable")
-            order = order[d[order] <= self.reach]
-            fresh = [int(n) for n in served[order] if (int(c), int(n)) not in self.tried]
-            pairs += [(int(c), n) for n in fresh[: self.k]]
+        qs = self.q[served]
+        rows = max(1, (1 << 20) // max(1, len(served)))  # distance blocks of about a million entries
+        for s in range(0, len(need), rows):
+            block = need[s : s + rows]
+            D = np.sqrt(((self.q[block][:, None] - qs[None]) ** 2).sum(-1))  # (block, served)
+            order = np.argsort(D, axis=1, kind="stable")
+            for i, c in enumerate(block.tolist()):
+                o = order[i][D[i, order[i]] <= self.reach]
+                fresh = [int(n) for n in served[o] if (c, int(n)) not in self.tried]
+                pairs += [(c, n) for n in fresh[: self.k]]
         return pairs
 
     def serve(self, paths: list, need: np.ndarray) -> dict[int, np.ndarray]:
