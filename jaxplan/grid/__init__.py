@@ -1,6 +1,7 @@
 """Cell grids (thesis §4.2): computed offline (`compute`), verified (`verify`), stored (`store`).
 
-Modules: `params` (`GridParams`), `compute` (the pipeline), `fill` (OMPL fill-in, resumable),
+Modules: `params` (`GridParams`), `compute` (the pipeline), `fill` (OMPL fill-in, resumable), `neighbours`
+(cells served by their neighbours' motions), `shortcut` (stored motions shortened offline),
 `worker` / `executors` / `ray_executor` (where the fill-in runs), `verify` (verification and re-validation
 against a new scene), `store` (`CellGrid`: orbax storage with checksums and the robot-model check).
 """

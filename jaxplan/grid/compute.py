@@ -1,12 +1,12 @@
-"""Computing a cell grid (thesis §4.2): reachability, batch candidates, OMPL fill-in, verification.
+"""Computing a cell grid (thesis §4.2): reachability, batch candidates, OMPL fill-in, shortcuts, verification.
 
 Pipeline, batch first: every grid pose is solved by the analytic IK at once; the branch on the initial
 configuration's tool-vertical chart nearest the initial configuration is kept; cheap candidate paths
 (straight, and via a lift waypoint above the cell) are checked for all cells in one batched call; only
 the cells left over go to OMPL (`jaxplan.grid.fill`), planning in the chart's 4 coordinates in a process
 pool, in waves: a spread-out subset first, and between waves the others try their served neighbours'
-motions (`jaxplan.grid.neighbours`). Every stored trajectory is then verified densely (§4.2.5,
-`jaxplan.grid.verify`).
+motions (`jaxplan.grid.neighbours`). Motions with corners are shortened on the chart in batched rounds
+(`jaxplan.grid.shortcut`). Every stored trajectory is then verified densely (§4.2.5, `jaxplan.grid.verify`).
 """
 
 from __future__ import annotations
