@@ -145,11 +145,7 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
                    corner: float = np.radians(10.0)) -> np.ndarray:
     """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: each edge at its line speed,
     plus one acceleration + deceleration per stop (a corner sharper than ``corner``, and the ends)."""
-    P = np.asarray(paths, np.float64)
-    C, T, dof = P.shape
-    d = np.diff(P, axis=1)
-    L = np.linalg.norm(d, axis=-1)
-    live = (np.arange(T - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
+    d, L, live = _edges(paths, lengths)
     u = np.abs(d) / np.maximum(L, 1e-12)[..., None]
     with np.errstate(divide="ignore"):
         vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
@@ -161,6 +157,15 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
     return cruise + stops * np.where(live.any(1), ramp.max(1, initial=0.0), 0.0)
 
 
+def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edge vectors ``(C, T-1, dof)``, their lengths and which of them are real (inside the path, not zero)."""
+    P = np.asarray(paths, np.float64)
+    d = np.diff(P, axis=1)
+    L = np.linalg.norm(d, axis=-1)
+    live = (np.arange(P.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
+    return d, L, live
+
+
 def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
     dirs = d / np.maximum(L, 1e-12)[..., None]
     cos = np.sum(dirs[:, :-1] * dirs[:, 1:], -1)
@@ -170,11 +175,7 @@ def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> n
 def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
     """Number of corners sharper than ``corner`` [rad] of padded polylines ``(C, T, dof)`` → ``(C,)`` (the
     stops `path_durations` counts besides the ends)."""
-    P = np.asarray(paths, np.float64)
-    d = np.diff(P, axis=1)
-    L = np.linalg.norm(d, axis=-1)
-    live = (np.arange(P.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
-    return _corners(d, L, live, corner)
+    return _corners(*_edges(paths, lengths), corner)
 
 
 def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:

@@ -30,11 +30,19 @@ def _segment_span(traj, label: str) -> tuple[float, int, int]:
     return float(traj.time_from_start[b] - traj.time_from_start[a]), a, b
 
 
+def _timed(robot, path) -> float:
+    """Duration [s] of a reference joint path (the straight motion, the peer's path) by our parameterization."""
+    from jaxplan.timing import parameterize
+
+    traj = parameterize(np.asarray(path, np.float64), np.asarray(robot.velocity, np.float64),
+                        np.asarray(robot.acceleration, np.float64), robot.joint_names, max_step=0.05, min_pieces=32)
+    return float(traj.time_from_start[-1])
+
+
 def run(args) -> dict:
     from jaxplan.bench.online import default_grid
     from jaxplan.pick import PickParams, PickPlanner
     from jaxplan.planning.chart import realize
-    from jaxplan.timing import parameterize
     from jaxplan.workspace import gripper_down
 
     n = args.targets or 60
@@ -46,7 +54,6 @@ def run(args) -> dict:
                 "grid_only": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False)),
                 "grid_only_stop": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False,
                                                                                       blend=0.0))}
-    vmax, amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
     q0 = np.asarray(robot.q_initial, np.float64)
     ref = planners["default"]
     straight = np.full(n, np.nan)
@@ -54,9 +61,8 @@ def run(args) -> dict:
         goals = ref.goal_configs(T, clear=False)
         best = math.inf
         for g in goals:
-            W = realize(robot, ref.chart, np.stack([q0, g])[None], math.radians(1.0))[0].astype(np.float64)
-            traj = parameterize(W, vmax, amax, robot.joint_names, max_step=0.05, min_pieces=32)
-            best = min(best, float(traj.time_from_start[-1]))
+            W = realize(robot, ref.chart, np.stack([q0, g])[None], math.radians(1.0))[0]
+            best = min(best, _timed(robot, W))
         straight[i] = best
     fig: dict = {"robot": robot.name, "targets": n, "straight_duration_p50_s": float(np.nanmedian(straight))}
     for name, pp in planners.items():
@@ -89,18 +95,17 @@ def run(args) -> dict:
             "predicted_error_p50": float(np.median(pred_err)) if pred_err else math.nan,
         }
         print(name, fig[name], flush=True)
-    fig["clutter"] = _clutter(args, robot, spec, planners["default"], vmax, amax)
+    fig["clutter"] = _clutter(args, robot, spec, planners["default"])
     print("clutter", fig["clutter"], flush=True)
     return fig
 
 
-def _clutter(args, robot, spec, pp, vmax, amax) -> dict:
+def _clutter(args, robot, spec, pp) -> dict:
     """The online benchmark's cluttered problems: our executed approach against the peer's simplified path (plain
     OMPL + coal, `jaxplan.bench.online.peer_plan`, 10 s), the peer's path timed by the same parameterization."""
     from jaxplan.bench.online import peer_plan, problem
     from jaxplan.exact import ExactChecker
     from jaxplan.scene import Scene
-    from jaxplan.timing import parameterize
 
     n = args.clutter
     rng = np.random.default_rng(args.seed + 1)
@@ -114,8 +119,7 @@ def _clutter(args, robot, spec, pp, vmax, amax) -> dict:
         if res.success and ok:
             both += 1
             d = float(res.trajectory.time_from_start[-1])
-            dp = float(parameterize(np.asarray(path, np.float64), vmax, amax, robot.joint_names, max_step=0.05,
-                                    min_pieces=32).time_from_start[-1])
+            dp = _timed(robot, path)
             ours.append(d)
             theirs.append(dp)
             ratio.append(d / dp)
