@@ -97,6 +97,8 @@ def test_bad_grid_parameters():
         GridParams(neighbour_reach=0.0)
     with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.fill_waves = \(0.5, -1.0\): must be a sequence"):
         GridParams(fill_waves=(0.5, -1.0))
+    with pytest.raises(jaxplan.JaxplanError, match=r"GridParams.shortcut_rounds = 2.5: must be an integer >= 0"):
+        GridParams(shortcut_rounds=2.5)
     p = GridParams(check=jaxplan.CheckParams(margin=0.02), seed=4, fill_waves=[0.5])
     assert p.fill_waves == (0.5,)
     assert GridParams.from_dict(json.loads(json.dumps(p.to_dict()))) == p  # as stored in a manifest
@@ -121,6 +123,10 @@ def test_cli_flags_override_the_spec(tmp_path):
     r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--step-xy", "0",
                         "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "step_xy must be > 0, got 0.0" in r.stderr
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--iterations", "0",
+                        "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "PlannerConfig.iterations = 0: must be an integer >= 1" in r.stderr
+    assert not (tmp_path / "g").exists()
     r = subprocess.run([sys.executable, str(ROOT / "scripts/compute_grid.py"), "--robot", "ur10", "--name", "tiny",
                         "--min", "0.35", "-0.8", "0.0", "--max", "0.42", "-0.8", "0.0", "--out", str(tmp_path / "g"),
                         "--workers", "1"], capture_output=True, text=True, timeout=600)
