@@ -231,7 +231,8 @@ def record_cell(cell, grids: dict, path: str | Path, n_trajectories: int = 6, an
     return Path(path)
 
 
-SEGMENT_COLORS = {"stored": (40, 110, 255), "online": (235, 50, 50)}  # thesis Fig 4.9: pre-computed blue, online red
+SEGMENT_COLORS = {"stored": (40, 110, 255), "online": (235, 50, 50),  # thesis Fig 4.9: pre-computed blue, online red
+                  "warped": (150, 60, 220)}  # a stored motion moved onto the target online (`jaxplan.pick.warp`)
 
 
 def log_scene(scene, entity: str = "world/scene") -> None:

@@ -1,6 +1,8 @@
 """Online pick planning: provenance, fallbacks, never a colliding or tilted trajectory (checked densely
 and with coal's exact distances on the sphere model), compile-once query path, bad input."""
 
+import dataclasses
+
 import coal
 import numpy as np
 import pytest
@@ -17,6 +19,7 @@ from jaxplan.workspace import gripper_down
 
 FAST = PickParams(full=PlannerConfig(time_limit=0.3, attempts=1, repeats=1), short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1),
                   shortcut=False)  # most tests look at the grid's part; the shortcut has its own tests
+STORED = dataclasses.replace(FAST, warp=False)  # stored + short motion (warped motions: test_pick_warp.py)
 
 
 def _target(p, yaw=0.0):
@@ -47,7 +50,7 @@ def _coal_clear(robot, scene, path, attached=None, stride=3):
 
 
 def test_plan_approach_uses_a_stored_cell(ur10, small_grid):
-    pp = PickPlanner(ur10, small_grid, params=FAST)
+    pp = PickPlanner(ur10, small_grid, params=STORED)
     c = int(np.nonzero(small_grid.ok)[0][5])
     T = small_grid.poses[c].astype(float).copy()
     T[:3, 3] += [0.02, -0.015, 0.01]
@@ -122,7 +125,7 @@ def test_reliability_200_random_scenes(ur10, small_grid):
 
 
 def test_plan_retract_with_object(ur10, small_grid):
-    pp = PickPlanner(ur10, small_grid, params=FAST)
+    pp = PickPlanner(ur10, small_grid, params=STORED)
     c = int(np.nonzero(small_grid.ok)[0][3])
     grasp = small_grid.q[c].astype(float).copy()
     grasp[0] += 0.02  # a grasp configuration near the cell, still on the chart
@@ -188,7 +191,7 @@ def test_pick_recording_colours_segments(tmp_path, ur10, small_grid):
 
     from jaxplan.viz import record_pick
 
-    pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[([1.5, 1.5, 0.2], None, [0.1] * 3)]), params=FAST)
+    pp = PickPlanner(ur10, small_grid, C.Scene.build(boxes=[([1.5, 1.5, 0.2], None, [0.1] * 3)]), params=STORED)
     c = int(np.nonzero(small_grid.ok)[0][4])
     T = small_grid.poses[c].astype(float).copy()
     T[:3, 3] += [0.01, 0.01, 0.02]

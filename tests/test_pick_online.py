@@ -17,6 +17,7 @@ FAST = PickParams(full=PlannerConfig(time_limit=0.5, attempts=1, repeats=1),
                   repair=PlannerConfig(time_limit=0.5, attempts=1, repeats=1),
                   short=PlannerConfig(time_limit=0.1, attempts=1, repeats=1))
 GRID_ONLY = dataclasses.replace(FAST, shortcut=False)
+STORED = dataclasses.replace(GRID_ONLY, warp=False)  # stored + short motion (warped motions: test_pick_warp.py)
 
 
 def _yaw(T):
@@ -28,7 +29,7 @@ def test_direct_motion_is_taken_when_it_is_quicker_and_clear(ur10, small_grid):
     T = small_grid.poses[c].astype(float).copy()
     T[:3, 3] += [0.01, 0.02, 0.0]
     direct = PickPlanner(ur10, small_grid, params=FAST).plan_approach(T)
-    grid = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
+    grid = PickPlanner(ur10, small_grid, params=STORED).plan_approach(T)
     assert direct.success and direct.mode == "direct" and [lab for _, lab in direct.segments] == ["online"]
     assert grid.success and grid.mode == "grid"
     assert direct.predicted_s < grid.predicted_s  # ranked by predicted executed time
@@ -41,7 +42,7 @@ def test_parallel_gripper_never_turns_the_wrist_the_long_way(ur10, small_grid):
     """Symmetry 2: a target at the cell's yaw + 170° is grasped at yaw − 10°: the online segment turns wrist 3 by
     about 10°, not 170°."""
     assert ur10.grasp_symmetry == 2
-    pp = PickPlanner(ur10, small_grid, params=GRID_ONLY)
+    pp = PickPlanner(ur10, small_grid, params=STORED)
     for c in np.nonzero(small_grid.ok)[0][:6]:
         P = small_grid.poses[c].astype(float)
         T = gripper_down(P[:3, 3][None] + [0.0, 0.01, 0.0], np.array([_yaw(P) + np.radians(170.0)]))[0]
@@ -60,8 +61,8 @@ def test_join_of_stored_and_online_motion_is_blended_and_rechecked(ur10, small_g
     c = int(np.nonzero(small_grid.ok)[0][3])
     P = small_grid.poses[c].astype(float)
     T = gripper_down(P[:3, 3][None] + [0.03, -0.02, 0.0], np.array([_yaw(P) + np.radians(20.0)]))[0]
-    blended = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
-    stop = PickPlanner(ur10, small_grid, params=dataclasses.replace(GRID_ONLY, blend=0.0)).plan_approach(T)
+    blended = PickPlanner(ur10, small_grid, params=STORED).plan_approach(T)
+    stop = PickPlanner(ur10, small_grid, params=dataclasses.replace(STORED, blend=0.0)).plan_approach(T)
     assert blended.success and stop.success and blended.mode == stop.mode == "grid"
     speed = lambda r: np.linalg.norm(r.trajectory.velocities, axis=1)[1:-1]  # noqa: E731
     assert speed(stop).min() == 0.0  # stops at the join
@@ -77,7 +78,7 @@ def test_join_of_stored_and_online_motion_is_blended_and_rechecked(ur10, small_g
         return b
 
     monkeypatch.setattr(planner_mod, "blend", tilted)
-    dropped = PickPlanner(ur10, small_grid, params=GRID_ONLY).plan_approach(T)
+    dropped = PickPlanner(ur10, small_grid, params=STORED).plan_approach(T)
     assert dropped.success
     np.testing.assert_array_equal(dropped.path, stop.path)
 

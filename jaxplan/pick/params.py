@@ -33,6 +33,9 @@ class PickParams:
     """Candidate cells per target, the quickest first (predicted duration of stored + short motion)."""
     shortcut: bool = True
     """Try the straight chart motion from the start to the target first: where it is clear it is the fastest."""
+    warp: bool = True
+    """Also offer each candidate cell's stored motion warped onto the target (`jaxplan.pick.warp`): the short
+    motion spread over the stored one, so the arm does not stop at the cell. False: stored + short motion only."""
     short: PlannerConfig = PlannerConfig(time_limit=0.2, attempts=1, repeats=1)
     """OMPL for the short motion when the straight one is blocked."""
     repair: PlannerConfig = PlannerConfig(time_limit=0.3, attempts=1, repeats=1)
@@ -72,11 +75,12 @@ class PickResult:
     path: np.ndarray | None
     """(T, dof) joint waypoints of the whole motion."""
     segments: list[tuple[int, str]]
-    """(first waypoint index, ``stored`` / ``online``) per segment."""
+    """(first waypoint index, ``stored`` / ``online`` / ``warped``) per segment; ``warped``: a stored motion moved
+    onto the target online (`jaxplan.pick.warp`)."""
     trajectory: JointTrajectory | None
     """Time-parameterized motion (velocity/acceleration limits)."""
     mode: str
-    """``direct`` (the straight chart motion), ``grid`` (stored + short online), ``repair`` (a stored motion's
+    """``direct`` (the straight chart motion), ``grid`` (stored + short online, or a warped stored motion), ``repair`` (a stored motion's
     clear part + an online repair), ``full_plan`` (online only), ``exact_plan`` (online only, checked on the real
     meshes where the sphere model found none), ``named`` or ``failed``."""
     reason: str

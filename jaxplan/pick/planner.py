@@ -34,6 +34,7 @@ from jaxplan.paths import densify_batch, line_durations, pad_paths, path_duratio
 from jaxplan.pick.index import CellIndex
 from jaxplan.pick.live import KINDS, LiveScene
 from jaxplan.pick.params import QUERY_CAPACITY, PickParams, PickResult
+from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize)
 from jaxplan.planning.checker import NEAR_SIZES, paths_valid, resolve_margin, sampling, states_valid
@@ -69,7 +70,7 @@ def _wrap(a):
 @dataclasses.dataclass(eq=False)  # compared by identity (options hold arrays)
 class _Option:
     """One way to serve a pick: ``direct`` (a straight chart motion), ``lift`` (straight via the lift point above the
-    target) or ``grid`` (stored + short motion)."""
+    target), ``grid`` (stored + short motion) or ``warp`` (the stored motion warped onto the target)."""
 
     predicted: float
     kind: str
@@ -80,6 +81,7 @@ class _Option:
     line: np.ndarray | None = None
     """The straight chart motion (start → target, or grasp → cell for a retract)."""
     stored: np.ndarray | None = None
+    """The stored motion (``grid``) or the warped one (``warp``)."""
     first_hit: int = 0
     """First piece of the stored motion whose swept AABB may meet an obstacle (`SEGMENTS`: none)."""
     via: np.ndarray | None = None
@@ -88,6 +90,10 @@ class _Option:
     """The first straight motion of a ``lift`` option (to the lift configuration)."""
     check: list = dataclasses.field(default_factory=list)
     passed: list = dataclasses.field(default_factory=list)
+
+    @property
+    def from_grid(self) -> bool:
+        return self.kind in ("grid", "warp")
 
 
 class PickPlanner:
@@ -278,6 +284,15 @@ class PickPlanner:
         S = hit.shape[1]
         return np.where(hit.any(1), np.argmax(hit, 1), S)
 
+    def _warped(self, rows: np.ndarray, q_new: np.ndarray, approach: bool):
+        """The stored approaches (retracts) of ok-cell rows ``rows (R,)`` warped to end (start) at ``q_new (R, dof)``:
+        ``(paths (R, T, dof), lengths (R,), predicted durations (R,), ok (R,))``."""
+        cells = self._ok[rows]
+        paths, lens = (self.grid.approach, self.grid.approach_len) if approach else (self.grid.retract, self.grid.retract_len)
+        L = lens[cells].astype(np.int64)
+        W, ok = warp(self.robot, self.chart, paths[cells], L, q_new, approach, self._vmax)
+        return W, L, path_durations(W, L, self._vmax, self._amax), ok
+
     def _serve(self, options: list[list[_Option]], attached: bool) -> list[_Option | None]:
         """The quickest option of every pick that passes the dense check; per round the next option of every
         unserved pick (and the next one of the other kind) is checked, all picks' paths in one call."""
@@ -289,7 +304,7 @@ class PickPlanner:
             for i in pending:  # the next option, and with it the next grid option if it is not one, or the next
                 # straight one if it is (a long straight motion costs more to check than a short one from a cell)
                 take = options[i][nxt[i]: nxt[i] + 1]
-                other = next((o for o in options[i][nxt[i] + 1:] if (o.kind == "grid") != (take[0].kind == "grid")), None)
+                other = next((o for o in options[i][nxt[i] + 1:] if o.from_grid != take[0].from_grid), None)
                 if other is not None:
                     options[i].remove(other)
                     options[i].insert(nxt[i] + 1, other)
@@ -361,11 +376,20 @@ class PickPlanner:
             pred = self._approach_s[idx] + line_durations(qg - self._qc[idx], self._vmax, self._amax)
             for r in np.nonzero(fg)[0]:
                 options[qid[r]].append(_Option(float(pred[r]), "grid", qg[r], int(idx[r]), int(var[r])))
+            if self.params.warp:
+                rows = np.nonzero(fg)[0]
+                W, L, pw, okw = self._warped(idx[rows], qg[rows], approach=True)
+                for k, r in enumerate(rows):
+                    if okw[k]:
+                        options[qid[r]].append(_Option(float(pw[k]), "warp", qg[r], int(idx[r]), int(var[r]),
+                                                       stored=W[k, : L[k]]))
         for o in options:
             o.sort(key=lambda x: x.predicted)
         # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
-        # phase may hit.
-        flat = [o for opts in options for o in opts]
+        # phase may hit; a warped motion always (it is new).
+        for o in (o for opts in options for o in opts if o.kind == "warp"):
+            o.check = [o.stored]
+        flat = [o for opts in options for o in opts if o.kind != "warp"]
         starts = np.array([q_cur if o.kind == "direct" else o.via if o.kind == "lift" else self._qc[o.cell]
                            for o in flat]).reshape(-1, dof)
         lines = self._lines(starts, np.array([o.q_target for o in flat]).reshape(-1, dof))
@@ -401,8 +425,12 @@ class PickPlanner:
                 else:
                     c = int(self._ok[o.cell])
                     d = float(np.linalg.norm(self.grid.poses[c, :3, 3] - T[i, :3, 3]))
-                    res = self._finish([(o.stored, "stored"), (o.line, "online")], "grid",
-                                       f"cell {c} ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
+                    if o.kind == "warp":
+                        res = self._finish([(o.stored, "warped")], "grid", f"cell {c}'s stored approach warped "
+                                           f"onto the target ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
+                    else:
+                        res = self._finish([(o.stored, "stored"), (o.line, "online")], "grid",
+                                           f"cell {c} ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
             else:
                 res = self._fallback(T[i], q_cur, options[i], at_start, timings, t0)
             out.append(res)
@@ -535,14 +563,22 @@ class PickPlanner:
                 o = _Option(float(p), "grid", self._qc[r], int(r))
                 o.first_hit = int(h)
                 options.append(o)
+            if self.params.warp:
+                W, L, pw, okw = self._warped(idx, np.repeat(q_g[None], len(idx), 0), approach=False)
+                for k, r in enumerate(idx):
+                    if okw[k]:
+                        o = _Option(float(pw[k]), "warp", q_f, int(r), stored=W[k, : L[k]])
+                        o.check = [o.stored]
+                        options.append(o)
         options.sort(key=lambda x: x.predicted)
         dof = self.robot.dof
-        starts = np.array([o.via if o.kind == "lift" else q_g for o in options]).reshape(-1, dof)
-        lines = self._lines(starts, np.array([o.q_target for o in options]).reshape(-1, dof))
-        lifts = [o for o in options if o.kind == "lift"]
+        lined = [o for o in options if o.kind != "warp"]
+        starts = np.array([o.via if o.kind == "lift" else q_g for o in lined]).reshape(-1, dof)
+        lines = self._lines(starts, np.array([o.q_target for o in lined]).reshape(-1, dof))
+        lifts = [o for o in lined if o.kind == "lift"]
         for o, line in zip(lifts, self._lines(np.repeat(q_g[None], len(lifts), 0), np.array([o.via for o in lifts]).reshape(-1, dof))):
             o.first = line
-        for o, line in zip(options, lines):
+        for o, line in zip(lined, lines):
             o.line, o.check = line, [line] if o.kind != "lift" else [o.first, line]
             if o.kind == "grid":
                 c = int(self._ok[o.cell])
@@ -558,6 +594,10 @@ class PickPlanner:
             return self._finish([(o.first, "online"), (o.line, "online")], "direct", "straight chart motions via "
                                 f"the point {self.gparams.lift * 100:.0f} cm above the grasp", -1, timings, t0,
                                 o.predicted, attached=True)
+        if o is not None and o.kind == "warp":
+            c = int(self._ok[o.cell])
+            return self._finish([(o.stored, "warped")], "grid", f"cell {c}'s stored retract warped onto the grasp",
+                                c, timings, t0, o.predicted, attached=True)
         if o is not None:
             c = int(self._ok[o.cell])
             return self._finish([(o.line, "online"), (o.stored, "stored")], "grid", f"cell {c}", c, timings, t0,

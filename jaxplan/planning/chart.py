@@ -186,9 +186,15 @@ to_joints_core = jax.jit(to_joints)
 from_joints_core = jax.jit(from_joints)
 
 
+MAX_BATCH = 16384
+"""Larger inputs of the chart maps run in chunks of this many states: sizes 64 … `MAX_BATCH` are all that
+compile (`jaxplan.pick.PickPlanner.warm_up` compiles them)."""
+
+
 def padded_size(n: int) -> int:
-    """The batch size ``n`` states are padded to (64, 128, 256, …): a few shapes, so a few compilations."""
-    return max(64, 1 << max(0, (n - 1).bit_length()))
+    """The batch size ``n`` states are padded to (64, 128, 256, …, `MAX_BATCH`): a few shapes, so a few
+    compilations."""
+    return min(MAX_BATCH, max(64, 1 << max(0, (n - 1).bit_length())))
 
 
 def _padded(core, robot: Robot, chart: VerticalChart, X: np.ndarray, width: int, out: int) -> np.ndarray:
@@ -196,6 +202,9 @@ def _padded(core, robot: Robot, chart: VerticalChart, X: np.ndarray, width: int,
     n = len(X)
     if n == 0:
         return np.zeros((0, out), np.float32)
+    if n > MAX_BATCH:
+        return np.concatenate([_padded(core, robot, chart, X[s: s + MAX_BATCH], width, out)
+                               for s in range(0, n, MAX_BATCH)])
     P = np.empty((padded_size(n), width), np.float32)
     P[:n], P[n:] = X, X[-1]
     return np.array(core(robot, chart, P))[:n]
