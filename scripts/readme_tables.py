@@ -180,6 +180,7 @@ def grid_all(_: dict) -> str:
 
 def cycle(d: dict) -> str:
     rows = [("modes", lambda r: ", ".join(f"{k} {v}" for k, v in r["modes"].items()), ""),
+            ("served by (segments)", lambda r: ", ".join(f"{k} {v}" for k, v in r.get("served", {}).items()) or "–", ""),
             ("approach_duration_p50_s", lambda r: f"{r['approach_duration_p50_s']:.2f} s", ""),
             ("duration_ratio_vs_straight p50 / p90", lambda r: f"{r['duration_ratio_vs_straight_p50']:.2f} / "
              f"{r['duration_ratio_vs_straight_p90']:.2f}", "≤ 1.2 / ≤ 1.5"),
@@ -187,14 +188,17 @@ def cycle(d: dict) -> str:
              f"{_f(r['online_segment_p90_s'], '.2f')} s", "p50 ≤ 0.5 s"),
             ("wrist_turn p50 / max (online segment)", lambda r: f"{_f(r['wrist_turn_p50_deg'], '.1f')}° / "
              f"{_f(r['wrist_turn_max_deg'], '.1f')}°", "≤ 45° + cell offset"),
+            ("warp's extra time over its stored approach p50 / p90", lambda r: f"{_f(r.get('warp_extra_p50_s'), '.2f')} / "
+             f"{_f(r.get('warp_extra_p90_s'), '.2f')} s", ""),
             ("relative error of the predicted duration, p50", lambda r: f"{_f(r['predicted_error_p50'], '.1%')}", "")]
     out = [f"{d['targets']} random targets, empty scene, {d['robot']}; straight reference p50 "
            f"{d['straight_duration_p50_s']:.2f} s.", "",
-           "| figure | default (all options) | grid only (`shortcut=False`), corners blended | grid only, stopping at "
-           "corners (`blend=0`) | target |", "|---|---|---|---|---|"]
+           "| figure | default (all options) | grid only (`shortcut=False`): warped or stored + short | grid, stored + "
+           "short only (`warp=False`), corners blended | the same stopping at corners (`blend=0`) | target |",
+           "|---|---|---|---|---|---|"]
     for name, fn, target in rows:
-        stop = fn(d["grid_only_stop"]) if "grid_only_stop" in d else "–"
-        out.append(f"| {name} | {fn(d['default'])} | {fn(d['grid_only'])} | {stop} | {target} |")
+        cols = [fn(d[k]) if k in d else "–" for k in ("default", "grid_only", "grid_stored", "grid_only_stop")]
+        out.append(f"| {name} | {' | '.join(cols)} | {target} |")
     c = d.get("clutter")
     if c:
         out += ["", f"In clutter ({c['problems']} of the online benchmark's problems; the peer is plain OMPL + coal, 10 s, "

@@ -2,11 +2,13 @@
 
 60 random gripper-down targets in the robot's default workspace, empty scene. For each, the executed duration
 of `PickPlanner.plan_approach`'s trajectory, with the default parameters (the straight chart motion from the
-start is one of the ranked options), with the grid's part alone (``shortcut=False``: stored approach + short
-online motion, corners blended) and the same stopping at every corner (``blend=0``), against the reference the issue names: a straight joint-space line on the tool-vertical chart
+start is one of the ranked options), with the grid's part alone (``shortcut=False``: the stored approach warped onto
+the target, or stored approach + short online motion), with stored + short motion only (``warp=False``, corners
+blended) and the same stopping at every corner (``blend=0``), against the reference the issue names: a straight joint-space line on the tool-vertical chart
 from the initial configuration to the target configuration, timed by the same parameterization, the best over
-every IK branch of every grasp-equivalent yaw. Also the online segment's duration and wrist turn, and how well
-the ranking's predicted duration matches the parameterized one. In clutter (the online benchmark's problems),
+every IK branch of every grasp-equivalent yaw. Also the online segment's duration and wrist turn (picks served by
+stored + short motion), what a warp adds to its stored approach's duration, and how well the ranking's predicted
+duration matches the parameterized one. In clutter (the online benchmark's problems),
 the default planner's executed approach against the simplified path of the online benchmark's peer (plain OMPL
 + coal), timed by the same parameterization.
 """
@@ -52,8 +54,10 @@ def run(args) -> dict:
     Ts = gripper_down(rng.uniform(lo, hi, (n, 3)), rng.uniform(-np.pi, np.pi, n))
     planners = {"default": PickPlanner(robot, grid, params=PickParams()),
                 "grid_only": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False)),
+                "grid_stored": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False,
+                                                                                   warp=False)),
                 "grid_only_stop": PickPlanner(robot, grid, params=dataclasses.replace(PickParams(), shortcut=False,
-                                                                                      blend=0.0))}
+                                                                                      warp=False, blend=0.0))}
     q0 = np.asarray(robot.q_initial, np.float64)
     ref = planners["default"]
     straight = np.full(n, np.nan)
@@ -66,25 +70,32 @@ def run(args) -> dict:
         straight[i] = best
     fig: dict = {"robot": robot.name, "targets": n, "straight_duration_p50_s": float(np.nanmedian(straight))}
     for name, pp in planners.items():
-        dur, ratio, online_s, turn, pred_err, modes = [], [], [], [], [], {}
+        dur, ratio, online_s, turn, pred_err, extra, modes, served = [], [], [], [], [], [], {}, {}
         for i, T in enumerate(Ts):
             res = pp.plan_approach(T)
             modes[res.mode] = modes.get(res.mode, 0) + 1
             if not res.success:
                 continue
+            labels = [lab for _, lab in res.segments]
+            key = "+".join(labels)
+            served[key] = served.get(key, 0) + 1
             d = float(res.trajectory.time_from_start[-1])
             dur.append(d)
             if np.isfinite(straight[i]):
                 ratio.append(d / straight[i])
             if np.isfinite(res.predicted_s):
                 pred_err.append(abs(res.predicted_s - d) / d)
-            if res.mode == "grid":
+            if labels == ["warped"]:
+                c = res.cell
+                extra.append(d - _timed(robot, grid.approach[c, : grid.approach_len[c]]))
+            if res.mode == "grid" and "online" in labels:
                 s, a, b = _segment_span(res.trajectory, "online")
                 online_s.append(s)
                 P = res.trajectory.positions
                 turn.append(math.degrees(abs(P[b, -1] - P[a, -1])))
         fig[name] = {
             "modes": modes,
+            "served": served,
             "approach_duration_p50_s": float(np.median(dur)) if dur else math.nan,
             "duration_ratio_vs_straight_p50": float(np.median(ratio)) if ratio else math.nan,
             "duration_ratio_vs_straight_p90": float(np.percentile(ratio, 90)) if ratio else math.nan,
@@ -92,6 +103,8 @@ def run(args) -> dict:
             "online_segment_p90_s": float(np.percentile(online_s, 90)) if online_s else math.nan,
             "wrist_turn_p50_deg": float(np.median(turn)) if turn else math.nan,
             "wrist_turn_max_deg": float(np.max(turn)) if turn else math.nan,
+            "warp_extra_p50_s": float(np.median(extra)) if extra else math.nan,
+            "warp_extra_p90_s": float(np.percentile(extra, 90)) if extra else math.nan,
             "predicted_error_p50": float(np.median(pred_err)) if pred_err else math.nan,
         }
         print(name, fig[name], flush=True)
