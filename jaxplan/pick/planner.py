@@ -30,7 +30,7 @@ from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
 from jaxplan.ik import check_pose_array, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
-from jaxplan.paths import densify_batch, line_durations, pad_paths, path_durations
+from jaxplan.paths import densify_batch, line_durations, pad_paths, path_corners, path_durations
 from jaxplan.pick.index import CellIndex
 from jaxplan.pick.live import KINDS, LiveScene
 from jaxplan.pick.params import QUERY_CAPACITY, PickParams, PickResult
@@ -56,6 +56,10 @@ def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
     best, found = select_branch(qa, ok, q_ref, robot.restrict_lower, robot.restrict_upper)
     inside = ok & jnp.all((qa >= robot.restrict_lower - 1e-6) & (qa <= robot.restrict_upper + 1e-6), -1)
     return qa, inside, best, found
+
+
+STRAIGHT = math.radians(0.1)
+"""Turns below this [rad] between the edges of a stored motion count as straight (`path_corners`)."""
 
 
 def _rows(n: int) -> int:
@@ -90,10 +94,8 @@ class _Option:
     """The first straight motion of a ``lift`` option (to the lift configuration)."""
     check: list = dataclasses.field(default_factory=list)
     passed: list = dataclasses.field(default_factory=list)
-
-    @property
-    def from_grid(self) -> bool:
-        return self.kind in ("grid", "warp")
+    """The dense check's verdict per path of ``check`` (empty until checked)."""
+    checked: bool = False
 
 
 class PickPlanner:
@@ -124,8 +126,14 @@ class PickPlanner:
         if len(ok):
             self._approach_s = path_durations(grid.approach[ok], grid.approach_len[ok], self._vmax, self._amax)
             self._retract_s = path_durations(grid.retract[ok], grid.retract_len[ok], self._vmax, self._amax)
+            # On a linear chart a straight stored motion warped onto a target is the straight motion to it: such
+            # warps duplicate the direct option where it is offered.
+            straight = lambda P, L: self.chart.linear & (path_corners(P, L, STRAIGHT) == 0)  # noqa: E731
+            self._approach_straight = straight(grid.approach[ok], grid.approach_len[ok])
+            self._retract_straight = straight(grid.retract[ok], grid.retract_len[ok])
         else:
             self._approach_s = self._retract_s = np.zeros(0)
+            self._approach_straight = self._retract_straight = np.zeros(0, bool)
         sym = int(robot.grasp_symmetry)
         self._variants = 4 if sym == 0 else max(1, sym)  # any yaw (suction): four yaws a quarter turn apart
         self._sampling = sampling(robot, params.check)
@@ -294,32 +302,35 @@ class PickPlanner:
         return W, L, path_durations(W, L, self._vmax, self._amax), ok
 
     def _serve(self, options: list[list[_Option]], attached: bool) -> list[_Option | None]:
-        """The quickest option of every pick that passes the dense check; per round the next option of every
-        unserved pick (and the next one of the other kind) is checked, all picks' paths in one call."""
+        """The quickest option of every pick that passes the dense check (options ranked by predicted time). Per
+        round every unserved pick's next unchecked option is checked, and with it, if that is not one, the next
+        stored + short option (cheap: a short line, its stored motion only where the broad phase may hit), so a
+        failed first choice rarely costs another round; all picks' paths in one call. A pick takes its first
+        option in rank order once every option before it has been checked and failed."""
         chosen: list[_Option | None] = [None] * len(options)
-        nxt = [0] * len(options)
         pending = [i for i in range(len(options)) if options[i]]
         while pending:
             batch = []
-            for i in pending:  # the next option, and with it the next grid option if it is not one, or the next
-                # straight one if it is (a long straight motion costs more to check than a short one from a cell)
-                take = options[i][nxt[i]: nxt[i] + 1]
-                other = next((o for o in options[i][nxt[i] + 1:] if o.from_grid != take[0].from_grid), None)
-                if other is not None:
-                    options[i].remove(other)
-                    options[i].insert(nxt[i] + 1, other)
-                    take.append(other)
+            for i in pending:
+                todo = [o for o in options[i] if not o.checked]
+                take = todo[:1]
+                if take[0].kind != "grid":
+                    take += [o for o in todo[1:] if o.kind == "grid"][:1]
                 batch += [(i, o) for o in take]
-                nxt[i] += len(take)
             paths = [p for _, o in batch for p in o.check]
             ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
             k = 0
-            for i, o in batch:
-                o.passed = [bool(v) for v in ok[k: k + len(o.check)]]
+            for _, o in batch:
+                o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
                 k += len(o.check)
-                if chosen[i] is None and all(o.passed):
-                    chosen[i] = o
-            pending = [i for i in pending if chosen[i] is None and nxt[i] < len(options[i])]
+            for i in pending:
+                for o in options[i]:
+                    if not o.checked:  # a later round
+                        break
+                    if all(o.passed):
+                        chosen[i] = o
+                        break
+            pending = [i for i in pending if chosen[i] is None and any(not o.checked for o in options[i])]
         return chosen
 
     def plan_approach(self, target_pose: np.ndarray, current_q: np.ndarray | None = None) -> PickResult:
@@ -378,6 +389,9 @@ class PickPlanner:
                 options[qid[r]].append(_Option(float(pred[r]), "grid", qg[r], int(idx[r]), int(var[r])))
             if self.params.warp:
                 rows = np.nonzero(fg)[0]
+                if self.params.shortcut:  # the direct option of the same configuration covers these
+                    same = np.abs(qd[qid[rows]] - qg[rows][:, None]).max(-1).min(-1) < 1e-6
+                    rows = rows[~(same & self._approach_straight[idx[rows]])]
                 W, L, pw, okw = self._warped(idx[rows], qg[rows], approach=True)
                 for k, r in enumerate(rows):
                     if okw[k]:
@@ -564,6 +578,8 @@ class PickPlanner:
                 o.first_hit = int(h)
                 options.append(o)
             if self.params.warp:
+                if self.params.shortcut:  # the straight motion to the final configuration covers these
+                    idx = idx[~self._retract_straight[idx]]
                 W, L, pw, okw = self._warped(idx, np.repeat(q_g[None], len(idx), 0), approach=False)
                 for k, r in enumerate(idx):
                     if okw[k]:
