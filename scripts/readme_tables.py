@@ -178,7 +178,12 @@ def grid_all(_: dict) -> str:
     return "\n".join(out)
 
 
-def cycle(d: dict) -> str:
+def cycle(_: dict) -> str:
+    """One table per robot with a cycle benchmark (`_per_robot`)."""
+    return "\n\n".join(_cycle(d) for _, d in _per_robot("cycle"))
+
+
+def _cycle(d: dict) -> str:
     rows = [("modes", lambda r: ", ".join(f"{k} {v}" for k, v in r["modes"].items()), ""),
             ("served by (segments)", lambda r: ", ".join(f"{k} {v}" for k, v in r.get("served", {}).items()) or "–", ""),
             ("approach_duration_p50_s", lambda r: f"{r['approach_duration_p50_s']:.2f} s", ""),
@@ -200,7 +205,7 @@ def cycle(d: dict) -> str:
         cols = [fn(d[k]) if k in d else "–" for k in ("default", "grid_only", "grid_stored", "grid_only_stop")]
         out.append(f"| {name} | {' | '.join(cols)} | {target} |")
     c = d.get("clutter")
-    if c:
+    if c and c["problems"]:
         out += ["", f"In clutter ({c['problems']} of the online benchmark's problems; the peer is plain OMPL + coal, 10 s, "
                 "its simplified path timed by the same parameterization):", "",
                 "| figure | value |", "|---|---|",

@@ -119,3 +119,36 @@ def test_a_warped_motion_through_an_obstacle_is_not_returned(ur10, small_grid):
     res = pp.plan_approach(T)
     if res.success:
         assert dense_recheck(ur10, scene, res.path), res.reason
+
+
+def test_options_are_served_in_rank_order():
+    """`_serve` checks the next option (and the next cheap stored + short one) per round and takes the first in rank
+    order that passes once every option before it has failed: a stored + short option checked early as the cheap
+    partner does not jump ahead of a quicker warped motion."""
+    import types
+
+    from jaxplan.pick.planner import PickPlanner, _Option
+
+    verdict = {}
+    rounds = []
+
+    def fake_check(paths, attached=False):
+        rounds.append(list(paths))
+        return np.array([verdict[p] for p in paths], bool)
+
+    def opts():
+        a = _Option(1.0, "direct", np.zeros(6), check=["direct"])
+        b = _Option(1.1, "warp", np.zeros(6), check=["warped"])
+        c = _Option(1.5, "grid", np.zeros(6), check=["line"])
+        return [a, b, c]
+
+    stub = types.SimpleNamespace(_check=fake_check)
+    verdict.update(direct=False, warped=True, line=True)
+    chosen = PickPlanner._serve(stub, [opts()], False)[0]
+    assert chosen.kind == "warp" and rounds == [["direct", "line"], ["warped"]]
+    rounds.clear()
+    verdict.update(direct=True)
+    assert PickPlanner._serve(stub, [opts()], False)[0].kind == "direct" and rounds == [["direct", "line"]]
+    rounds.clear()
+    verdict.update(direct=False, warped=False, line=False)
+    assert PickPlanner._serve(stub, [opts()], False)[0] is None and len(rounds) == 2
