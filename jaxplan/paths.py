@@ -143,8 +143,11 @@ def line_durations(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.
 
 def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
                    corner: float = np.radians(10.0)) -> np.ndarray:
-    """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: each edge at its line speed,
-    plus one acceleration + deceleration per stop (a corner sharper than ``corner``, and the ends)."""
+    """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: the stops (corners sharper
+    than ``corner``, and the ends) cut a path into runs, taken here as equally long; a run is timed like a straight
+    line (`line_durations`) in units of its time at full speed (each edge at its line speed): trapezoid
+    ``t + r`` or, where it never reaches full speed, triangle ``2 √(t r)``, ``r`` the slowest edge's time to
+    accelerate to full speed."""
     d, L, live = _edges(paths, lengths)
     u = np.abs(d) / np.maximum(L, 1e-12)[..., None]
     with np.errstate(divide="ignore"):
@@ -152,9 +155,10 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
         a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
     vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
     cruise = np.where(live, L / vs, 0.0).sum(1)
-    ramp = np.where(live, vs / a_s, 0.0)
-    stops = 1 + _corners(d, L, live, corner)
-    return cruise + stops * np.where(live.any(1), ramp.max(1, initial=0.0), 0.0)
+    ramp = np.where(live, vs / a_s, 0.0).max(1, initial=0.0)
+    runs = 1 + _corners(d, L, live, corner)
+    per = cruise / runs
+    return runs * np.where(per < ramp, 2.0 * np.sqrt(per * ramp), per + ramp)
 
 
 def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -292,6 +292,47 @@ def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     assert res.mode != "grid" and not res.success, res.reason
 
 
+def _box_on(ur10, path, share):
+    """A 6 cm box around the flange at ``share`` of the densified ``path``."""
+    dense = densify(path, np.radians(1.0))
+    q = dense[int(share * (len(dense) - 1))]
+    flange = ur10.link_names.index(ur10.tool_link)
+    p = np.asarray(jaxplan.link_poses(ur10, q[None].astype(np.float32)))[0, flange, :3, 3]
+    return jaxplan.Scene.build(boxes=[(p, None, [0.03] * 3)])
+
+
+def test_pick_checks_the_warped_approach(ur10, tiny):
+    """A stored approach warped onto the target is a new motion: a box on it (60 % along) makes the planner return
+    something else, clear of the box."""
+    params = dataclasses.replace(_fast(), shortcut=False)
+    c = int(np.nonzero(tiny.ok)[0][0])
+    yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0]) + 0.3
+    T = gripper_down(tiny.poses[c, :3, 3][None] + [0.03, 0.02, 0.0], np.array([yaw]))[0]
+    free = jaxplan.PickPlanner(ur10, tiny, EMPTY, params).plan_approach(T)
+    assert [lab for _, lab in free.segments] == ["warped"], free.reason
+    box = _box_on(ur10, free.path, 0.6)
+    assert not paths_valid(ur10, box, free.path[None], np.array([len(free.path)]), CheckParams())[0]
+    res = jaxplan.PickPlanner(ur10, tiny, box, params).plan_approach(T)
+    assert not res.success or paths_valid(ur10, box, res.path[None], np.array([len(res.path)]), CheckParams())[0]
+
+
+def test_pick_checks_the_warped_retract(ur10, tiny):
+    """The same for a stored retract warped onto the grasp (object attached)."""
+    params = dataclasses.replace(_fast(), shortcut=False)
+    c = int(np.nonzero(tiny.ok)[0][0])
+    grasp = tiny.q[c].astype(float).copy()
+    grasp[[0, 5]] += [0.03, 0.3]
+    planner = jaxplan.PickPlanner(ur10, tiny, EMPTY, params)
+    free = planner.plan_retract(grasp)
+    assert [lab for _, lab in free.segments] == ["warped"], free.reason
+    obj = planner.gparams.geometry.object_spheres()
+    box = _box_on(ur10, free.path, 0.4)
+    assert not paths_valid(ur10, box, free.path[None], np.array([len(free.path)]), CheckParams(), attached=obj)[0]
+    res = jaxplan.PickPlanner(ur10, tiny, box, params).plan_retract(grasp)
+    assert not res.success or paths_valid(ur10, box, res.path[None], np.array([len(res.path)]), CheckParams(),
+                                          attached=obj)[0]
+
+
 def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
     """The rounded corner of a returned motion is re-checked: a blend whose samples leave the chart (the tool
     tilts 29°) is not passed on; the motion keeps its corner."""

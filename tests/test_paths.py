@@ -56,3 +56,20 @@ def test_grouped_checks_equal_one_group(ur10, monkeypatch):
     np.testing.assert_array_equal(one[0], many[0])
     np.testing.assert_array_equal(one[1], many[1])
     np.testing.assert_array_equal(one[2], many[2])
+
+
+def test_path_durations_of_a_densely_sampled_line_equal_the_line_duration():
+    """A straight motion sampled in 100 pieces is timed like the one edge (`line_durations`), whether it reaches
+    full speed (trapezoid) or not (triangle): dense stored motions (non-linear charts) are not overestimated."""
+    from jaxplan.paths import line_durations, path_durations
+
+    vmax, amax = np.array([2.0, 3.0]), np.array([1.4, 1.4])
+    for delta in (np.array([0.2, -0.1]), np.array([4.0, 2.5])):  # triangle, trapezoid
+        P = np.linspace(np.zeros(2), delta, 101)[None]
+        want = line_durations(delta, vmax, amax)
+        np.testing.assert_allclose(path_durations(P, np.array([101]), vmax, amax), want, rtol=1e-9)
+        np.testing.assert_allclose(path_durations(P[:, [0, -1]], np.array([2]), vmax, amax), want, rtol=1e-9)
+    # a right-angle corner is a stop: two runs (timed exactly where both runs have the same limits and lengths)
+    P, v2 = np.array([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]), np.array([2.0, 2.0])
+    two = 2 * line_durations(np.array([1.0, 0.0]), v2, amax)
+    np.testing.assert_allclose(path_durations(P, np.array([3]), v2, amax), two, rtol=1e-9)

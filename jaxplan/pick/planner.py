@@ -390,7 +390,7 @@ class PickPlanner:
             if self.params.warp:
                 rows = np.nonzero(fg)[0]
                 if self.params.shortcut:  # the direct option of the same configuration covers these
-                    same = np.abs(qd[qid[rows]] - qg[rows][:, None]).max(-1).min(-1) < 1e-6
+                    same = ((np.abs(qd[qid[rows]] - qg[rows][:, None]).max(-1) < 1e-6) & fd[qid[rows]]).any(-1)
                     rows = rows[~(same & self._approach_straight[idx[rows]])]
                 W, L, pw, okw = self._warped(idx[rows], qg[rows], approach=True)
                 for k, r in enumerate(rows):
@@ -402,7 +402,7 @@ class PickPlanner:
         # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
         # phase may hit; a warped motion always (it is new).
         for o in (o for opts in options for o in opts if o.kind == "warp"):
-            o.check = [o.stored]
+            o.check = [o.stored]  # guard: warped approach check
         flat = [o for opts in options for o in opts if o.kind != "warp"]
         starts = np.array([q_cur if o.kind == "direct" else o.via if o.kind == "lift" else self._qc[o.cell]
                            for o in flat]).reshape(-1, dof)
@@ -584,7 +584,7 @@ class PickPlanner:
                 for k, r in enumerate(idx):
                     if okw[k]:
                         o = _Option(float(pw[k]), "warp", q_f, int(r), stored=W[k, : L[k]])
-                        o.check = [o.stored]
+                        o.check = [o.stored]  # guard: warped retract check
                         options.append(o)
         options.sort(key=lambda x: x.predicted)
         dof = self.robot.dof
