@@ -301,6 +301,19 @@ class PickPlanner:
         W, ok = warp(self.robot, self.chart, paths[cells], L, q_new, approach, self._vmax)
         return W, L, path_durations(W, L, self._vmax, self._amax), ok
 
+    def _retime(self, options: list[_Option], stored_s: np.ndarray) -> None:
+        """Predicted durations of straight-line options from their realized lines: on a non-linear chart a straight
+        chart motion is a curve in joint space, longer than its chord (which ranked them first)."""
+        lines = [o.line for o in options] + [o.first for o in options if o.kind == "lift"]
+        if not lines:
+            return
+        P, L = pad_paths(lines, self.robot.dof, np.float64)
+        t = path_durations(P, L, self._vmax, self._amax)
+        firsts = iter(t[len(options):])
+        for o, t_line in zip(options, t[: len(options)]):
+            o.predicted = float(t_line) + (float(next(firsts)) if o.kind == "lift" else 0.0) + (
+                float(stored_s[o.cell]) if o.kind == "grid" else 0.0)
+
     def _serve(self, options: list[list[_Option]], attached: bool) -> list[_Option | None]:
         """The quickest option of every pick that passes the dense check (options ranked by predicted time). Per
         round every unserved pick's next unchecked option is checked, and with it, if that is not one, the next
@@ -421,6 +434,10 @@ class PickPlanner:
                 o.first_hit = hit_of[o.cell]
                 if o.first_hit < self.grid.aabb.shape[2]:
                     o.check = [o.stored, line]
+        if not self.chart.linear:
+            self._retime(flat, self._approach_s)
+            for opts in options:
+                opts.sort(key=lambda x: x.predicted)
         t = time.perf_counter()
         chosen = self._serve(options, attached=False)
         t_check = time.perf_counter() - t
@@ -601,6 +618,9 @@ class PickPlanner:
                 o.stored = self.grid.retract[c, : self.grid.retract_len[c]].astype(np.float64)
                 if o.first_hit < self.grid.aabb.shape[2]:
                     o.check = [line, o.stored]
+        if not self.chart.linear:
+            self._retime(lined, self._retract_s)
+            options.sort(key=lambda x: x.predicted)
         o = self._serve([options], attached=True)[0]
         timings: dict[str, float] = {}
         if o is not None and o.kind == "direct":
