@@ -47,7 +47,8 @@ def warp(robot: Robot, chart: VerticalChart, paths: np.ndarray, lengths: np.ndar
         return P.copy(), np.zeros(0, bool)
     L = np.asarray(lengths, np.int64)
     rows = np.arange(R)
-    P = np.where((np.arange(T)[None] < L[:, None])[..., None], P, P[rows, L - 1][:, None])
+    inside = (np.arange(T)[None] < L[:, None])[..., None]  # padding repeats the last real waypoint
+    P = np.where(inside, P, P[rows, L - 1][:, None])
     q_new = np.asarray(q_new, np.float64)
     w = progress(P, L, vmax)
     w = w if at_end else 1.0 - w
@@ -64,7 +65,7 @@ def warp(robot: Robot, chart: VerticalChart, paths: np.ndarray, lengths: np.ndar
         kept = 0 if at_end else L - 1  # the unmoved end exactly as stored
         W[rows, kept] = P[rows, kept]
     W[rows, k] = q_new
-    W = np.where((np.arange(T)[None] < L[:, None])[..., None], W, W[rows, L - 1][:, None])
+    W = np.where(inside, W, W[rows, L - 1][:, None])
     return W, ok
 
 
