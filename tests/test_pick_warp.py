@@ -152,3 +152,14 @@ def test_options_are_served_in_rank_order():
     rounds.clear()
     verdict.update(direct=False, warped=False, line=False)
     assert PickPlanner._serve(stub, [opts()], False)[0] is None and len(rounds) == 2
+
+
+def test_warp_flag_must_be_a_bool():
+    import pytest
+
+    from jaxplan.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match=r"PickParams.warp = 'no': must be True or False"):
+        PickParams(warp="no")
+    with pytest.raises(InvalidInput, match=r"PickParams.shortcut = 1"):
+        PickParams(shortcut=1)

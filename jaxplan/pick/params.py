@@ -57,6 +57,9 @@ class PickParams:
     seed: int = 1
 
     def __post_init__(self) -> None:
+        for name in ("shortcut", "warp"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidInput(f"PickParams.{name} = {getattr(self, name)!r}: must be True or False")
         if not (isinstance(self.blend, (int, float)) and math.isfinite(self.blend) and self.blend >= 0):
             raise InvalidInput(f"PickParams.blend = {self.blend!r}: must be >= 0 [rad]")
         for name in ("radius", "repair_prefix"):
