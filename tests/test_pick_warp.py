@@ -12,6 +12,7 @@ from jaxplan.paths import densify
 from jaxplan.pick import PickParams, PickPlanner, dense_recheck
 from jaxplan.pick.warp import progress, warp
 from jaxplan.planning.chart import chart_for, chart_ik, realize
+from jaxplan.planning.checker import path_tilt_deg
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.scene import Scene
 from jaxplan.workspace import gripper_down
@@ -26,7 +27,7 @@ def _yaw(T):
 
 
 def _tilt(robot, path):
-    return float(np.degrees(np.asarray(jaxplan.tool_tilt(robot, densify(path, np.radians(0.5)).astype(np.float32)))).max())
+    return float(path_tilt_deg(robot, np.asarray(path)[None], np.array([len(path)]), resolution_deg=0.5)[0])
 
 
 def test_progress_rises_from_zero_to_one_and_stays_there_in_the_padding():
