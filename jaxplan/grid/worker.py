@@ -8,7 +8,9 @@ by its cell and kind alone, so the result does not depend on the worker that ran
 
 from __future__ import annotations
 
-from typing import Any
+import contextlib
+from pathlib import Path
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -50,7 +52,32 @@ def init_worker(robot: Robot, scene: Scene, params: GridParams, chart: VerticalC
     """Load one grid's inputs into this process and compile the checker shapes OMPL's callbacks use."""
     obj = params.geometry.object_spheres()
     _STATE.update(robot=robot, scene=scene, params=params, chart=chart, q_cell=q_cell, boxes=boxes, obj=obj)
-    warm_up_motion_checks(robot, scene, params.check, chart, boxes["storage"][0], obj, boxes["storage_attached"][0])
+    with _one_at_a_time():
+        warm_up_motion_checks(robot, scene, params.check, chart, boxes["storage"][0], obj, boxes["storage_attached"][0])
+
+
+@contextlib.contextmanager
+def _one_at_a_time() -> Iterator[None]:
+    """Workers that share a persistent compilation cache warm up one after another: the first compiles, the
+    others read its code from the cache instead of compiling the same shapes at the same time (on a 2-core
+    machine two workers compiling at once took the cores from the batch phase running meanwhile)."""
+    import jax
+
+    directory = jax.config.jax_compilation_cache_dir
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock, each worker compiles
+        fcntl = None
+    if not directory or fcntl is None:
+        yield
+        return
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    with open(Path(directory) / "jaxplan-warm-up.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
