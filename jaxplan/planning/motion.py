@@ -61,9 +61,11 @@ def plan_motion(
 
 def warm_up_motion_checks(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChart,
                           vboxes: np.ndarray | None = None, attached: np.ndarray | None = None,
-                          vboxes_attached: np.ndarray | None = None, sizes: tuple[int, ...] = (1, 100, 200)) -> None:
-    """Compile the checker shapes OMPL's callbacks use (single states, edges) before any timed planning:
-    compilation inside a planner's time limit would make results depend on which process ran a job."""
+                          vboxes_attached: np.ndarray | None = None,
+                          sizes: tuple[int, ...] = (1, 100, 200, 400, 1000)) -> None:
+    """Compile the checker shapes OMPL's callbacks use (single states, edges up to the direct start–goal edge)
+    before any timed planning: compilation inside a planner's time limit would make results depend on which
+    process ran a job."""
     q = np.asarray(robot.q_initial, np.float32)[None]
     u = chart_from_joints(robot, chart, q)
     for n in sizes:
