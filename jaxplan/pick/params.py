@@ -17,8 +17,13 @@ are padded to it, so a new scene never recompiles anything. A point cloud is vox
 many spheres (coarser voxels when needed)."""
 
 QUERY_CAPACITY = {"plane": 8, "box": 16, "sphere": 64, "capsule": 8, "cylinder": 8}
-"""Each query checks only the obstacles whose boxes meet its motions' swept boxes, padded to this (or, when
-more of them are near, to the full capacity): the narrow check stays cheap in a large scene."""
+"""Each query checks only the obstacles whose boxes meet its motions' swept boxes, padded to `QUERY_CAPACITY_SMALL`
+when they fit, else to this (or, when more of them are near, to the full capacity): the narrow check stays cheap
+in a large scene."""
+
+QUERY_CAPACITY_SMALL = {"plane": 4, "box": 4, "sphere": 4, "capsule": 1, "cylinder": 1}
+"""The first, small tier of the near check (plus a work cell's fixed environment): a dense check against it
+costs about a fifth of one against `QUERY_CAPACITY` (measured, UR10, 1,024 states)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,4 +104,4 @@ class PickResult:
     """The duration predicted when the candidate cell was chosen [s] (the trajectory's is the parameterized one)."""
 
 
-__all__ = ["CAPACITY", "QUERY_CAPACITY", "PickParams", "PickResult"]
+__all__ = ["CAPACITY", "QUERY_CAPACITY", "QUERY_CAPACITY_SMALL", "PickParams", "PickResult"]

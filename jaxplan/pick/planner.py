@@ -33,7 +33,7 @@ from jaxplan.kinematics import tool_pose
 from jaxplan.paths import densify_batch, line_durations, pad_paths, path_corners, path_durations
 from jaxplan.pick.index import CellIndex
 from jaxplan.pick.live import KINDS, LiveScene
-from jaxplan.pick.params import QUERY_CAPACITY, PickParams, PickResult
+from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams, PickResult
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize)
@@ -114,7 +114,8 @@ class PickPlanner:
         counts, cap = base.counts(), dict(params.capacity)
         self.capacity = {k: cap[k] + counts[k] for k in KINDS}
         """The largest live scene per primitive kind."""
-        self._near = tuple(QUERY_CAPACITY[k] + counts[k] for k in KINDS)
+        self._near = tuple(tuple(tier[k] + counts[k] for k in KINDS) for tier in (QUERY_CAPACITY_SMALL, QUERY_CAPACITY))
+        """The near check's capacity tiers, smallest first (`states_valid`)."""
         self.set_scene(base)
         self._vmax, self._amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
         self._ok = np.nonzero(grid.status == OK)[0]
@@ -150,7 +151,7 @@ class PickPlanner:
 
     def set_scene(self, scene: Scene) -> None:
         """Replace the live scene (any size up to `capacity`: nothing recompiles)."""
-        self.live = LiveScene(scene, self.capacity, dict(zip(KINDS, self._near)), "live scene")
+        self.live = LiveScene(scene, self.capacity, dict(zip(KINDS, self._near[-1])), "live scene")
 
     def set_point_cloud(self, points: np.ndarray, voxel: float = 0.05, base: Scene | None = None) -> Scene:
         """Live scene = ``base`` primitives + the voxelised point cloud as spheres (coarser voxels until it fits
@@ -246,7 +247,8 @@ class PickPlanner:
         for n in NEAR_SIZES:  # the dense check's sizes near obstacles (`states_valid`)
             qs = np.repeat(q[None], n, 0)
             for att in (None, self._obj):
-                states_valid(*args, qs, self.params.check, attached=att, near=self._near)
+                for tier in self._near:  # each tier (an empty scene would only reach the first)
+                    states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
                 if n == 64:  # the whole scene, in groups of 64 states, when more obstacles are near
                     states_valid(*args, qs, self.params.check, attached=att)
         n = 64

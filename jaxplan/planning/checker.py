@@ -161,9 +161,12 @@ def states_valid(
 ) -> np.ndarray:
     """Validity of states ``q (N, dof)``.
 
-    ``near``: a capacity per primitive kind (plane, box, sphere, capsule, cylinder): each chunk is checked only
-    against the obstacles near its states, gathered into a scene of that capacity (the whole scene when more
-    are near), so the cost and the compiled shapes do not depend on the size of ``scene``.
+    ``near``: a capacity per primitive kind (plane, box, sphere, capsule, cylinder), or several such tiers,
+    smallest first: each chunk is checked only against the obstacles near its states, gathered into a scene of
+    the first tier that holds them (the whole scene when none does), so the cost and the compiled shapes do not
+    depend on the size of ``scene``. The check's cost grows with the capacity (per UR10 state at 1,024: 1.9 µs
+    with (4, 4, 4, 1, 1), 10.4 µs with (8, 16, 64, 8, 8), measured), so a small first tier pays off whenever
+    few obstacles are near; a chunk it cannot hold costs one small check more.
 
     ``vboxes (N, V, 6)`` / ``vboxes_attached (N, V', 6)``: per-state axis-aligned virtual boxes
     ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
@@ -181,6 +184,7 @@ def states_valid(
     margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
     use_near = near is not None and not params.scene_only
+    tiers = () if near is None else (tuple(tuple(t) for t in near) if np.ndim(near) == 2 else (tuple(near),))
     if use_near:  # NEAR_SIZES: five shapes to compile at start-up
         size = next((k for k in NEAR_SIZES if k >= n), NEAR_SIZES[-1])
     else:  # few shapes → few compiles (padding a small batch costs far less than compiling one more shape)
@@ -192,10 +196,11 @@ def states_valid(
                 np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
                 np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))))
         if near_ok:
-            v, overflow = _near_valid_core(*args, capacity=tuple(near))
-            if not bool(overflow):
-                out[s:e] = np.asarray(v)[: e - s]
-                return
+            for cap in tiers:
+                v, overflow = _near_valid_core(*args, capacity=cap)
+                if not bool(overflow):
+                    out[s:e] = np.asarray(v)[: e - s]
+                    return
             if size > 64:  # more obstacles near these states than the query capacity: smaller groups of states
                 for s2 in range(s, e, 64):
                     run(s2, min(s2 + 64, e), 64, True)
