@@ -255,7 +255,7 @@ class PickPlanner:
         while n <= 16384:  # chart maps (realized paths, OMPL's states and edges)
             qs = np.repeat(q[None], n, 0)
             chart_to_joints(robot, self.chart, chart_from_joints(robot, self.chart, qs))
-            n *= 2
+            n *= 4
         for k in range(1, 13):  # time parameterization: its passes are compiled per padded path length
             W = q[None] + np.linspace(0.0, 0.05 * 2 ** k, 2 ** k)[:, None] * np.ones(robot.dof) / math.sqrt(robot.dof)
             parameterize(W, self._vmax, self._amax, robot.joint_names, max_step=0.05, min_pieces=32)

@@ -192,9 +192,11 @@ compile (`jaxplan.pick.PickPlanner.warm_up` compiles them)."""
 
 
 def padded_size(n: int) -> int:
-    """The batch size ``n`` states are padded to (64, 128, 256, …, `MAX_BATCH`): a few shapes, so a few
-    compilations."""
-    return min(MAX_BATCH, max(64, 1 << max(0, (n - 1).bit_length())))
+    """The batch size ``n`` states are padded to (64, 256, 1024, 4096, `MAX_BATCH`): five shapes, so five
+    compilations per map (a generic chart's map takes 1–2 s to compile here and 0.3–0.7 µs per state to run,
+    so padding up to 4× costs less than compiling the sizes in between)."""
+    bits = max(0, (n - 1).bit_length())
+    return min(MAX_BATCH, max(64, 1 << (bits + bits % 2)))
 
 
 def _padded(core, robot: Robot, chart: VerticalChart, X: np.ndarray, width: int, out: int) -> np.ndarray:
