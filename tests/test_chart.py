@@ -138,3 +138,12 @@ def test_chart_bounds_contain_both_ends():
     lo, hi = chart_bounds(robot, chart, u0, u1)
     assert np.all(lo <= np.minimum(u0, u1)) and np.all(hi >= np.maximum(u0, u1))
     assert hi[3] - lo[3] <= abs(u1[3] - u0[3]) + 2 * np.pi + 1e-9
+
+
+def test_chart_maps_pad_to_five_sizes():
+    from jaxplan.planning.chart import MAX_BATCH, padded_size
+
+    sizes = {padded_size(n) for n in range(1, MAX_BATCH + 1)}
+    assert sizes == {64, 256, 1024, 4096, MAX_BATCH}
+    assert all(padded_size(n) >= n for n in range(1, MAX_BATCH + 1))
+    assert padded_size(3 * MAX_BATCH) == MAX_BATCH  # larger inputs run in chunks of MAX_BATCH

@@ -141,3 +141,27 @@ def test_distance_is_nan_free_at_zero(ur10):
 def test_bad_scene_input_is_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Scene.build(**kwargs)
+
+
+def test_sphere_centres_do_not_depend_on_the_order_of_the_spheres(ur10):
+    """Spheres are computed per link in groups; a robot whose spheres are not sorted by link gets the same centres."""
+    import dataclasses
+
+    from jaxplan.collision import spheres_soa
+    from jaxplan.kinematics import frames_soa
+
+    q = jnp.asarray(np.random.default_rng(3).uniform(ur10.lower, ur10.upper, (20, ur10.dof)).T, jnp.float32)
+    perm = np.random.default_rng(4).permutation(ur10.num_spheres)
+    shuffled = dataclasses.replace(
+        ur10, sphere_frame=tuple(ur10.sphere_frame[i] for i in perm), sphere_center=ur10.sphere_center[perm],
+        sphere_pattern=tuple(ur10.sphere_pattern[i] for i in perm))
+    ref = np.stack(spheres_soa(ur10, frames_soa(ur10, q)))
+    got = np.stack(spheres_soa(shuffled, frames_soa(shuffled, q)))
+    np.testing.assert_allclose(got, ref[:, perm], atol=1e-6)
+    # and each centre is its link frame applied to its offset (the per-sphere definition)
+    frames = frames_soa(ur10, q)
+    k = 40
+    R, p = frames[ur10.sphere_frame[k]]
+    c = np.asarray(ur10.sphere_center[k])
+    x = np.asarray(p[0] + R[0] * c[0] + R[1] * c[1] + R[2] * c[2])
+    np.testing.assert_allclose(ref[0, k], x, atol=1e-6)

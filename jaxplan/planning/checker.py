@@ -108,6 +108,12 @@ def _select(scene: Scene, lo: jax.Array, hi: jax.Array, capacity: tuple[int, ...
     (`_KINDS` order); ``overflow`` when more meet it than fit (the caller then checks against the whole scene)."""
     out, overflow = {}, jnp.zeros((), bool)
     for kind, cap in zip(_KINDS, capacity):
+        if getattr(scene, f"{kind}_mask").shape[0] == 0:  # none of this kind at all: an empty, masked slot set
+            for f in _FIELDS[kind]:
+                a = getattr(scene, f)
+                out[f] = jnp.zeros((cap,) + a.shape[1:], a.dtype)
+            out[f"{kind}_mask"] = jnp.zeros((cap,), bool)
+            continue
         plo, phi = _primitive_boxes(scene, kind)
         hit = getattr(scene, f"{kind}_mask") & jnp.all((plo <= hi) & (phi >= lo), axis=-1)
         count = jnp.sum(hit)
