@@ -207,3 +207,22 @@ def test_corrupt_grid_error_is_the_last_thing_printed(tmp_path, small_grid):
             f"        CellGrid.load({str(bad)!r})\n    except jaxplan.GridFileError:\n        pass\n")
     r = subprocess.run([sys.executable, "-c", loop], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stderr == "", r.stderr[-2000:]
+
+
+def test_a_script_without_a_main_guard_fails_at_once(tmp_path):
+    """Spawned workers import the user's script again; without `if __name__ == "__main__":` each would compute
+    the grid before failing. They fail before any work instead, and the parent says why."""
+    script = tmp_path / "no_guard.py"
+    script.write_text(
+        "import jaxplan\n"
+        "from jaxplan.grid import GridParams, compute_grid\n"
+        "from jaxplan.workspace import WorkspaceSpec\n"
+        "spec = WorkspaceSpec(name='tiny', shape='box', min=(0.5, -0.3, 0.1), max=(0.7, -0.1, 0.2), step_xy=0.1,\n"
+        "                     step_z=0.1, yaw_samples=1)\n"
+        "compute_grid(jaxplan.load_robot('ur10'), spec, GridParams(), workers=2)\n"
+    )
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.returncode != 0
+    assert "compute_grid was called while a worker process started" in r.stderr  # the workers, before any work
+    assert r.stderr.strip().splitlines()[-1].startswith("RuntimeError: a fill-in worker process died")
+    assert 'if __name__ == "__main__":' in r.stderr.strip().splitlines()[-1]

@@ -26,7 +26,7 @@ import numpy as np
 
 from jaxplan._pytree import tree_fingerprint
 from jaxplan.errors import GridFileError, WorkspaceError
-from jaxplan.grid.executors import LocalExecutor
+from jaxplan.grid.executors import LocalExecutor, check_not_bootstrapping
 from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
@@ -144,6 +144,8 @@ def compute_grid(
     again with the same arguments, continues where it stopped. ``executor`` runs the OMPL fill-in
     shards (`jaxplan.grid.executors.Executor`; default: a local process pool of ``workers``).
     """
+    if executor is None and workers > 1:
+        check_not_bootstrapping()  # before any work: a script without a main guard re-runs in each worker
     scene = scene if scene is not None else Scene.build()
     params = dataclasses.replace(params, geometry=params.geometry.resolve(robot))  # stored resolved
     timings: dict[str, float] = {}

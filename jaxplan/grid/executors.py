@@ -26,6 +26,17 @@ class Executor(Protocol):
     # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).
 
 
+MAIN_GUARD = ("a script that computes a grid with workers > 1 must run it under `if __name__ == \"__main__\":` "
+              "(the worker processes are spawned and import the script again)")
+
+
+def check_not_bootstrapping() -> None:
+    """Fail at once in a spawned process that is still importing the parent's main script: there, a script
+    without a main guard would compute the grid again before each worker failed (minutes of silent work)."""
+    if getattr(mp.current_process(), "_inheriting", False):
+        raise RuntimeError(f"compute_grid was called while a worker process started: {MAIN_GUARD}")
+
+
 class LocalExecutor:
     """The fill-in on this machine: inline for ``workers <= 1``, else a spawn process pool whose
     processes load the grid inputs once (pool initializer) and run single-threaded XLA. The pool lives
@@ -34,6 +45,8 @@ class LocalExecutor:
     def __init__(self, workers: int = 1, chunk_jobs: int = CHUNK_JOBS):
         if workers < 1 or chunk_jobs < 1:
             raise InvalidInput(f"LocalExecutor needs workers >= 1 and chunk_jobs >= 1, got {workers}, {chunk_jobs}")
+        if workers > 1:
+            check_not_bootstrapping()
         self.workers, self.chunk_jobs = workers, chunk_jobs
         self._pool: cf.ProcessPoolExecutor | None = None
         self._init: tuple | None = None
@@ -74,7 +87,11 @@ class LocalExecutor:
         futs = [ex.submit(run_chunk, ch) for ch in chunks]
         try:
             for f in cf.as_completed(futs):
-                yield f.result()
+                try:
+                    yield f.result()
+                except cf.process.BrokenProcessPool as e:
+                    raise RuntimeError("a fill-in worker process died (its error, if it had one, is printed above); "
+                                       f"if a script computes this grid: {MAIN_GUARD}") from e
         except BaseException:  # includes GeneratorExit: the driver stopped listening
             for f in futs:
                 f.cancel()
@@ -115,4 +132,4 @@ def make_executor(name: str, workers: int = 1, address: str | None = None) -> Ex
     raise InvalidInput(f"unknown executor {name!r}; choose one of {list(EXECUTORS)}")
 
 
-__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "make_executor"]
+__all__ = ["CHUNK_JOBS", "EXECUTORS", "Executor", "LocalExecutor", "check_not_bootstrapping", "make_executor"]
