@@ -277,8 +277,8 @@ def cell(_: dict) -> str:
 
 
 def scaling(d: dict) -> str:
-    keys = ["wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "serial_s", "ompl_jobs",
-            "model_error", "order"]
+    keys = ["density", "cells_total", "wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2",
+            "fill_in_efficiency_2", "serial_s", "ompl_jobs", "model_error", "order", "commit"]
     out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
                                                  f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
                                                  for k in keys if k in d]
@@ -363,6 +363,7 @@ def density(d: dict) -> str:
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
+                     ("scaling_dense", scaling),
                      ("timing", timing), ("cycle", cycle), ("gripper", gripper),
                      ("mutation", mutation), ("density", density)):
         d = _load(name)

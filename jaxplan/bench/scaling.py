@@ -1,6 +1,11 @@
-"""`jaxplan bench scaling`: the default UR10 grid, the local process pool vs Ray with 1 and 2 workers (issue 6).
+"""`jaxplan bench scaling`: a UR10 grid, the local process pool vs Ray with 1 and 2 workers (issues 6, 14).
 
     jaxplan bench scaling --json benchmarks/scaling.json   (pip install 'jaxplan[ray]')
+    jaxplan bench scaling --density dense --json benchmarks/scaling_dense.json
+
+The grid is the default workspace, or with ``--density dense`` the same box at the densest step of the density
+benchmark (3.5 cm, 7 cm, 4 yaws: ~40,000 poses). ``efficiency_2`` compares whole runs (IK, batch and verify run
+on the driver either way); ``fill_in_efficiency_2`` the fill-in stage alone, the part the workers share.
 
 Each run computes and saves the whole grid (IK, batch, OMPL fill-in, verify, save) from an empty
 checkpoint directory. Ray runs on a local instance with as many CPUs as workers, started before the
@@ -67,8 +72,16 @@ def run(args) -> dict:
     workers = max(2, int(args.workers))
     robot = jaxplan.load_robot("ur10")
     spec = default_spec("ur10")
+    density = getattr(args, "density", "default")
+    if density == "dense":
+        import dataclasses
+
+        from jaxplan.bench.density import DENSITIES
+
+        step_xy, step_z, yaws = DENSITIES[-1]
+        spec = dataclasses.replace(spec, name=f"{spec.name}_dense", step_xy=step_xy, step_z=step_z, yaw_samples=yaws)
     params = GridParams(seed=1)
-    fig: dict = {"workers_local": workers, "ray": ray.__version__}
+    fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density}
     grids = {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
     # Untimed first: the same grid once, which fills the compilation cache (every shape the timed runs use), so
@@ -104,6 +117,7 @@ def run(args) -> dict:
 
     fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_local"] - 1.0
     fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
+    fig["fill_in_efficiency_2"] = fig["phases_s_ray_1"]["ompl_s"] / (2 * fig["phases_s_ray_2"]["ompl_s"])
     fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
     fig["grids_identical"] = {k: all(np.array_equal(getattr(g, f), getattr(grids["local"], f)) for f in fields)
                               for k, g in grids.items() if k != "local"}
@@ -145,7 +159,8 @@ def run(args) -> dict:
     print(f"{'executor':12s} {'wall s':>8s} {'ompl s':>8s}")
     for k in ("local", "ray_1", "ray_2"):
         print(f"{k:12s} {fig['wall_s_' + k]:8.1f} {fig['phases_s_' + k]['ompl_s']:8.1f}")
-    print(f"ray overhead {fig['ray_overhead']:+.1%}, efficiency at 2 workers {fig['efficiency_2']:.2f}, "
+    print(f"ray overhead {fig['ray_overhead']:+.1%}, efficiency at 2 workers {fig['efficiency_2']:.2f} "
+          f"(fill-in alone {fig['fill_in_efficiency_2']:.2f}), "
           f"identical grids {fig['grids_identical']}")
     return fig
 

@@ -45,6 +45,9 @@ class Args:
     """A work-cell file (cell; default: the robot's robots/<robot>/cells/thesis_cell.toml)."""
     deviation: float = 0.02
     """Largest blend deviation from the path [rad] (timing)."""
+    density: Literal["default", "dense"] = "default"
+    """Grid of the scaling benchmark: the default UR10 workspace, or the same box at the densest step of the
+    density benchmark (3.5 cm, 7 cm, 4 yaws)."""
 
 
 def main(args: Args) -> int:

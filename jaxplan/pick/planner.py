@@ -98,6 +98,23 @@ class _Option:
     checked: bool = False
 
 
+class _StoredDurations:
+    """Predicted durations of the ok cells' stored motions (`path_durations`), computed for a cell when a query
+    first needs it: all of them at once cost a FANUC planner ~1 s of start-up, a query's candidates ~0.1 ms."""
+
+    def __init__(self, paths: np.ndarray, lengths: np.ndarray, ok: np.ndarray, vmax: np.ndarray, amax: np.ndarray):
+        self._paths, self._lengths, self._ok, self._vmax, self._amax = paths, lengths, ok, vmax, amax
+        self._s = np.full(len(ok), np.nan)
+
+    def __getitem__(self, idx):
+        i = np.asarray(idx, np.int64)
+        need = np.unique(i[np.isnan(self._s[i])])
+        if len(need):
+            c = self._ok[need]
+            self._s[need] = path_durations(self._paths[c], self._lengths[c], self._vmax, self._amax)
+        return self._s[idx]
+
+
 class PickPlanner:
     """Pick planning against a live scene with a stored `CellGrid`.
 
@@ -125,11 +142,12 @@ class PickPlanner:
         self._index = CellIndex(self._pos, params.radius)
         self._qc = grid.q[ok].astype(np.float64)
         if len(ok):
-            self._approach_s = path_durations(grid.approach[ok], grid.approach_len[ok], self._vmax, self._amax)
-            self._retract_s = path_durations(grid.retract[ok], grid.retract_len[ok], self._vmax, self._amax)
+            self._approach_s = _StoredDurations(grid.approach, grid.approach_len, ok, self._vmax, self._amax)
+            self._retract_s = _StoredDurations(grid.retract, grid.retract_len, ok, self._vmax, self._amax)
             # On a linear chart a straight stored motion warped onto a target is the straight motion to it: such
             # warps duplicate the direct option where it is offered.
-            straight = lambda P, L: self.chart.linear & (path_corners(P, L, STRAIGHT) == 0)  # noqa: E731
+            straight = lambda P, L: (path_corners(P, L, STRAIGHT) == 0 if self.chart.linear  # noqa: E731
+                                     else np.zeros(len(P), bool))
             self._approach_straight = straight(grid.approach[ok], grid.approach_len[ok])
             self._retract_straight = straight(grid.retract[ok], grid.retract_len[ok])
         else:
