@@ -55,8 +55,9 @@ def main(args: Args) -> int:
 
     from jaxplan.bench.common import commit, machine, write_json
 
+    code = commit()  # the code this run imported (a commit made while it runs is not what it measured)
     fig = importlib.import_module(f"jaxplan.bench.{args.which}").run(args)
-    fig = {"benchmark": args.which, "commit": commit(), "machine": machine(), **fig}
+    fig = {"benchmark": args.which, "commit": code, "machine": machine(), **fig}
     write_json(args.json, fig)  # after run: the thesis benchmark may re-point args.json
     return 0
 
