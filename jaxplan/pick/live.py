@@ -40,26 +40,25 @@ def _aabbs(kind: str, a: dict[str, np.ndarray]) -> np.ndarray:
 class LiveScene:
     """A scene padded to ``capacity`` (per kind), with every obstacle's AABB for the per-query selection."""
 
-    def __init__(self, scene: Scene, capacity: dict[str, int], query_capacity: dict[str, int], what: str = "scene"):
+    def __init__(self, scene: Scene, capacity: dict[str, int], what: str = "scene"):
         counts = scene.counts()
         for kind in KINDS:
             if counts[kind] > capacity[kind]:  # guard: live-scene capacity
                 plural = "boxes" if kind == "box" else kind + "s"
                 raise SceneError(f"{what}: {counts[kind]} {plural} exceed the live-scene capacity of {capacity[kind]} "
                                  f"(PickParams.capacity; a point cloud: use a coarser voxel)")
-        self.capacity, self.query_capacity = dict(capacity), dict(query_capacity)
+        self.capacity = dict(capacity)
         self.source = scene
         self.arrays: dict[str, dict[str, np.ndarray]] = {}
-        boxes, kinds, rows = [], [], []
+        boxes, kinds = [], []
         for k, kind in enumerate(KINDS):
             m = np.asarray(getattr(scene, f"{kind}_mask"))
             a = {f: np.asarray(getattr(scene, f), np.float32)[m] for f in _FIELDS[kind]}
             self.arrays[kind] = a
             boxes.append(_aabbs(kind, a))
             kinds.append(np.full(len(boxes[-1]), k))
-            rows.append(np.arange(len(boxes[-1])))
         self.aabb = np.concatenate(boxes).astype(np.float64)
-        self.kind, self.row = np.concatenate(kinds), np.concatenate(rows)
+        self.kind = np.concatenate(kinds)
         self.full = self._take({kind: np.arange(counts[kind]) for kind in KINDS}, self.capacity)
 
     def _take(self, rows: dict[str, np.ndarray], capacity: dict[str, int]) -> Scene:
@@ -92,16 +91,6 @@ class LiveScene:
             low = np.where(n >= 0, lo, hi)  # (..., P, 3)
             hit |= np.any(np.einsum("...pk,pk->...p", low, n) < d, axis=-1)
         return hit
-
-    def near(self, aabb: np.ndarray, pad: float) -> tuple[Scene, bool]:
-        """The obstacles whose AABBs meet ``aabb (6,)`` grown by ``pad``, padded to the query capacity, or
-        the whole scene when more are near than it holds: ``(scene, whole)``. Planes are always kept."""
-        lo, hi = np.asarray(aabb[:3]) - pad, np.asarray(aabb[3:]) + pad
-        hit = np.all((self.aabb[:, :3] <= hi) & (self.aabb[:, 3:] >= lo), axis=1)
-        rows = {kind: self.row[hit & (self.kind == k)] for k, kind in enumerate(KINDS)}
-        if any(len(rows[kind]) > self.query_capacity[kind] for kind in KINDS):
-            return self.full, True
-        return self._take(rows, self.query_capacity), False
 
 
 __all__ = ["KINDS", "LiveScene"]

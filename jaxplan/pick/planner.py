@@ -146,10 +146,11 @@ class PickPlanner:
             self._retract_s = _StoredDurations(grid.retract, grid.retract_len, ok, self._vmax, self._amax)
             # On a linear chart a straight stored motion warped onto a target is the straight motion to it: such
             # warps duplicate the direct option where it is offered.
-            straight = lambda P, L: (path_corners(P, L, STRAIGHT) == 0 if self.chart.linear  # noqa: E731
-                                     else np.zeros(len(P), bool))
-            self._approach_straight = straight(grid.approach[ok], grid.approach_len[ok])
-            self._retract_straight = straight(grid.retract[ok], grid.retract_len[ok])
+            if self.chart.linear:
+                self._approach_straight = path_corners(grid.approach[ok], grid.approach_len[ok], STRAIGHT) == 0
+                self._retract_straight = path_corners(grid.retract[ok], grid.retract_len[ok], STRAIGHT) == 0
+            else:
+                self._approach_straight = self._retract_straight = np.zeros(len(ok), bool)
         else:
             self._approach_s = self._retract_s = np.zeros(0)
             self._approach_straight = self._retract_straight = np.zeros(0, bool)
@@ -169,7 +170,7 @@ class PickPlanner:
 
     def set_scene(self, scene: Scene) -> None:
         """Replace the live scene (any size up to `capacity`: nothing recompiles)."""
-        self.live = LiveScene(scene, self.capacity, dict(zip(KINDS, self._near[-1])), "live scene")
+        self.live = LiveScene(scene, self.capacity, "live scene")
 
     def set_point_cloud(self, points: np.ndarray, voxel: float = 0.05, base: Scene | None = None) -> Scene:
         """Live scene = ``base`` primitives + the voxelised point cloud as spheres (coarser voxels until it fits

@@ -66,24 +66,20 @@ def chart_for(robot: Robot, q_ref: object) -> VerticalChart:
         if abs(abs(s) - 1.0) > 1e-5:
             raise InvalidInput(f"UR chart needs wrist_2 = ±π/2, got {q[4]:.6f}")
         return VerticalChart("ur", 0, jnp.float32(q[4]), jnp.float32(q[1] + q[2] + q[3]), jnp.zeros(3))
-    if robot.ik_family == "opw":
-        # The jitted, padded maps (programs the planners compile anyway, kept in the persistent cache), not eager
-        # ones: eagerly, each of the maps' few hundred operations compiles on its own in every new process.
-        u = chart_from_joints(robot, VerticalChart("opw", 0, jnp.float32(0), jnp.float32(0), jnp.zeros(3)), q[None])
-        for branch in (0, 1):
-            ch = VerticalChart("opw", branch, jnp.float32(0), jnp.float32(0), jnp.asarray(q[3:], jnp.float32))
-            if np.abs(chart_to_joints(robot, ch, u)[0] - q).max() < 1e-3:
-                return ch
-        raise InvalidInput("could not find the wrist branch of the reference configuration")
-    if robot.dof != 6 or robot.link_frame[-1] != robot.dof:
+    if robot.ik_family != "opw" and (robot.dof != 6 or robot.link_frame[-1] != robot.dof):
         raise RobotDescriptionError(f"robot {robot.name!r}: a tool-vertical chart needs 6 joints and the tool after "
                                     "the last one")
-    u = chart_from_joints(robot, VerticalChart("generic", 0, jnp.float32(0), jnp.float32(0), jnp.zeros(3)), q[None])
+    family = "opw" if robot.ik_family == "opw" else "generic"
+    # The jitted, padded maps (programs the planners compile anyway, kept in the persistent cache), not eager
+    # ones: eagerly, each of the maps' few hundred operations compiles on its own in every new process.
+    u = chart_from_joints(robot, VerticalChart(family, 0, jnp.float32(0), jnp.float32(0), jnp.zeros(3)), q[None])
     for branch in (0, 1):
-        ch = VerticalChart("generic", branch, jnp.float32(0), jnp.float32(0), jnp.asarray(q[3:], jnp.float32))
+        ch = VerticalChart(family, branch, jnp.float32(0), jnp.float32(0), jnp.asarray(q[3:], jnp.float32))
         back = chart_to_joints(robot, ch, u)[0]
         if np.all(np.isfinite(back)) and np.abs(back - q).max() < 1e-3:
             return ch
+    if family == "opw":
+        raise InvalidInput("could not find the wrist branch of the reference configuration")
     raise InvalidInput(f"robot {robot.name!r}: the reference configuration {q.tolist()} is on neither wrist branch "
                        "of the generic chart (wrist at a singularity?)")
 
