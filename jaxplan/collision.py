@@ -124,12 +124,13 @@ def scene_hits_soa(scene: Scene, x: jax.Array, y: jax.Array, z: jax.Array, r: ja
 
 
 def self_hits_soa(robot: Robot, x: jax.Array, y: jax.Array, z: jax.Array, margin: float | jax.Array) -> jax.Array:
-    """Whether any active self-collision sphere pair overlaps (``(*B,)`` bool)."""
+    """Whether any active self-collision sphere pair overlaps by more than ``margin`` (a scalar or ``(*B,)``):
+    ``(*B,)`` bool."""
     ia, ib = (np.asarray(i, dtype=np.int32) for i in robot.self_pairs)
     if ia.size == 0:
         return jnp.zeros(x.shape[1:], bool)
     r = robot.sphere_radius
-    rr = (r[ia] + r[ib] + margin).reshape((-1,) + (1,) * (x.ndim - 1))
+    rr = (r[ia] + r[ib]).reshape((-1,) + (1,) * (x.ndim - 1)) + margin
     d2 = (x[ia] - x[ib]) ** 2 + (y[ia] - y[ib]) ** 2 + (z[ia] - z[ib]) ** 2
     return jnp.any(d2 < rr * rr, axis=0)
 

@@ -59,3 +59,40 @@ def test_every_tier_overflowing_falls_back_to_the_whole_scene(ur10):
     params = CheckParams()
     whole = checker.states_valid(ur10, scene, q, params)
     np.testing.assert_array_equal(checker.states_valid(ur10, scene, q, params, near=((1, 1, 1, 1, 1), SMALL)), whole)
+
+
+def _random_paths(robot, rng, C, T, spread):
+    """``C`` random joint paths of up to ``T`` waypoints around the initial configuration, inside the limits."""
+    lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+    P = np.asarray(robot.q_initial) + rng.uniform(-1, 1, (C, T, robot.dof)) * rng.uniform(0, spread, (C, 1, 1))
+    return np.clip(P, lo, hi).astype(np.float32), rng.integers(1, T + 1, C)
+
+
+@pytest.mark.parametrize("name,C", [("ur10", 40), ("fanuc_m20ia20m", 40), ("ur10", 400)])
+def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C):
+    """`paths_valid` (coarse samples with swept clearance, then finer where they fail) gives exactly the answer of
+    checking every dense sample: random paths through random boxes, with and without virtual boxes, a held
+    object, the near check; 400 paths take the large-check strides."""
+    import jaxplan
+    from jaxplan.paths import densify_batch
+
+    robot = jaxplan.load_robot(name)
+    rng = np.random.default_rng(3)
+    mixed = 0
+    for trial in range(6):
+        P, L = _random_paths(robot, rng, C, 6, 1.2)
+        boxes = [(rng.uniform([-1.2, -1.2, 0.0], [1.2, 1.2, 1.5]), None, rng.uniform(0.02, 0.2, 3))
+                 for _ in range(int(rng.integers(1, 10)))]
+        scene = Scene.build(boxes=boxes, spheres=[(rng.uniform(-1, 1, 3), 0.05) for _ in range(3)])
+        params = CheckParams(tilt_tol_deg=(180.0, 60.0)[trial % 2], restricted=False)
+        vb = np.repeat(np.array([[[-0.4, -0.4, 0.0, 0.4, 0.4, 0.4]]], np.float32), C, 0) if trial % 2 else None
+        att = np.array([[0.0, 0.0, 0.1, 0.06]], np.float32) if trial % 3 == 0 else None
+        near = (SMALL, LARGE) if trial % 2 else None
+        samples, owner = densify_batch(P, L, *checker.sampling(robot, params))
+        per = None if vb is None else vb[owner]
+        each = checker.states_valid(robot, scene, samples, params, per, att, per, near=near)
+        want = np.bincount(owner, weights=~each, minlength=C) == 0
+        got = checker.paths_valid(robot, scene, P, L, params, vb, att, vb, near=near)
+        np.testing.assert_array_equal(got, want)
+        mixed += 0 < want.sum() < C
+    assert mixed >= 3  # enough trials with both answers for the comparison to mean something

@@ -13,7 +13,8 @@ import pytest
 import jaxplan
 from jaxplan.grid import CellGrid, GridParams, compute_grid, revalidate, verify
 from jaxplan.grid.compute import fingerprint
-from jaxplan.paths import densify
+from jaxplan.paths import densify, densify_batch
+from jaxplan.planning import checker
 from jaxplan.planning.chart import chart_for, from_joints, to_joints
 from jaxplan.planning.checker import path_tilt_deg, paths_valid, states_valid
 from jaxplan.planning.params import CheckParams, PlannerConfig
@@ -81,6 +82,60 @@ def test_dense_check_finds_a_box_between_two_samples():
     assert _valid(ur10, coarse, scene=wall).all()
     assert not paths_valid(ur10, wall, path, np.array([2]), FREE)[0]
     assert paths_valid(ur10, EMPTY, path, np.array([2]), FREE)[0]
+
+
+def _pan(ur10):
+    """The bare-flange arm reaching out and turning its shoulder by 1 rad: the path ``(1, 2, 6)`` and its dense
+    samples in path order."""
+    chart = chart_for(ur10, ur10.q_initial)
+    u0 = np.asarray(from_joints(ur10, chart, np.asarray(ur10.q_final)), np.float64)
+    u1 = u0 + np.array([1.0, 0.0, 0.0, 0.0])
+    path = np.stack([np.asarray(to_joints(ur10, chart, u[None].astype(np.float32)))[0] for u in (u0, u1)])[None]
+    return path.astype(np.float32), densify_batch(path, np.array([2]), *checker.sampling(ur10, FREE))[0]
+
+
+def test_coarse_samples_cover_the_motion_between_them(monkeypatch):
+    """A cube where the wrist is halfway between two coarse samples (64 dense samples apart), clear of both: the
+    coarse samples' swept clearance must fail that interval so that its dense samples are checked."""
+    ur10 = jaxplan.load_robot("ur10", end_effector=False)
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (64,))
+    path, samples = _pan(ur10)
+    assert len(samples) > 128
+    p = np.asarray(jaxplan.tool_pose(ur10, samples[32][None].astype(np.float32)))[0, :3, 3]
+    cube = jaxplan.Scene.build(boxes=[(p, None, [0.01, 0.01, 0.01])])
+    assert _valid(ur10, samples[[0, 64]], scene=cube).all()  # both ends of the interval are clear
+    assert not _valid(ur10, samples[32][None], scene=cube).any()
+    assert not paths_valid(ur10, cube, path, np.array([2]), FREE)[0]
+    assert paths_valid(ur10, EMPTY, path, np.array([2]), FREE)[0]
+
+
+def test_coarse_samples_cover_the_held_object_between_them(monkeypatch):
+    """The same for a held object 24 cm below the flange: a cube at its centre halfway between two coarse
+    samples (32 apart) that the arm itself never touches."""
+    ur10 = jaxplan.load_robot("ur10", end_effector=False)
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (32,))
+    path, samples = _pan(ur10)
+    obj = np.array([[0.0, 0.0, 0.24, 0.02]], np.float32)
+    T = np.asarray(jaxplan.tool_pose(ur10, samples[16][None].astype(np.float32)))[0]
+    cube = jaxplan.Scene.build(boxes=[(T[:3, :3] @ obj[0, :3] + T[:3, 3], None, [0.01, 0.01, 0.01])])
+    assert paths_valid(ur10, cube, path, np.array([2]), FREE)[0]  # the arm alone clears it
+    assert _valid(ur10, samples[[0, 32]], scene=cube, attached=obj).all()
+    assert not _valid(ur10, samples[16][None], scene=cube, attached=obj).any()
+    assert not paths_valid(ur10, cube, path, np.array([2]), FREE, attached=obj)[0]
+
+
+def test_coarse_samples_cover_self_collision_between_them(ur10, monkeypatch):
+    """The elbow folding onto the upper arm and back within one coarse interval: both ends are clear, the
+    folded middle is not (sphere pairs' clearance grows with the joints between their links)."""
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (1024,))
+    free = dataclasses.replace(FREE, tilt_tol_deg=180.0)
+    q0 = np.asarray(ur10.q_initial, np.float32)
+    q1 = q0.copy()
+    q1[2] = 3.0
+    path = np.stack([q0, q1, q0])[None]
+    samples, _ = densify_batch(path, np.array([3]), *checker.sampling(ur10, free))
+    assert len(samples) <= 1024 and _valid(ur10, q0, free).all() and not _valid(ur10, q1, free).any()
+    assert not paths_valid(ur10, EMPTY, path, np.array([3]), free)[0]
 
 
 def test_self_collision_rejects_a_folded_arm(ur10):

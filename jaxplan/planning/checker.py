@@ -48,12 +48,45 @@ def _vbox_hits(x, y, z, r, boxes):
     return hit
 
 
+def _pose_ok(robot, q, tool, lo, hi, cos_tol):
+    """Joint limits, restrictions, coupled limits and tool tilt of states ``q (dof, N)``: ``(N,)``."""
+    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)  # guard: joint limits and restrictions
+    if robot.coupled_A.shape[0]:
+        s = robot.coupled_A @ q
+        ok &= jnp.all((s >= robot.coupled_lower[:, None]) & (s <= robot.coupled_upper[:, None]), axis=0)  # guard: coupled limits
+    return ok & (-tool[0][8] >= cos_tol)  # guard: tool tilt
+
+
+@jax.jit
+def _pose_core(robot, q, lo, hi, cos_tol):
+    """`_pose_ok` of states ``q (dof, N)`` alone (no spheres): the check of the states a coarse sample's
+    swept clearance already covers (`paths_valid`)."""
+    return _pose_ok(robot, q, link_soa(robot, frames_soa(robot, q), len(robot.link_names) - 1), lo, hi, cos_tol)
+
+
+def _pair_sweep(robot, cum):
+    """``(P, N)``: per active self-collision pair, the sweep of the joints between its two spheres' frames."""
+    ia, ib = (np.asarray(i, dtype=np.int32) for i in robot.self_pairs)
+    f = np.asarray(robot.sphere_frame)
+    lo, hi = np.minimum(f[ia], f[ib]), np.maximum(f[ia], f[ib])
+    return cum[hi] - cum[lo]
+
+
 @partial(jax.jit, static_argnames=("scene_only",))
-def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, scene_only=False):
-    """``q (dof, N)`` → ``(N,)`` valid. Each guard is one line, so that a test can delete it."""
+def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, scene_only=False):
+    """``q (dof, N)`` → ``(N,)`` valid. Each guard is one line, so that a test can delete it.
+
+    ``sweep (dof, N)`` [m]: per state and joint, how far that joint's turning may move any sphere (or the held
+    object) in the motions this state stands for (0: the plain check, for the state alone). Each sphere's
+    clearance grows by the sweep of the joints that move it, each sphere pair's by that of the joints between
+    its two links (the ones below move both alike), so that a valid state stays valid over all those motions
+    (`paths_valid`'s coarse samples)."""
+    # cum[f]: the sweep of joints 0 .. f-1, the ones that move frame f (frame 0, the base: none)
+    cum = jnp.concatenate([jnp.zeros_like(sweep[:1]), jnp.cumsum(sweep, axis=0)])
     frames = frames_soa(robot, q)
     x, y, z = spheres_soa(robot, frames)
-    r = jnp.broadcast_to(robot.sphere_radius[:, None], x.shape)
+    grow = cum[np.asarray(robot.sphere_frame)]  # (S, N)
+    r = robot.sphere_radius[:, None] + grow
     tool = link_soa(robot, frames, len(robot.link_names) - 1)
     has_obj = attached.shape[0] > 0
     if has_obj:
@@ -63,15 +96,12 @@ def _valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vbox
     mv = np.asarray([f >= 1 for f in robot.sphere_frame])
     hit = scene_hits_soa(scene, x[mv], y[mv], z[mv], r[mv] + margin)  # guard: robot spheres vs scene, with the margin
     if has_obj:
+        ar = ar + cum[-1][None]
         hit |= scene_hits_soa(scene, ax, ay, az, ar + margin)  # guard: attached object vs scene
     if scene_only:
         return ~hit
-    ok = jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)  # guard: joint limits and restrictions
-    if robot.coupled_A.shape[0]:
-        s = robot.coupled_A @ q
-        ok &= jnp.all((s >= robot.coupled_lower[:, None]) & (s <= robot.coupled_upper[:, None]), axis=0)  # guard: coupled limits
-    ok &= -tool[0][8] >= cos_tol  # guard: tool tilt
-    hit |= self_hits_soa(robot, x, y, z, 0.0)  # guard: self-collision pairs
+    ok = _pose_ok(robot, q, tool, lo, hi, cos_tol)
+    hit |= self_hits_soa(robot, x, y, z, _pair_sweep(robot, cum))  # guard: self-collision pairs
     # Virtual boxes are task geometry away from the base: the base and shoulder (frames 0, 1) skip them.
     moving = np.asarray([f >= 2 for f in robot.sphere_frame])
     if moving.any() and vboxes.shape[0]:
@@ -126,14 +156,14 @@ def _select(scene: Scene, lo: jax.Array, hi: jax.Array, capacity: tuple[int, ...
 
 
 @partial(jax.jit, static_argnames=("capacity",))
-def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, capacity):
+def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, capacity):
     """`_valid_core` against only the obstacles near the states ``q (dof, N)`` (their spheres' AABB grown by the
-    margin), gathered into a small fixed-capacity scene: the cost does not grow with the live scene. Returns
-    ``(valid (N,), overflow)``; on overflow the result is not to be used."""
+    margin and the largest total ``sweep``), gathered into a small fixed-capacity scene: the cost does not grow
+    with the live scene. Returns ``(valid (N,), overflow)``; on overflow the result is not to be used."""
     box = _state_aabbs(robot, q, attached)
-    pad = margin + 1e-3
+    pad = margin + jnp.max(jnp.sum(sweep, axis=0)) + 1e-3
     sub, overflow = _select(scene, jnp.min(box[:3], axis=1) - pad, jnp.max(box[3:], axis=1) + pad, capacity)
-    return _valid_core(robot, sub, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att), overflow
+    return _valid_core(robot, sub, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep), overflow
 
 
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
@@ -155,6 +185,26 @@ def sampling(robot: Robot, params: CheckParams) -> tuple[float, np.ndarray, floa
     return math.radians(params.resolution_deg), np.asarray(robot.joint_reach, np.float64), max_move
 
 
+def _bounds(robot: Robot, params: CheckParams) -> tuple[np.ndarray, np.ndarray, np.float32]:
+    """The joint bounds a check keeps (limits, or the task's restrictions) and the cosine of the tilt tolerance."""
+    lo = robot.restrict_lower if params.restricted else robot.lower  # guard: restrictions (lower)
+    hi = robot.restrict_upper if params.restricted else robot.upper  # guard: restrictions (upper)
+    return lo, hi, np.float32(math.cos(math.radians(params.tilt_tol_deg)))
+
+
+def poses_valid(robot: Robot, q: np.ndarray, params: CheckParams = CheckParams()) -> np.ndarray:
+    """Joint limits (or restrictions), coupled limits and tool tilt of states ``q (N, dof)``, no collision: ``(N,)``."""
+    q = np.asarray(q, np.float32).reshape(-1, robot.dof)
+    n, out = len(q), np.empty(len(q), bool)
+    lo, hi, cos_tol = _bounds(robot, params)
+    size = next(k for k in FULL_SIZES if k >= min(n, CHUNK)) if n else 0
+    for s in range(0, n, size or 1):
+        e = min(s + size, n)
+        idx = np.minimum(np.arange(s, s + size), e - 1)
+        out[s:e] = np.asarray(_pose_core(robot, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol))[: e - s]
+    return out
+
+
 def states_valid(
     robot: Robot,
     scene: Scene,
@@ -164,6 +214,7 @@ def states_valid(
     attached: np.ndarray | None = None,
     vboxes_attached: np.ndarray | None = None,
     near: tuple[int, ...] | None = None,
+    sweep: np.ndarray | None = None,
 ) -> np.ndarray:
     """Validity of states ``q (N, dof)``.
 
@@ -176,17 +227,18 @@ def states_valid(
 
     ``vboxes (N, V, 6)`` / ``vboxes_attached (N, V', 6)``: per-state axis-aligned virtual boxes
     ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
-    pick object). ``attached (A, 4)``: object spheres ``[x, y, z, r]`` in the tool frame.
+    pick object). ``attached (A, 4)``: object spheres ``[x, y, z, r]`` in the tool frame. ``sweep (N, dof)``:
+    per state and joint, the farthest that joint's turning moves a sphere in the motions the state stands for
+    [m] (`_valid_core`; default none: the states alone).
     """
     q = np.asarray(q, np.float32).reshape(-1, robot.dof)
     n = len(q)
+    sw = np.zeros((robot.dof, n), np.float32) if sweep is None else np.asarray(sweep, np.float32).reshape(n, robot.dof).T
     vb = np.zeros((n, 0, 6), np.float32) if vboxes is None else np.broadcast_to(np.asarray(vboxes, np.float32), (n,) + np.shape(vboxes)[-2:])
     va = np.zeros((n, 0, 6), np.float32) if vboxes_attached is None else np.broadcast_to(
         np.asarray(vboxes_attached, np.float32), (n,) + np.shape(vboxes_attached)[-2:])
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
-    lo = robot.restrict_lower if params.restricted else robot.lower  # guard: restrictions (lower)
-    hi = robot.restrict_upper if params.restricted else robot.upper  # guard: restrictions (upper)
-    cos_tol = np.float32(math.cos(math.radians(params.tilt_tol_deg)))
+    lo, hi, cos_tol = _bounds(robot, params)
     margin = np.float32(resolve_margin(robot, params))
     out = np.empty(n, bool)
     use_near = near is not None and not params.scene_only
@@ -200,7 +252,7 @@ def states_valid(
         idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state
         args = (robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
                 np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
-                np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))))
+                np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))), np.ascontiguousarray(sw[:, idx]))
         if near_ok:
             for cap in tiers:
                 v, overflow = _near_valid_core(*args, capacity=cap)
@@ -238,11 +290,78 @@ def paths_valid(
     samp = sampling(robot, params)
     for g in path_groups(paths, lengths, *samp):  # bounded work arrays, however many paths
         samples, owner = densify_batch(paths[g], lengths[g], *samp)  # guard: dense sampling
-        vb = None if vboxes is None else np.asarray(vboxes[g], np.float32)[owner]
-        va = None if vboxes_attached is None else np.asarray(vboxes_attached[g], np.float32)[owner]
-        ok = states_valid(robot, scene, samples, params, vb, attached, va, near)
-        bad[g] |= np.bincount(owner, weights=~ok, minlength=g.stop - g.start) > 0
+        vb = None if vboxes is None else np.asarray(vboxes[g], np.float32)
+        va = None if vboxes_attached is None else np.asarray(vboxes_attached[g], np.float32)
+        bad[g] |= _samples_bad(robot, scene, samples, owner, g.stop - g.start, params, samp[1], vb, attached, va, near)
     return ~bad
+
+
+COARSE_STRIDES = (16, 4)
+"""`paths_valid` checks every 16th dense sample of a path first, every 4th where that fails, every sample where
+that fails: a coarse sample is checked with its clearance grown by its sweep to the neighbouring ones, so that
+a pass covers every sample between (the same answer as checking them all, with far fewer states checked where
+the path is far from obstacles). Measured on the UR10 default grid's verification: 14.8 s with every sample,
+3.4 s with (16, 4), 4.2 s with (8,)."""
+COARSE_STRIDES_SMALL = (8,)
+"""The strides of a check of few samples (≤ `SMALL_CHECK`, e.g. an online query's): each level is one more call
+of ~0.3 ms whatever its size, so one level (UR10 online query p50 6.2 ms with every sample, 5.1 with (8,),
+6.2 with (16, 4), measured)."""
+SMALL_CHECK = 4096
+
+
+def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, attached, vboxes_att, near) -> np.ndarray:
+    """Whether any dense sample of each of ``count`` paths is invalid (`densify_batch` ``samples (N, dof)``,
+    ``owner (N,)``; ``vboxes (count, V, 6)`` per path): ``(count,)``, the answer `states_valid` of all the
+    samples gives.
+
+    Coarse to fine: at stride k the samples at every k-th position of their path (and each path's last) are
+    checked with a ``sweep`` of, per joint, half the weighted joint travel ``weights_j Σ |Δq_j|`` along the path
+    to the farther neighbouring coarse sample. No sphere moves farther than that from the nearer end of an
+    interval, so two passing ends make every sample between pass the collision part of the check; such samples
+    get only the limit and tilt check (`poses_valid`). A failed interval's samples go to the next stride, and
+    at the end to the plain check."""
+    pos, n = sample_positions(owner, count)
+    order = np.lexsort((pos, owner))
+    q, o, p = samples[order], owner[order], pos[order]
+    last = p == n[o] - 1
+    step = np.zeros(q.shape)
+    step[1:] = np.abs(np.diff(q, axis=0)) * np.asarray(weights, np.float64)
+    step[p == 0] = 0.0
+    arc = np.cumsum(step, axis=0)  # per joint; differences within one path bound the sweep between two samples
+
+    def per_sample(b, idx):
+        return None if b is None else b[o[idx]]
+
+    need = np.ones(len(q), bool)
+    for k in COARSE_STRIDES if len(q) > SMALL_CHECK else COARSE_STRIDES_SMALL:
+        c = np.flatnonzero(need & ((p % k == 0) | last))
+        if len(c) < 2:
+            break
+        pair = (o[c[1:]] == o[c[:-1]]) & (p[c[1:]] - p[c[:-1]] <= k)  # both ends of one interval still to check
+        half = np.where(pair[:, None], 0.5 * (arc[c[1:]] - arc[c[:-1]]), 0.0)
+        sweep = np.zeros((len(c), q.shape[1]))
+        sweep[:-1] = half
+        sweep[1:] = np.maximum(sweep[1:], half)
+        ok = states_valid(robot, scene, q[c], params, per_sample(vboxes, c), attached, per_sample(vboxes_att, c),
+                          near, sweep=sweep)  # guard: coarse-to-fine sweep
+        fail = pair & ~(ok[1:] & ok[:-1])
+        mark = np.zeros(len(q) + 1, np.int64)
+        mark[c[:-1][fail]] += 1  # fail intervals do not overlap: each coarse index starts and ends at most one
+        mark[c[1:][fail] + 1] -= 1
+        keep = np.cumsum(mark[:-1]) > 0  # the samples of failed intervals, ends included
+        alone = ~(np.r_[pair, False] | np.r_[False, pair])  # e.g. a one-sample path: checked with no sweep
+        keep[c[alone & ~ok]] = True
+        need &= keep
+    bad = np.zeros(count, bool)
+    if need.any():
+        idx = np.flatnonzero(need)
+        ok = states_valid(robot, scene, q[idx], params, per_sample(vboxes, idx), attached,
+                          per_sample(vboxes_att, idx), near)
+        bad[o[idx][~ok]] = True
+    if not params.scene_only and not need.all():
+        idx = np.flatnonzero(~need)
+        bad[o[idx][~poses_valid(robot, q[idx], params)]] = True
+    return bad
 
 
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
