@@ -84,14 +84,15 @@ class LocalExecutor:
                 yield run_chunk(ch)
             return
         ex = self._pool_for(init)
-        futs = [ex.submit(run_chunk, ch) for ch in chunks]
+        futs: list[cf.Future] = []
         try:
-            for f in cf.as_completed(futs):
-                try:
+            try:  # the pool breaks at a submit when a worker died before (e.g. at start-up), else at a result
+                futs = [ex.submit(run_chunk, ch) for ch in chunks]
+                for f in cf.as_completed(futs):
                     yield f.result()
-                except cf.process.BrokenProcessPool as e:
-                    raise RuntimeError("a fill-in worker process died (its error, if it had one, is printed above); "
-                                       f"if a script computes this grid: {MAIN_GUARD}") from e
+            except cf.process.BrokenProcessPool as e:
+                raise RuntimeError("a fill-in worker process died (its error, if it had one, is printed above); "
+                                   f"if a script computes this grid: {MAIN_GUARD}") from e
         except BaseException:  # includes GeneratorExit: the driver stopped listening
             for f in futs:
                 f.cancel()

@@ -37,7 +37,7 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize)
-from jaxplan.planning.checker import NEAR_SIZES, paths_valid, resolve_margin, sampling, states_valid
+from jaxplan.planning.checker import FULL_SIZES, NEAR_SIZES, paths_valid, poses_valid, resolve_margin, sampling, states_valid
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
@@ -270,6 +270,8 @@ class PickPlanner:
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
                 if n == 64:  # the whole scene, in groups of 64 states, when more obstacles are near
                     states_valid(*args, qs, self.params.check, attached=att)
+        for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
+            poses_valid(robot, np.repeat(q[None], n, 0), self.params.check)
         n = 64
         while n <= 16384:  # chart maps (realized paths, OMPL's states and edges)
             qs = np.repeat(q[None], n, 0)
