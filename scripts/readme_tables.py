@@ -97,6 +97,8 @@ def online(_: dict) -> str:
          lambda d: d["success_rate"] >= d["success_rate_peer"]),
         ("lost_solvable (the peer solved, we did not)", lambda d: f"{d['lost_solvable']} ({d['lost_solvable_rate']:.1%})",
          "≤ 1 %", lambda d: d["lost_solvable_rate"] <= 0.01),
+        ("of those, the peer's path keeps our clearance margin on the meshes",
+         lambda d: str(d["lost_solvable_with_margin"]), "", None),
         ("modes", lambda d: ", ".join(f"{k} {v}" for k, v in d["modes"].items()), "", None),
         ("query_p50_ms / p95 (served by a direct or grid motion, end to end)",
          lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5",

@@ -201,7 +201,7 @@ def run(args) -> dict:
         pp.set_scene(scene)
         pp.plan_approach(T)
     ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
-    retract_ok, retract_ms, sizes = 0, [], []
+    retract_ok, retract_ms, sizes, why_ours = 0, [], [], []
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
         counter.armed = True  # only the planner's own calls count, not this benchmark's checks
@@ -211,6 +211,7 @@ def run(args) -> dict:
         dt = (time.perf_counter() - t) * 1e3
         counter.armed = False
         modes[res.mode] = modes.get(res.mode, 0) + 1
+        why_ours.append(res.reason)
         ms.setdefault(res.mode, []).append(dt)
         if not res.success:
             continue
@@ -227,10 +228,16 @@ def run(args) -> dict:
             colliding += exact.path_collides(ret.path, scene, resolution_deg=1.0, attached=obj)
         print(f"ours {i + 1}/{n}: {res.mode} {dt:.1f} ms, retract {ret.mode}", flush=True)
     compiles = counter.count
-    peer_ok, peer_ms, peer_why = np.zeros(n, bool), [], {}
+    peer_ok, peer_ms, peer_why, lost_detail = np.zeros(n, bool), [], {}, []
+    from jaxplan.planning.checker import resolve_margin
+
+    margin = resolve_margin(robot, pp.params.check)
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)
-        ok, dt, why, _ = peer_plan(pp, exact, scene, T, 10.0)
+        ok, dt, why, peer_path = peer_plan(pp, exact, scene, T, 10.0)
+        if ok and not ours_ok[i]:  # lost: does the peer's path keep the clearance margin ours are held to?
+            keeps = not exact.path_collides(peer_path, scene, resolution_deg=1.0, margin=margin)
+            lost_detail.append({"query": i, "ours": why_ours[i], "peer_path_keeps_margin": keeps})
         print(f"peer {i + 1}/{n}: {why} {dt:.2f} s", flush=True)
         peer_ok[i] = ok
         peer_why[why] = peer_why.get(why, 0) + 1
@@ -272,6 +279,8 @@ def run(args) -> dict:
         "success_rate_peer": float(peer_ok.mean()),
         "lost_solvable": lost,
         "lost_solvable_rate": lost / n,
+        "lost_detail": lost_detail,
+        "lost_solvable_with_margin": sum(d["peer_path_keeps_margin"] for d in lost_detail),
         "peer_outcomes": peer_why,
         "query_p50_ms": float(np.median(served)) if served else math.nan,
         "query_p95_ms": _pct(served, 95),
