@@ -38,7 +38,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "restrictions (upper)": [("robot.restrict_upper if", "robot.upper if")],
     "dense sampling": [("*sampling(robot, params))", "math.radians(20 * params.resolution_deg))")],
     "broad phase": [("self._pad)", "self._pad) & False")],
-    "coarse-to-fine sweep": [("near, sweep=sweep)", "near, sweep=None)")],
+    "coarse-to-fine sweep": [("near, sweep=sweep,", "near, sweep=None,")],
     "stored-path re-check, short and direct motion checks": [("self._check(paths, attached)", "np.ones(len(paths), bool)")],
     "planned path re-validation": [("if path_valid(best, is_valid, config.resolution):", "if True:")],
     "verification": [("a_ok & r_ok & ends", "True")],

@@ -69,12 +69,14 @@ def _random_paths(robot, rng, C, T, spread):
 
 
 @pytest.mark.parametrize("name,C", [("ur10", 40), ("fanuc_m20ia20m", 40), ("ur10", 400)])
-def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C):
+def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C, monkeypatch):
     """`paths_valid` (coarse samples with swept clearance, then finer where they fail) gives exactly the answer of
     checking every dense sample: random paths through random boxes, with and without virtual boxes, a held
-    object, the near check; 400 paths take the large-check strides."""
+    object, the near check; 40 paths with one stride of 8 samples, 400 with the large-check strides."""
     import jaxplan
     from jaxplan.paths import densify_batch
+
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (8,))
 
     robot = jaxplan.load_robot(name)
     rng = np.random.default_rng(3)

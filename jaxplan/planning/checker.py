@@ -215,6 +215,7 @@ def states_valid(
     vboxes_attached: np.ndarray | None = None,
     near: tuple[int, ...] | None = None,
     sweep: np.ndarray | None = None,
+    overflow_invalid: bool = False,
 ) -> np.ndarray:
     """Validity of states ``q (N, dof)``.
 
@@ -229,7 +230,9 @@ def states_valid(
     ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
     pick object). ``attached (A, 4)``: object spheres ``[x, y, z, r]`` in the tool frame. ``sweep (N, dof)``:
     per state and joint, the farthest that joint's turning moves a sphere in the motions the state stands for
-    [m] (`_valid_core`; default none: the states alone).
+    [m] (`_valid_core`; default none: the states alone). ``overflow_invalid``: a chunk whose near obstacles
+    overflow every tier is reported invalid instead of checked against the whole scene (for a coarse check,
+    whose failures are only checked more finely).
     """
     q = np.asarray(q, np.float32).reshape(-1, robot.dof)
     n = len(q)
@@ -259,6 +262,9 @@ def states_valid(
                 if not bool(overflow):
                     out[s:e] = np.asarray(v)[: e - s]
                     return
+            if overflow_invalid:
+                out[s:e] = False
+                return
             if size > 64:  # more obstacles near these states than the query capacity: smaller groups of states
                 for s2 in range(s, e, 64):
                     run(s2, min(s2 + 64, e), 64, True)
@@ -343,7 +349,7 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         sweep[:-1] = half
         sweep[1:] = np.maximum(sweep[1:], half)
         ok = states_valid(robot, scene, q[c], params, per_sample(vboxes, c), attached, per_sample(vboxes_att, c),
-                          near, sweep=sweep)  # guard: coarse-to-fine sweep
+                          near, sweep=sweep, overflow_invalid=True)  # guard: coarse-to-fine sweep
         fail = pair & ~(ok[1:] & ok[:-1])
         mark = np.zeros(len(q) + 1, np.int64)
         mark[c[:-1][fail]] += 1  # fail intervals do not overlap: each coarse index starts and ends at most one
