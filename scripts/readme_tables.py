@@ -132,7 +132,7 @@ def online(_: dict) -> str:
                 vals.append("–")
         out.append(f"| {name} | " + " | ".join(vals) + f" | {target} | {' / '.join(met)} |")
     m = runs[0][1]["machine"] if runs else {}
-    return "\n".join(out) + (f"\n\n({m.get('cpu', '')}, one core per benchmark process, commit "
+    return "\n".join(out) + (f"\n\n({m.get('cpu', '')}, each benchmark alone on the machine, commit "
                              f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
 
 
