@@ -308,11 +308,11 @@ that fails: a coarse sample is checked with its clearance grown by its sweep to 
 a pass covers every sample between (the same answer as checking them all, with far fewer states checked where
 the path is far from obstacles). Measured on the UR10 default grid's verification: 14.8 s with every sample,
 3.4 s with (16, 4), 4.2 s with (8,)."""
-COARSE_STRIDES_SMALL = ()
-"""The strides of a check of few samples (≤ `SMALL_CHECK`, e.g. one online query's): none, every sample at once.
-Each level is one more call of ~0.3 ms whatever its size; with one level of 8 an in-process comparison of UR10
-queries gave p50 4.5 / p95 11.7 ms against 5.4 / 14.7 ms, but the online benchmark's p95 rose from 8.9 to
-13–20 ms in two runs, so single queries keep the plain check until that is understood."""
+COARSE_STRIDES_SMALL = (8,)
+"""The strides of a check of few samples (≤ `SMALL_CHECK`, e.g. one online query's): each level is one more call
+of ~0.3 ms whatever its size, so one level. Measured in one process, alternating, 200 queries each: UR10 p50 /
+p95 4.5 / 11.7 ms against 5.4 / 14.7 ms checking every sample, FANUC 11.3 / 53.9 against 13.3 / 57.8 ms
+(whole online-benchmark runs on this machine vary more than that between runs)."""
 SMALL_CHECK = 4096
 
 
