@@ -4,7 +4,9 @@ A state is valid when it is inside the joint limits and the task's joint restric
 within tolerance, the robot's spheres clear the scene (with a margin), themselves, and per-state
 virtual boxes (thesis §4.2.3.2: the storage surface and the object below the target), and the optional
 tool-attached object clears the scene and its own virtual boxes. Paths are densified in joint space
-(≤ 1° per joint by default) and all samples of all paths are checked in one chunked call.
+(≤ 1° per joint by default, and no sphere moving more than the margin between two samples); all paths' samples
+are checked together, coarse to fine (`paths_valid`: sparse samples with swept clearance first, the samples
+between only where those fail), with the answer of checking every sample.
 """
 
 from __future__ import annotations
