@@ -186,7 +186,7 @@ def _pct(a, p):
 def run(args) -> dict:
     from jaxplan.exact import ExactChecker, object_geometry
     from jaxplan.pick import PickParams, PickPlanner
-    from jaxplan.planning.checker import path_tilt_deg
+    from jaxplan.planning.checker import path_tilt_deg, resolve_margin
 
     n = args.targets or 60
     robot, spec, grid = default_grid(args.robot)
@@ -229,8 +229,6 @@ def run(args) -> dict:
         print(f"ours {i + 1}/{n}: {res.mode} {dt:.1f} ms, retract {ret.mode}", flush=True)
     compiles = counter.count
     peer_ok, peer_ms, peer_why, lost_detail = np.zeros(n, bool), [], {}, []
-    from jaxplan.planning.checker import resolve_margin
-
     margin = resolve_margin(robot, pp.params.check)
     for i, (T, scene) in enumerate(problems):
         pp.set_scene(scene)

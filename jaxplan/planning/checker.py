@@ -187,6 +187,11 @@ def sampling(robot: Robot, params: CheckParams) -> tuple[float, np.ndarray, floa
     return math.radians(params.resolution_deg), np.asarray(robot.joint_reach, np.float64), max_move
 
 
+def _padded(s: int, e: int, size: int) -> np.ndarray:
+    """Indices of rows ``s .. e-1`` padded to ``size`` with the last one (a compiled batch size)."""
+    return np.minimum(np.arange(s, s + size), e - 1)
+
+
 def _bounds(robot: Robot, params: CheckParams) -> tuple[np.ndarray, np.ndarray, np.float32]:
     """The joint bounds a check keeps (limits, or the task's restrictions) and the cosine of the tilt tolerance."""
     lo = robot.restrict_lower if params.restricted else robot.lower  # guard: restrictions (lower)
@@ -202,7 +207,7 @@ def poses_valid(robot: Robot, q: np.ndarray, params: CheckParams = CheckParams()
     size = next(k for k in FULL_SIZES if k >= min(n, CHUNK)) if n else 0
     for s in range(0, n, size or 1):
         e = min(s + size, n)
-        idx = np.minimum(np.arange(s, s + size), e - 1)
+        idx = _padded(s, e, size)
         out[s:e] = np.asarray(_pose_core(robot, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol))[: e - s]
     return out
 
@@ -254,7 +259,7 @@ def states_valid(
         size = next(k for k in FULL_SIZES if k >= min(n, CHUNK))
 
     def run(s: int, e: int, size: int, near_ok: bool) -> None:
-        idx = np.minimum(np.arange(s, s + size), e - 1)  # pad with the last state
+        idx = _padded(s, e, size)
         args = (robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
                 np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
                 np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))), np.ascontiguousarray(sw[:, idx]))
@@ -435,7 +440,7 @@ def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution
         flat = out[g].reshape(-1, 6)
         for s in range(0, len(samples), CHUNK):
             e = min(s + CHUNK, len(samples))
-            idx = np.minimum(np.arange(s, s + CHUNK), e - 1)
+            idx = _padded(s, e, CHUNK)
             b = np.asarray(_state_aabbs(robot, np.ascontiguousarray(samples[idx].T.astype(np.float32)), att))[:, : e - s].T
             k = key[s:e]
             # After the paths' first samples the keys do not decrease (densify_batch's order): reduce runs of equal
