@@ -279,11 +279,17 @@ def cell(_: dict) -> str:
 
 
 def scaling(d: dict) -> str:
-    keys = ["density", "cells_total", "wall_s_local", "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2",
-            "fill_in_efficiency_2", "serial_s", "ompl_jobs", "model_error", "order", "commit"]
+    keys = ["density", "cells_total", "tiles", "wall_s_local", "wall_s_tiles_local", "tiled_speedup_local", "wall_s_ray_1",
+            "wall_s_ray_2", "ray_overhead", "efficiency_2", "fill_in_efficiency_2", "serial_s", "startup_s", "task_s_max_ray_2",
+            "ompl_jobs", "ompl_jobs_untiled", "model_error", "order", "commit"]
     out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
                                                  f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
                                                  for k in keys if k in d]
+    if "counts_untiled" in d:
+        ok, ok1 = d["counts"]["ok"], d["counts_untiled"]["ok"]
+        out.append(f"| cells ok, tiled / untiled | {ok} / {ok1} |")
+        out.append(f"| grids identical (Ray runs vs the tiled pool run) | "
+                   f"{', '.join(f'{k}: {v}' for k, v in d['grids_identical'].items())} |")
     ex = d.get("extrapolation", {})
     err = d.get("model_error")
     if err is None and "check_2_cores_s" in ex:  # figures from before the key: the same formula

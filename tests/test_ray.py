@@ -1,6 +1,6 @@
 """The OMPL fill-in on Ray (optional extra): the same grid as a local run, a killed worker's shard is
-retried with no job lost or duplicated, an interrupted driver resumes from its checkpoints; and the
-core works without Ray. Ray runs as a local instance started here (2 CPUs, loopback only)."""
+retried with no job lost or duplicated, an interrupted driver resumes from its checkpoints, grid tiles as Ray
+tasks give the local tiled grid; and the core works without Ray. Ray runs as a local instance started here (2 CPUs, loopback only)."""
 
 import subprocess
 import sys
@@ -107,6 +107,17 @@ def test_interrupted_driver_resumes_from_checkpoints(tmp_path, ur10, ray_local, 
     assert ex.submitted == local_grid.params["timings"]["ompl_jobs"] - len(saved)  # finished shards skipped
     assert {f.name for f in ck.rglob("chunk-*.npz")} >= saved
     _assert_same_grid(g, local_grid)
+
+
+def test_tiles_on_ray_give_the_local_tiled_grid(ur10, ray_local):
+    from jaxplan.grid.ray_executor import RayExecutor
+
+    local = compute_grid(ur10, SPEC, PARAMS, tiles=3, workers=2)
+    ex = RayExecutor(workers=2)
+    g = compute_grid(ur10, SPEC, PARAMS, tiles=3, executor=ex)
+    _assert_same_grid(g, local)
+    assert sorted(t["index"] for t in ex.task_stats) == [0, 1, 2]  # each tile once, as a task
+    assert not ex.shard_stats  # the fill-in ran inside the tiles, not as shards
 
 
 def test_ray_executor_without_ray_is_a_clear_error(monkeypatch):

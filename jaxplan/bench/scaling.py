@@ -1,24 +1,30 @@
-"""`jaxplan bench scaling`: a UR10 grid, the local process pool vs Ray with 1 and 2 workers (issues 6, 14).
+"""`jaxplan bench scaling`: a UR10 grid on one process pool, and in workspace tiles on a pool and on Ray (issues 6, 14).
 
     jaxplan bench scaling --json benchmarks/scaling.json   (pip install 'jaxplan[ray]')
     jaxplan bench scaling --density dense --json benchmarks/scaling_dense.json
 
 The grid is the default workspace, or with ``--density dense`` the same box at the densest step of the density
-benchmark (3.5 cm, 7 cm, 4 yaws: ~40,000 poses). ``efficiency_2`` compares whole runs (IK, batch and verify run
-on the driver either way); ``fill_in_efficiency_2`` the fill-in stage alone, the part the workers share.
+benchmark (3.5 cm, 7 cm, 4 yaws: ~40,000 poses). Four runs, each computing and saving the whole grid from an
+empty checkpoint directory:
 
-Each run computes and saves the whole grid (IK, batch, OMPL fill-in, verify, save) from an empty
-checkpoint directory. Ray runs on a local instance with as many CPUs as workers, started before the
-timer (as a cluster would be); its start-up time is reported apart (``ray_init_s``). Per-shard times of
-the Ray runs give the N-machine extrapolation: the serial part (IK + batch + verify + save, on the
-driver) plus, for each of the two fill-in rounds, the larger of (sum of shard times / cores) and the
-longest shard, plus one worker warm-up (first shard on a worker: loading the inputs, compiling). The
-model's error against the measured 2-worker run (``model_error``) says whether the extrapolation may be quoted.
-An untimed run of the same grid first fills the compilation cache, and the three timed runs go in a random order.
+- ``local``: one pipeline, its OMPL fill-in on a pool of 2 processes (what ``jaxplan grid`` does by default);
+- ``tiles_local``: the workspace in ``--tiles`` blocks, each block's whole pipeline a task on a pool of 2
+  single-threaded processes (`jaxplan.grid.tiles`);
+- ``ray_1``, ``ray_2``: the same tiles as Ray tasks on a local instance of 1 and 2 CPUs (one single-threaded
+  worker per CPU), started before the timer as a cluster would be (``ray_init_s`` apart).
+
+``efficiency_2`` = ray_1 / (2 × ray_2): how well the work divides over workers. The N-machine extrapolation
+replays the 1-worker run's task times: the driver's own time (the 1-worker wall minus its task times: dispatch,
+merge, save) plus Ray's schedule of the tasks, in submission order, on N worker cores, each worker paying once the
+start-up its first task paid (that task's time minus the median task's). ``model_error``, the model's error on the
+measured 2-worker run, says whether the extrapolation may be quoted. Untimed runs of the same grid first fill the
+compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs), and the timed runs go in
+a random order (reported).
 """
 
 from __future__ import annotations
 
+import heapq
 import os
 import shutil
 import statistics
@@ -28,6 +34,8 @@ from pathlib import Path
 
 CORES_PER_MACHINE = 2
 MACHINES = (1, 2, 4, 8, 16, 32)
+RUNS = ("local", "tiles_local", "ray_1", "ray_2")
+TILES = {"default": 4, "dense": 32}
 
 
 def _grid_run(robot, spec, params, work: Path, **kw) -> tuple[float, dict, object]:
@@ -43,20 +51,37 @@ def _grid_run(robot, spec, params, work: Path, **kw) -> tuple[float, dict, objec
     return t2 - t0, tm, g
 
 
-def extrapolate(serial_s: float, shards: list[dict], cores: int) -> float:
-    """Wall time estimate on ``cores`` worker cores from one run's shard times (see the module docstring)."""
-    warm = [s["shard_s"] / s["jobs"] for s in shards if not s["first_on_worker"]]
-    per_job = statistics.mean(warm) if warm else 0.0
-    # A worker's first shard also loads the inputs and compiles: counted once (workers start together).
-    warmup = max([s["shard_s"] - per_job * s["jobs"] for s in shards if s["first_on_worker"]], default=0.0)
-    total = serial_s + max(warmup, 0.0)
-    for r in sorted({s["round"] for s in shards}):
-        ts = [s["shard_s"] - (max(warmup, 0.0) if s["first_on_worker"] else 0.0) for s in shards if s["round"] == r]
-        total += max(sum(ts) / cores, max(ts))
-    return total
+def startup_s(task_s: list[float]) -> float:
+    """A worker's start-up (process, imports, compiled programs), from one worker's task times in run order:
+    its first task's time minus the median of the others (0 with fewer than two tasks)."""
+    if len(task_s) < 2:
+        return 0.0
+    return max(0.0, task_s[0] - statistics.median(task_s[1:]))
+
+
+def extrapolate(serial_s: float, task_s: list[float], cores: int) -> float:
+    """Wall time on ``cores`` single-threaded workers from one worker's task times ``task_s`` (submission
+    order): ``serial_s`` + the makespan of list scheduling (each task to the first free worker), each
+    worker's first task costing `startup_s` more."""
+    if not task_s:
+        return serial_s
+    w = startup_s(task_s)
+    base = [task_s[0] - w] + list(task_s[1:])
+    free = [(0.0, k) for k in range(cores)]
+    started: set[int] = set()
+    end = 0.0
+    for t in base:
+        at, k = heapq.heappop(free)
+        t_end = at + t + (w if k not in started else 0.0)
+        started.add(k)
+        end = max(end, t_end)
+        heapq.heappush(free, (t_end, k))
+    return serial_s + end
 
 
 def run(args) -> dict:
+    import dataclasses
+
     import numpy as np
     import ray
 
@@ -69,100 +94,85 @@ def run(args) -> dict:
 
     use_compilation_cache()  # and for the Ray workers, through the environment
     os.environ.setdefault("JAX_PLATFORMS", "cpu")
-    workers = max(2, int(args.workers))
+    workers = 2
     robot = jaxplan.load_robot("ur10")
     spec = default_spec("ur10")
     density = getattr(args, "density", "default")
     if density == "dense":
-        import dataclasses
-
         from jaxplan.bench.density import DENSITIES
 
         step_xy, step_z, yaws = DENSITIES[-1]
         spec = dataclasses.replace(spec, name=f"{spec.name}_dense", step_xy=step_xy, step_z=step_z, yaw_samples=yaws)
+    tiles = int(getattr(args, "tiles", 0) or TILES[density])
     params = GridParams(seed=1)
-    fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density}
-    grids = {}
+    fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density, "tiles": tiles}
+    grids, tasks = {}, {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
-    # Untimed first: the same grid once, which fills the compilation cache (every shape the timed runs use), so
-    # that no timed run is the cold one; then the three runs in a random order (reported).
-    with LocalExecutor(workers) as ex:
-        _grid_run(robot, spec, params, tmp / "warm", executor=ex)
-    order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(["local", "ray_1", "ray_2"])]
+    # Untimed first: the grid once untiled and once tiled, which fills the compilation cache (every program the
+    # timed runs use, multi- and single-threaded), so that no timed run is the cold one.
+    for i, k in enumerate((1, tiles)):
+        with LocalExecutor(workers) as ex:
+            _grid_run(robot, spec, params, tmp / f"warm{i}", executor=ex, tiles=k)
+    order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(list(RUNS))]
     fig["order"] = order
     try:
-        for run_name in order:
-            if run_name == "local":
+        for name in order:
+            if name in ("local", "tiles_local"):
                 with LocalExecutor(workers) as ex:
-                    wall, tm, g = _grid_run(robot, spec, params, tmp / "local", executor=ex)
-                fig["wall_s_local"], fig["phases_s_local"], grids["local"] = wall, tm, g
-                continue
-            n = int(run_name[-1])
-            t = time.perf_counter()
-            ray.init(num_cpus=n, include_dashboard=False, logging_level="warning")
-            fig[f"ray_init_s_{n}"] = time.perf_counter() - t
-            try:
-                ex = RayExecutor(workers=n)
-                wall, tm, g = _grid_run(robot, spec, params, tmp / f"ray{n}", executor=ex)
-            finally:
-                ray.shutdown()
-            grids[f"ray_{n}"] = g
-            fig[f"wall_s_ray_{n}"], fig[f"phases_s_ray_{n}"] = wall, tm
-            fig[f"shards_ray_{n}"] = [{k: s[k] for k in ("round", "jobs", "shard_s", "first_on_worker", "pid")}
-                                      for s in ex.shard_stats]
-            fig[f"shard_s_sum_ray_{n}"] = float(sum(s["shard_s"] for s in ex.shard_stats))
-            fig[f"shard_s_max_ray_{n}"] = float(max((s["shard_s"] for s in ex.shard_stats), default=0.0))
+                    wall, tm, g = _grid_run(robot, spec, params, tmp / name, executor=ex,
+                                            tiles=1 if name == "local" else tiles)
+            else:
+                n = int(name[-1])
+                t = time.perf_counter()
+                ray.init(num_cpus=n, include_dashboard=False, logging_level="warning")
+                fig[f"ray_init_s_{n}"] = time.perf_counter() - t
+                try:
+                    wall, tm, g = _grid_run(robot, spec, params, tmp / name, executor=RayExecutor(workers=n),
+                                            tiles=tiles)
+                finally:
+                    ray.shutdown()
+            grids[name] = g
+            fig[f"wall_s_{name}"], fig[f"phases_s_{name}"] = wall, tm
+            if name != "local":
+                tasks[name] = g.params["tiles"]["tasks"]  # in finishing order
+                fig[f"tasks_{name}"] = tasks[name]
+                fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in tasks[name]))
+                fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in tasks[name]))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
-    fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_local"] - 1.0
     fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
-    fig["fill_in_efficiency_2"] = fig["phases_s_ray_1"]["ompl_s"] / (2 * fig["phases_s_ray_2"]["ompl_s"])
+    fig["tiled_speedup_local"] = fig["wall_s_local"] / fig["wall_s_tiles_local"]
+    fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_tiles_local"] - 1.0  # same tiles, same 2 workers
     fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
-    fig["grids_identical"] = {k: all(np.array_equal(getattr(g, f), getattr(grids["local"], f)) for f in fields)
-                              for k, g in grids.items() if k != "local"}
-    # Where they differ: cells, with each run's status, sources and OMPL seconds (approach, retract).
-    ref = grids["local"]
-    for k, g in grids.items():
-        if k == "local":
-            continue
-        diff = np.zeros(len(ref), bool)
-        for f in fields:
-            a, b = getattr(g, f), getattr(ref, f)
-            if a.shape != b.shape:  # padded path arrays of another length: compare each cell's own path
-                continue
-            diff |= (a != b).reshape(len(ref), -1).any(-1)
-        for c in range(len(ref)):
-            for f, n in (("approach", "approach_len"), ("retract", "retract_len")):
-                la, lb = getattr(g, n)[c], getattr(ref, n)[c]
-                diff[c] |= la != lb or not np.array_equal(getattr(g, f)[c, :la], getattr(ref, f)[c, :lb])
-        fig[f"diff_cells_{k}"] = [
-            {"cell": int(c), "status": [int(g.status[c]), int(ref.status[c])], "source": [g.source[c].tolist(),
-             ref.source[c].tolist()], "plan_s": [g.plan_time[c].round(2).tolist(), ref.plan_time[c].round(2).tolist()]}
-            for c in np.nonzero(diff)[0]]
-    fig["cells_total"], fig["counts"] = len(grids["local"]), grids["local"].counts()
-    tm = fig["phases_s_ray_1"]
-    serial = tm["ik_s"] + tm["batch_s"] + tm["verify_s"] + tm["save_s"]
+    ref = grids["tiles_local"]
+    fig["grids_identical"] = {k: all(np.array_equal(getattr(grids[k], f), getattr(ref, f)) for f in fields)
+                              for k in ("ray_1", "ray_2")}
+    fig["cells_total"] = len(ref)
+    fig["counts"] = ref.counts()
+    fig["counts_untiled"] = grids["local"].counts()
+    fig["ompl_jobs"] = fig["phases_s_tiles_local"]["ompl_jobs"]
+    fig["ompl_jobs_untiled"] = fig["phases_s_local"]["ompl_jobs"]
+    # The model from the 1-worker run: its tasks ran one after another, in submission (= finishing) order.
+    t1 = [t["task_s"] for t in tasks["ray_1"]]
+    serial = fig["wall_s_ray_1"] - sum(t1)
     fig["serial_s"] = serial
-    fig["ompl_jobs"] = tm["ompl_jobs"]
+    fig["startup_s"] = startup_s(t1)
     fig["extrapolation"] = {
-        "method": "serial (IK + batch + verify + save, from the 1-worker Ray run) + one worker warm-up + per fill-in "
-                  f"round max(sum of warm shard times / cores, longest shard); {CORES_PER_MACHINE} cores per machine",
+        "method": "driver time (1-worker wall minus its task times) + list schedule of the 1-worker run's tile tasks "
+                  f"on the cores, one start-up per worker; {CORES_PER_MACHINE} cores per machine",
         "cores_per_machine": CORES_PER_MACHINE,
-        "check_2_cores_s": extrapolate(serial, fig["shards_ray_1"], 2),
+        "check_2_cores_s": extrapolate(serial, t1, 2),
         "measured_2_workers_s": fig["wall_s_ray_2"],
-        "wall_s_by_machines": {str(m): extrapolate(serial, fig["shards_ray_1"], m * CORES_PER_MACHINE)
-                               for m in MACHINES},
+        "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE) for m in MACHINES},
     }
-    # The model is quoted only when it predicts the measured 2-worker run from the 1-worker run's shards.
     fig["model_error"] = abs(fig["extrapolation"]["check_2_cores_s"] - fig["wall_s_ray_2"]) / fig["wall_s_ray_2"]
-    print(f"{'executor':12s} {'wall s':>8s} {'ompl s':>8s}")
-    for k in ("local", "ray_1", "ray_2"):
-        print(f"{k:12s} {fig['wall_s_' + k]:8.1f} {fig['phases_s_' + k]['ompl_s']:8.1f}")
-    print(f"ray overhead {fig['ray_overhead']:+.1%}, efficiency at 2 workers {fig['efficiency_2']:.2f} "
-          f"(fill-in alone {fig['fill_in_efficiency_2']:.2f}), "
-          f"identical grids {fig['grids_identical']}")
+    print(f"{'run':12s} {'wall s':>8s}")
+    for k in RUNS:
+        print(f"{k:12s} {fig['wall_s_' + k]:8.1f}")
+    print(f"efficiency at 2 workers {fig['efficiency_2']:.2f}, tiled / untiled speed-up {fig['tiled_speedup_local']:.2f}, "
+          f"model error {fig['model_error']:.1%}, identical grids {fig['grids_identical']}")
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "extrapolate", "run"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "extrapolate", "run", "startup_s"]

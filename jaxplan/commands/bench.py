@@ -48,6 +48,8 @@ class Args:
     density: Literal["default", "dense"] = "default"
     """Grid of the scaling benchmark: the default UR10 workspace, or the same box at the densest step of the
     density benchmark (3.5 cm, 7 cm, 4 yaws)."""
+    tiles: int = 0
+    """Workspace tiles of the scaling benchmark's tiled runs (0 = 4 on the default grid, 32 on the dense one)."""
 
 
 def main(args: Args) -> int:

@@ -1,6 +1,6 @@
 """Compute, verify and store a cell grid (thesis §4.2), and write its Rerun recording.
 
-    jaxplan grid --robot ur10 [--spec FILE] [--out grids/NAME] [--rrd PATH] [--workers N]
+    jaxplan grid --robot ur10 [--spec FILE] [--out grids/NAME] [--rrd PATH] [--workers N] [--tiles N]
         [--executor local|ray] [--ray-address ADDR]
     jaxplan grid --cell robots/ur10/cells/thesis_cell.toml [--task NAME] [--out grids] [--rrd PATH]
     python scripts/compute_grid.py ...   (the same, from a checkout)
@@ -57,6 +57,9 @@ class Args:
     """Rerun recording to write (.rrd)."""
     workers: int = 2
     """Processes for the OMPL fill-in (with ``--executor ray``: shards in flight, 0 = every cluster CPU)."""
+    tiles: int = 1
+    """Compute the grid in this many workspace blocks, each block's whole pipeline a task on the workers (dense
+    grids: the batch phase, shortcuts and verification then run in parallel too; 1 = one pipeline)."""
     executor: Literal["local", "ray"] = "local"
     """Where the OMPL fill-in runs: this machine's process pool, or Ray tasks (``pip install 'jaxplan[ray]'``)."""
     ray_address: str | None = None
@@ -81,7 +84,7 @@ class Bar:
 
     def __call__(self, phase: str, done: int, total: int, info: dict) -> None:
         extra = " ".join(f"{k}={v:.1f}" if isinstance(v, float) else f"{k}={v}" for k, v in info.items())
-        end = "\n" if done >= total or phase != "ompl" else "\r"
+        end = "\n" if done >= total or phase not in ("ompl", "tiles") else "\r"
         print(f"[{time.perf_counter() - self.t0:7.1f}s] {phase:7s} {done}/{total} {extra}   ", end=end, flush=True)
 
 
@@ -121,7 +124,7 @@ def main(args: Args) -> int:
     print(f"robot {robot.name} ({robot.num_spheres} spheres), workspace {spec.name}: {spec.shape} {spec.min}..{spec.max}")
     t0 = time.perf_counter()
     grid = compute_grid(robot, spec, params, workers=args.workers, checkpoint_dir=out.with_name(out.name + ".work"),
-                        progress=Bar(), executor=executor)
+                        progress=Bar(), executor=executor, tiles=args.tiles)
     t1 = time.perf_counter()
     grid.save(out)
     t_save = time.perf_counter() - t1
@@ -184,7 +187,7 @@ def _cell_main(args: Args) -> int:
     for name in tasks:
         path = task_grid_path(out, cell, name)
         g = compute_task_grid(cell, name, params, workers=args.workers, checkpoint_dir=path.with_name(path.name + ".work"),
-                              progress=Bar(), executor=executor)
+                              progress=Bar(), executor=executor, tiles=args.tiles)
         g.save(path)
         stored = load_task_grid(cell, name, path)
         bad = int((~verify(cell.task_robot(name), stored, cell.scene)).sum())

@@ -22,8 +22,9 @@ def task_grid_path(directory: str | os.PathLike, cell: Cell, task: str) -> Path:
 
 def compute_task_grid(cell: Cell, task: str, params: GridParams = GridParams(), *, workers: int = 1,
                       checkpoint_dir: str | os.PathLike | None = None, progress: Progress | None = None,
-                      executor: Executor | None = None) -> CellGrid:
-    """The grid of one task of ``cell`` (the task's object geometry replaces ``params.geometry``)."""
+                      executor: Executor | None = None, tiles: int = 1) -> CellGrid:
+    """The grid of one task of ``cell`` (the task's object geometry replaces ``params.geometry``; ``tiles``: see
+    `jaxplan.grid.compute.compute_grid`)."""
     t = cell.task(task)
 
     def hook(phase: str, done: int, total: int, info: dict) -> None:
@@ -33,21 +34,21 @@ def compute_task_grid(cell: Cell, task: str, params: GridParams = GridParams(), 
             progress(phase, done, total, {"task": task, **info})
 
     g = compute_grid(cell.task_robot(task), t.workspace, dataclasses.replace(params, geometry=t.geometry), cell.scene,
-                     workers=workers, checkpoint_dir=checkpoint_dir, progress=hook, executor=executor)
+                     workers=workers, checkpoint_dir=checkpoint_dir, progress=hook, executor=executor, tiles=tiles)
     g.params["cell"] = cell.fingerprint(task)
     return g
 
 
 def compute_cell_grids(cell: Cell, directory: str | os.PathLike, tasks: list[str] | None = None,
                        params: GridParams = GridParams(), *, workers: int = 1, progress: Progress | None = None,
-                       executor: Executor | None = None) -> dict[str, Path]:
+                       executor: Executor | None = None, tiles: int = 1) -> dict[str, Path]:
     """Compute and save the grid of every task (or of ``tasks``); each resumable from ``<grid>.work``.
     Returns task name → saved grid directory."""
     out = {}
     for name in tasks or list(cell.tasks):
         path = task_grid_path(directory, cell, name)
         g = compute_task_grid(cell, name, params, workers=workers, checkpoint_dir=path.with_name(path.name + ".work"),
-                              progress=progress, executor=executor)
+                              progress=progress, executor=executor, tiles=tiles)
         out[name] = g.save(path)
     return out
 

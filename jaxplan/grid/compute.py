@@ -25,12 +25,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._pytree import tree_fingerprint
-from jaxplan.errors import GridFileError, WorkspaceError
+from jaxplan.errors import GridFileError, InvalidInput, WorkspaceError
 from jaxplan.grid.executors import LocalExecutor, check_not_bootstrapping
 from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.shortcut import shortcut
+from jaxplan.grid.tiles import TileStore, merge_tiles, subset, tile_indices
 from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, SOURCE, UNREACHABLE, VERIFY_FAILED, CellGrid
 from jaxplan.grid.verify import verify
 from jaxplan.grid.worker import worker_inputs
@@ -137,37 +138,103 @@ def compute_grid(
     checkpoint_dir: str | os.PathLike | None = None,
     progress: Progress | None = None,
     executor: Executor | None = None,
+    tiles: int = 1,
 ) -> CellGrid:
     """Compute the cell grid of ``spec`` for ``robot`` (see the module docstring for the pipeline).
 
     ``checkpoint_dir`` keeps the OMPL results of finished cells so that an interrupted run, started
     again with the same arguments, continues where it stopped. ``executor`` runs the OMPL fill-in
     shards (`jaxplan.grid.executors.Executor`; default: a local process pool of ``workers``).
+    ``tiles > 1`` runs the whole pipeline per block of the workspace instead, the blocks in parallel on the
+    executor (`jaxplan.grid.tiles`): the way to spread a dense grid over workers or machines.
     """
     if executor is None and workers > 1:
         check_not_bootstrapping()  # before any work: a script without a main guard re-runs in each worker
+    if not isinstance(tiles, int) or tiles < 1:
+        raise InvalidInput(f"tiles must be an integer >= 1, got {tiles!r}")
     scene = scene if scene is not None else Scene.build()
     params = dataclasses.replace(params, geometry=params.geometry.resolve(robot))  # stored resolved
-    timings: dict[str, float] = {}
-    t0 = time.perf_counter()
     grid = PoseGrid.from_spec(spec)
-    M = len(grid)
-    chart = chart_for(robot, robot.q_initial)
-    _, final_on = align_to_chart(robot, chart, np.asarray(robot.q_final)[None])
+    _, final_on = align_to_chart(robot, chart_for(robot, robot.q_initial), np.asarray(robot.q_final)[None])
     if not bool(np.asarray(final_on)[0]):
         raise WorkspaceError(f"{robot.name}: the final configuration {np.asarray(robot.q_final).tolist()} is not on "
                              "the initial configuration's tool-vertical chart")
+    if tiles > 1:
+        return _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_dir, progress, executor)
+    return _compute(robot, spec, params, scene, grid, workers, checkpoint_dir, progress, executor)
+
+
+def compute_tile(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene, i: int, tiles: int,
+                 checkpoint_dir: str | None) -> CellGrid:
+    """Tile ``i`` of ``tiles`` of the grid of ``spec`` (`jaxplan.grid.tiles.tile_indices`), the whole pipeline on
+    its poses with the fill-in inline: the task a tile worker runs. ``params`` must be resolved."""
+    grid = PoseGrid.from_spec(spec)
+    index = tile_indices(grid, tiles)[i]
+    return _compute(robot, spec, params, scene, subset(grid, index), 1, checkpoint_dir, None, None, tile=True)
+
+
+def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_dir, progress, executor) -> CellGrid:
+    """`compute_grid` in ``tiles`` blocks run as tasks on ``executor``; finished tiles are kept in ``checkpoint_dir``."""
+    t0 = time.perf_counter()
+    try:
+        index = tile_indices(grid, tiles)
+    except ValueError as e:
+        raise WorkspaceError(f"workspace {spec.name!r}: {e}") from None
+    _, found, ik_any = reachability(robot, grid)  # here too (a fraction of a second): the clear error comes first
+    _log(progress, "ik", len(grid), len(grid), reachable=int(found.sum()), ik_reachable=int(ik_any.sum()))
+    if not found.any():
+        raise _unreachable(robot, spec, int(ik_any.sum()), len(grid))
+    store = TileStore(checkpoint_dir, fingerprint(robot, spec, params, scene), tiles) if checkpoint_dir else None
+    parts: list[CellGrid | None] = [store.load(i, robot, len(ix)) if store else None for i, ix in enumerate(index)]
+    todo = [i for i, p in enumerate(parts) if p is None]
+    own = executor is None
+    executor = executor if executor is not None else LocalExecutor(workers)
+    stats: list[dict] = []
+    tasks = [(robot, spec, params, scene, i, tiles, str(store.work(i)) if store and executor.local_files else None)
+             for i in todo]
+    done = tiles - len(todo)
+    _log(progress, "tiles", done, tiles, resumed=done)
+    try:
+        for j, part, st in executor.map_tasks(compute_tile, tasks):
+            i = todo[j]
+            parts[i] = part
+            if store is not None:
+                store.add(i, part)
+            stats.append({"tile": i, "poses": len(index[i]), **st})
+            done += 1
+            ok = sum(int(p.ok.sum()) for p in parts if p is not None)
+            rate = len(stats) / (time.perf_counter() - t0)
+            _log(progress, "tiles", done, tiles, ok=ok, eta_s=(tiles - done) / rate)
+    finally:
+        if own:
+            executor.close()
+    g = merge_tiles(spec, grid, index, parts)
+    g.params["timings"]["total_s"] = time.perf_counter() - t0  # the wall time (the phases are worker seconds)
+    g.params["tiles"] = {"count": tiles, "tasks": stats}
+    _log(progress, "verify", len(g), len(g), **g.counts())
+    return g
+
+
+def _unreachable(robot: Robot, spec: WorkspaceSpec, ik_reachable: int, M: int) -> WorkspaceError:
+    return WorkspaceError(f"no pose of workspace {spec.name!r} is reachable by {robot.name} within its joint "
+                          f"restrictions ({ik_reachable} of {M} have any IK solution)")
+
+
+def _compute(robot, spec, params, scene, grid, workers, checkpoint_dir, progress, executor, tile=False) -> CellGrid:
+    """The pipeline of `compute_grid` on the poses of ``grid`` (all of the spec's, or one ``tile``'s: none of its
+    poses reachable is then no error)."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    M = len(grid)
+    chart = chart_for(robot, robot.q_initial)
 
     # 1. Reachability.
     q_cell, found, ik_any = reachability(robot, grid)
     q_lift, lift_ok = lift_configs(robot, grid, q_cell, params.lift)
     timings["ik_s"] = time.perf_counter() - t0
     _log(progress, "ik", M, M, reachable=int(found.sum()), ik_reachable=int(ik_any.sum()))
-    if not found.any():
-        raise WorkspaceError(
-            f"no pose of workspace {spec.name!r} is reachable by {robot.name} within its joint restrictions "
-            f"({int(ik_any.sum())} of {M} have any IK solution)"
-        )
+    if not found.any() and not tile:
+        raise _unreachable(robot, spec, int(ik_any.sum()), M)
 
     # 2. Batch candidates for every reachable cell; the fill-in workers start loading meanwhile.
     t1 = time.perf_counter()
@@ -353,4 +420,4 @@ def load_or_compute(robot: Robot, spec: WorkspaceSpec, path: str | os.PathLike, 
     return g
 
 
-__all__ = ["batch_candidates", "compute_grid", "fingerprint", "lift_configs", "load_or_compute", "reachability"]
+__all__ = ["batch_candidates", "compute_grid", "compute_tile", "fingerprint", "lift_configs", "load_or_compute", "reachability"]

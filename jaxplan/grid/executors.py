@@ -5,10 +5,11 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
-from typing import Iterator, Protocol
+from typing import Any, Callable, Iterator, Protocol
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, same_inputs
+from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
+                                 same_inputs)
 
 EXECUTORS = ("local", "ray")
 
@@ -22,6 +23,14 @@ class Executor(Protocol):
     """Jobs per shard (and per checkpoint file)."""
 
     def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]: ...
+
+    local_files: bool
+    """Whether tasks run on this machine (and may keep files in the driver's checkpoint directory)."""
+
+    def map_tasks(self, fn: Callable, args: list[tuple]) -> Iterator[tuple[int, Any, dict]]:
+        """``fn(*a)`` for every ``a`` of ``args`` on single-threaded workers (grid tiles); yields ``(index, result,
+        stats)`` as each finishes (any order; stats: ``task_s``, ``pid``). Closing it early cancels the rest."""
+        ...
 
     # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).
 
@@ -51,16 +60,20 @@ class LocalExecutor:
         self._pool: cf.ProcessPoolExecutor | None = None
         self._init: tuple | None = None
 
-    def _pool_for(self, init: tuple) -> cf.ProcessPoolExecutor:
-        if self._pool is not None and same_inputs(self._init, init):
+    local_files = True
+
+    def _pool_for(self, init: tuple | None) -> cf.ProcessPoolExecutor:
+        """The pool of processes loaded with ``init`` (None: a plain pool, for `map_tasks`)."""
+        if self._pool is not None and (self._init is init or (init is not None and same_inputs(self._init, init))):
             return self._pool
         self.close()
         ctx = mp.get_context("spawn")  # JAX is not fork-safe
         env_flags = os.environ.get("XLA_FLAGS", "")
         os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
         try:
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=init_worker,
-                                                initargs=init)
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                                initializer=None if init is None else init_worker,
+                                                initargs=() if init is None else init)
             for _ in range(self.workers):  # each submit spawns a process (on demand) while the flags are set
                 self._pool.submit(int)
         finally:
@@ -84,19 +97,46 @@ class LocalExecutor:
                 yield run_chunk(ch)
             return
         ex = self._pool_for(init)
-        futs: list[cf.Future] = []
+        for _, out in self._results(ex, lambda: {ex.submit(run_chunk, ch): i for i, ch in enumerate(chunks)}):
+            yield out
+
+    def map_tasks(self, fn: Callable, args: list[tuple]) -> Iterator[tuple[int, Any, dict]]:
+        if self.workers <= 1:
+            for i, a in enumerate(args):
+                yield (i, *run_task(fn, a))
+            return
+        if not args:
+            return
+        ex = self._pool_for(None)
+        for i, (out, stats) in self._results(ex, lambda: {ex.submit(run_task, fn, a): i for i, a in enumerate(args)}):
+            yield i, out, stats
+
+    def _results(self, ex: cf.ProcessPoolExecutor, submit_all: Callable[[], dict]) -> Iterator[tuple[int, Any]]:
+        """``(index, result)`` of the futures ``submit_all`` submits (``{future: index}``), as they finish."""
+        futs: dict = {}
         try:
             try:  # the pool breaks at a submit when a worker died before (e.g. at start-up), else at a result
-                futs = [ex.submit(run_chunk, ch) for ch in chunks]
+                futs = submit_all()
                 for f in cf.as_completed(futs):
-                    yield f.result()
+                    yield futs[f], f.result()
             except cf.process.BrokenProcessPool as e:
                 raise RuntimeError("a fill-in worker process died (its error, if it had one, is printed above); "
                                    f"if a script computes this grid: {MAIN_GUARD}") from e
         except BaseException:  # includes GeneratorExit: the driver stopped listening
             for f in futs:
                 f.cancel()
+            if any(f.running() for f in futs):
+                self._terminate()  # a tile can run for minutes: stop it instead of waiting at close
             raise
+
+    def _terminate(self) -> None:
+        """End the pool's processes now (what is running is lost; finished results were already yielded)."""
+        if self._pool is None:
+            return
+        for p in list(getattr(self._pool, "_processes", {}).values()):  # the pool has no public way to stop them
+            p.terminate()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool, self._init = None, None
 
     def close(self) -> None:
         """Shut the process pool down (waiting for nothing still queued)."""

@@ -19,10 +19,11 @@ from __future__ import annotations
 import os
 import time
 import uuid
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, same_inputs
+from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
+                                 same_inputs)
 
 try:
     import ray
@@ -49,6 +50,14 @@ def _fill_shard(key: str, boxed_init: list, chunk: list[Job]) -> tuple[dict[Job,
 _remote_fill_shard = ray.remote(_fill_shard)
 
 
+def _task(fn: Callable, args: tuple) -> tuple[Any, dict]:
+    out, stats = run_task(fn, args)
+    return out, {**stats, "node": ray.get_runtime_context().get_node_id()}
+
+
+_remote_task = ray.remote(_task)
+
+
 class RayExecutor:
     """Runs the fill-in shards as Ray tasks (see the module docstring).
 
@@ -67,6 +76,8 @@ class RayExecutor:
             raise InvalidInput(f"RayExecutor needs chunk_jobs >= 1 and max_retries >= 0, got {chunk_jobs}, {max_retries}")
         self.address, self.workers, self.chunk_jobs, self.max_retries = address, workers, chunk_jobs, max_retries
         self.shard_stats: list[dict] = []
+        self.task_stats: list[dict] = []
+        """Per finished `map_tasks` task: its seconds on the worker (``task_s``), pid, node and index."""
         self.submitted = 0
         """Shards submitted so far (a retry by Ray is not counted again)."""
         self.rounds = 0
@@ -81,17 +92,53 @@ class RayExecutor:
             else:
                 ray.init(address=self.address, logging_level="warning")
 
-    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
-        if not chunks:
-            return
-        self._connect()
-        n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    local_files = False  # a task may run on another machine
+
+    def _options(self, remote):
+        """``remote`` on one single-threaded CPU, retried if its worker dies, with this process's JAX settings."""
         env = {"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(),
                "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
         if "JAX_COMPILATION_CACHE_DIR" in os.environ:
             env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]
-        task = _remote_fill_shard.options(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False,
-                                          runtime_env={"env_vars": env})
+        return remote.options(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False,
+                              runtime_env={"env_vars": env})
+
+    def _in_flight(self) -> int:
+        return self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+    def map_tasks(self, fn: Callable, args: list[tuple]) -> Iterator[tuple[int, Any, dict]]:
+        if not args:
+            return
+        self._connect()
+        task = self._options(_remote_task)
+        todo = iter(enumerate(args))
+        pending: dict[Any, int] = {}
+
+        def submit() -> None:
+            item = next(todo, None)
+            if item is not None:
+                pending[task.remote(fn, item[1])] = item[0]
+
+        for _ in range(self._in_flight()):
+            submit()
+        try:
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                i = pending.pop(ref)
+                out, stats = ray.get(ref)
+                self.task_stats.append({**stats, "index": i})
+                submit()
+                yield i, out, stats
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+    def map_chunks(self, init: tuple, chunks: list[list[Job]]) -> Iterator[dict[Job, JobResult]]:
+        if not chunks:
+            return
+        self._connect()
+        n = self._in_flight()
+        task = self._options(_remote_fill_shard)
         if not same_inputs(self._init, init):  # a new grid: new inputs in the object store, workers reload
             self._init, self._key, self._boxed = init, uuid.uuid4().hex, [ray.put(init)]
         key, boxed = self._key, self._boxed  # boxed in a list: Ray hands the ref over unresolved

@@ -9,13 +9,16 @@ by its cell and kind alone, so the result does not depend on the worker that ran
 from __future__ import annotations
 
 import contextlib
+import os
+import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
 from jaxplan.grid.params import GridParams
 from jaxplan.planning.chart import VerticalChart
+from jaxplan.planning.checker import paths_valid
 from jaxplan.planning.motion import plan_motion, warm_up_motion_checks
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -80,6 +83,14 @@ def _one_at_a_time() -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def run_task(fn: Callable, args: tuple) -> tuple[Any, dict]:
+    """``fn(*args)`` and its stats (seconds in this process, pid): the body of a whole-pipeline task
+    (a grid tile, `jaxplan.grid.compute.compute_tile`) on any executor."""
+    t0 = time.perf_counter()
+    out = fn(*args)
+    return out, {"task_s": time.perf_counter() - t0, "pid": os.getpid()}
+
+
 def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
     """Plan the jobs of one shard with the inputs `init_worker` loaded."""
     w = _STATE
@@ -91,9 +102,15 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
         else:
             q0, q1, vb, att, vba = w["q_cell"][c], robot.q_final, boxes["storage"][c], w["obj"], boxes["storage_attached"][c]
         seed = params.seed + 2 * c + (kind == "retract")
-        out[(c, kind)] = plan_motion(robot, w["scene"], params.check, params.planner, chart, np.asarray(q0),
-                                     np.asarray(q1), vb, att, vba, seed=seed if seed >= 1 else None)
+        path, dt = plan_motion(robot, w["scene"], params.check, params.planner, chart, np.asarray(q0),
+                               np.asarray(q1), vb, att, vba, seed=seed if seed >= 1 else None)
+        # OMPL checks its edges at a uniform step on the chart, the dense check at the arm's own (finer for the
+        # joints that move the most): a path that check rejects is no path (it would fail verification).
+        if path is not None and not paths_valid(robot, w["scene"], path[None], np.array([len(path)]), params.check,
+                                                vb[None], att, None if vba is None else vba[None])[0]:  # guard: fill-in path re-check
+            path = None
+        out[(c, kind)] = (path, dt)
     return out
 
 
-__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "same_inputs", "worker_inputs"]
+__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "run_task", "same_inputs", "worker_inputs"]
