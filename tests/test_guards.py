@@ -409,6 +409,34 @@ def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
     assert path_tilt_deg(ur10, res.path[None], np.array([len(res.path)]))[0] <= 1.0
 
 
+def test_fill_in_drops_a_planned_path_the_dense_check_rejects(monkeypatch, ur10):
+    """OMPL checks its edges at a uniform chart step; the fill-in keeps only what the dense check passes."""
+    from jaxplan.grid import worker
+    from jaxplan.kinematics import tool_pose
+    from jaxplan.scene import Scene
+
+    params = GridParams(seed=1)
+    params = dataclasses.replace(params, geometry=params.geometry.resolve(ur10))
+    q0 = np.asarray(ur10.q_initial, np.float64)
+    q_cell = (q0 + np.array([0.4, 0, 0, 0, 0, 0]))[None]
+    straight = np.linspace(q0, q_cell[0], 5)  # what the (replaced) planner returns
+    monkeypatch.setattr(worker, "plan_motion", lambda *a, **k: (straight, 0.1))
+    tool_mid = np.asarray(tool_pose(ur10, (straight[1] + straight[2]) / 2))[:3, 3] + [0.0, 0.0, 0.1]  # in the gripper
+    boxes = params.geometry.virtual_boxes(np.array([[0.6, -0.6, 0.2]]))
+
+    def run(scene):
+        worker._STATE.clear()
+        worker._STATE.update(robot=ur10, scene=scene, params=params, chart=chart_for(ur10, ur10.q_initial),
+                             q_cell=q_cell, boxes=boxes, obj=params.geometry.object_spheres())
+        return worker.run_chunk([(0, "approach")])[(0, "approach")][0]
+
+    try:
+        assert run(Scene.build()) is not None  # clear: kept
+        assert run(Scene.build(boxes=[(tool_mid, None, [0.01, 0.01, 0.01])])) is None  # a cube between waypoints
+    finally:
+        worker._STATE.clear()
+
+
 def test_exact_fallback_rechecks_what_ompl_returns(ur10, tiny, monkeypatch):
     """The fallback planned on the real meshes re-checks OMPL's path densely with coal: a path through a box between
     two clear waypoints is not passed on."""

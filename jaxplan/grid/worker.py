@@ -106,10 +106,9 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
                                np.asarray(q1), vb, att, vba, seed=seed if seed >= 1 else None)
         # OMPL checks its edges at a uniform step on the chart, the dense check at the arm's own (finer for the
         # joints that move the most): a path that check rejects is no path (it would fail verification).
-        if path is not None and not paths_valid(robot, w["scene"], path[None], np.array([len(path)]), params.check,
-                                                vb[None], att, None if vba is None else vba[None])[0]:  # guard: fill-in path re-check
-            path = None
-        out[(c, kind)] = (path, dt)
+        vba1 = None if vba is None else vba[None]
+        keep = path is None or bool(paths_valid(robot, w["scene"], path[None], np.array([len(path)]), params.check, vb[None], att, vba1)[0])  # guard: fill-in path re-check
+        out[(c, kind)] = (path if keep else None, dt)
     return out
 
 
