@@ -186,7 +186,10 @@ def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_
         raise _unreachable(robot, spec, int(ik_any.sum()), len(grid))
     store = TileStore(checkpoint_dir, fingerprint(robot, spec, params, scene), tiles) if checkpoint_dir else None
     parts: list[CellGrid | None] = [store.load(i, robot, len(ix)) if store else None for i, ix in enumerate(index)]
-    todo = [i for i, p in enumerate(parts) if p is None]
+    # Heavy tiles cluster in space (cells behind the same obstacle) and the bisection numbers neighbours one after
+    # another; in a shuffled order (seeded: a rerun submits the same) a heavy cluster rarely comes last.
+    order = np.random.default_rng(abs(int(params.seed))).permutation(tiles)
+    todo = [int(i) for i in order if parts[i] is None]
     own = executor is None
     executor = executor if executor is not None else LocalExecutor(workers)
     stats: list[dict] = []
