@@ -118,6 +118,9 @@ def online(_: dict) -> str:
         ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
          lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×",
          "≥ 5×", lambda d: d["batch_speedup"] >= 5),
+        ("batch: modes of the 256 / speed-up on the picks grid, direct or repair serve",
+         lambda d: ", ".join(f"{k} {v}" for k, v in sorted(d["batch_modes"].items())) +
+         f" / {d['batch_speedup_served']:.2f}× ({d['batch_served_n']} picks)", "", None),
     ]
     head = "| figure | " + " | ".join(lab for lab, _ in runs) + " | target | met |"
     out = [head, "|---|" + "---|" * len(runs) + "---|---|"]

@@ -12,7 +12,8 @@ point cloud of 10–3,000 points), so that compilations after start-up would sho
   robot's real meshes (`colliding_returned_exact`), not with our spheres.
 - the peer: OMPL RRTConnect in the same tool-vertical chart coordinates, every IK branch of the target
   (all symmetric yaws) as goals, states checked with coal on the real meshes, 10 s.
-- batches: `plan_approaches` of 256 targets against one scene vs 256 `plan_approach` calls (alternating order).
+- batches: `plan_approaches` of 256 targets against one scene vs 256 `plan_approach` calls (alternating order);
+  again on the targets the grid, a direct motion or a repair serves (a full plan runs one by one either way).
 - cold start: a second process (persistent compilation cache filled by a first one) from start to its first
   answered query.
 """
@@ -251,17 +252,28 @@ def run(args) -> dict:
     Ts = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
     pp.set_scene(scene0)
     pp.plan_approaches(Ts)
-    tb, ts = [], []
-    for k in range(2):
-        for which in ((0, 1) if k % 2 == 0 else (1, 0)):
-            t = time.perf_counter()
-            if which == 0:
-                pp.plan_approaches(Ts)
-                tb.append(time.perf_counter() - t)
-            else:
-                for T in Ts:
-                    pp.plan_approach(T)
-                ts.append(time.perf_counter() - t)
+    batch_modes: dict[str, int] = {}
+    for r in pp.plan_approaches(Ts):
+        batch_modes[r.mode] = batch_modes.get(r.mode, 0) + 1
+
+    def batch_vs_sequential(targets) -> tuple[float, float]:
+        tb, ts = [], []
+        for k in range(2):
+            for which in ((0, 1) if k % 2 == 0 else (1, 0)):
+                t = time.perf_counter()
+                if which == 0:
+                    pp.plan_approaches(targets)
+                    tb.append(time.perf_counter() - t)
+                else:
+                    for T in targets:
+                        pp.plan_approach(T)
+                    ts.append(time.perf_counter() - t)
+        return float(np.median(tb)), float(np.median(ts))
+
+    tb, ts = batch_vs_sequential(Ts)
+    # The same without the picks a full plan serves (or none does): those plan one by one either way.
+    served_T = np.asarray([T for T, r in zip(Ts, pp.plan_approaches(Ts)) if r.mode in ("grid", "direct", "repair")])
+    tb_served, ts_served = batch_vs_sequential(served_T) if len(served_T) else (math.nan, math.nan)
     served = ms.get("grid", []) + ms.get("direct", [])
     fig = {
         "robot": robot.name,
@@ -294,14 +306,18 @@ def run(args) -> dict:
         "colliding_returned_exact": int(colliding),
         "tilt_max_deg": tilt,
         "batch_n": N,
-        "batch_queries_per_s": N / float(np.median(tb)),
-        "sequential_queries_per_s": N / float(np.median(ts)),
-        "batch_speedup": float(np.median(ts) / np.median(tb)),
+        "batch_queries_per_s": N / tb,
+        "sequential_queries_per_s": N / ts,
+        "batch_speedup": ts / tb,
+        "batch_modes": batch_modes,
+        "batch_served_n": len(served_T),
+        "batch_speedup_served": ts_served / tb_served,
+        "batch_served_queries_per_s": len(served_T) / tb_served,
         "cold_start_s": cold_start(args.robot),
     }
     for k in ("success_rate", "success_rate_peer", "lost_solvable", "compiles_after_warmup", "query_p50_ms",
               "query_p95_ms", "full_plan_p50_ms", "repair_p50_ms", "peer_p50_ms", "colliding_returned_exact",
-              "batch_speedup", "cold_start_s"):
+              "batch_speedup", "batch_speedup_served", "cold_start_s"):
         print(f"{k:26s} {fig[k]}")
     return fig
 
