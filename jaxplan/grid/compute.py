@@ -31,8 +31,8 @@ from jaxplan.grid.fill import Executor, ResumeStore, fill_in
 from jaxplan.grid.neighbours import NeighbourReuse, spread
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.shortcut import shortcut
-from jaxplan.grid.tiles import TileStore, merge_tiles, subset, tile_indices
 from jaxplan.grid.store import APPROACH_FAILED, OK, RETRACT_FAILED, SOURCE, UNREACHABLE, VERIFY_FAILED, CellGrid
+from jaxplan.grid.tiles import TileStore, merge_tiles, subset, tile_indices
 from jaxplan.grid.verify import verify
 from jaxplan.grid.worker import worker_inputs
 from jaxplan.ik import check_poses
@@ -187,14 +187,17 @@ def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_
     store = TileStore(checkpoint_dir, fingerprint(robot, spec, params, scene), tiles) if checkpoint_dir else None
     parts: list[CellGrid | None] = [store.load(i, robot, len(ix)) if store else None for i, ix in enumerate(index)]
     # Heavy tiles cluster in space (cells behind the same obstacle) and the bisection numbers neighbours one after
-    # another; in a shuffled order (seeded: a rerun submits the same) a heavy cluster rarely comes last.
+    # another; a shuffled order (seeded: a rerun submits the same) spreads a heavy cluster over the run.
     order = np.random.default_rng(abs(int(params.seed))).permutation(tiles)
     todo = [int(i) for i in order if parts[i] is None]
+    if executor is not None and not hasattr(executor, "map_tasks"):
+        raise TypeError(f"executor {type(executor).__name__} cannot run grid tiles: it has no map_tasks "
+                        "(jaxplan.grid.executors.Executor)")
     own = executor is None
     executor = executor if executor is not None else LocalExecutor(workers)
+    local = bool(getattr(executor, "local_files", False))  # a task on another machine keeps no files here
     stats: list[dict] = []
-    tasks = [(robot, spec, params, scene, i, tiles, str(store.work(i)) if store and executor.local_files else None)
-             for i in todo]
+    tasks = [(robot, spec, params, scene, i, tiles, str(store.work(i)) if store and local else None) for i in todo]
     done = tiles - len(todo)
     _log(progress, "tiles", done, tiles, resumed=done)
     try:
