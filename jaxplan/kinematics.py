@@ -182,3 +182,20 @@ def jacobian_core(robot: Robot, q: jax.Array) -> jax.Array:
 def jacobian(robot: Robot, q: object) -> jax.Array:
     """Geometric Jacobian of the tool, ``(*batch, 6, dof)``, linear rows first, world frame."""
     return jacobian_core(robot, check_q(robot, q))
+
+
+def link_pose_host(robot: Robot, q: np.ndarray, link: int) -> np.ndarray:
+    """Float64 numpy FK of link ``link`` (index into ``robot.link_names``; the tool is the last) for ``q (N, dof)``:
+    ``(N, 4, 4)``. For a few configurations on the host (load-time checks, a chart's reference): no JAX program
+    to trace, compile or load."""
+    q = np.asarray(q, np.float64)
+    T = np.tile(np.eye(4), (len(q), 1, 1))
+    C_R, C_p = np.asarray(robot.C_R, np.float64), np.asarray(robot.C_p, np.float64)
+    for i in range(robot.link_frame[link]):
+        C = np.eye(4)
+        C[:3, :3], C[:3, 3] = C_R[i], C_p[i]
+        c, s = np.cos(q[:, i]), np.sin(q[:, i])
+        Rz = np.tile(np.eye(4), (len(q), 1, 1))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        T = T @ C @ Rz
+    return T @ np.asarray(robot.T_frame_link[link], np.float64)

@@ -35,6 +35,9 @@ def test_fk_matches_pytorch_kinematics(robot):
     offset = np.linalg.inv(Tl[robot.link_names.index(robot.tool_link)]) @ Tl[-1]
     tool = np.asarray(K.tool_pose(robot, q))
     np.testing.assert_allclose(tool, ref[robot.tool_link].get_matrix().numpy() @ offset, atol=1e-5)
+    # The host FK (load-time checks, chart references) is the same chain in float64.
+    for link in (robot.link_names.index(robot.tool_link), len(robot.link_names) - 1):
+        np.testing.assert_allclose(K.link_pose_host(robot, q, link), Ts[:, link], atol=1e-5)
 
 
 @pytest.mark.parametrize("shape", [(), (1,), (3, 1, 2)])

@@ -18,6 +18,7 @@ from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik.numeric import ik_numeric_core
 from jaxplan.ik.opw import OPWParams, opw_fk, opw_ik
 from jaxplan.ik.ur import URParams, ur_fk_dh, ur_ik
+from jaxplan.kinematics import link_pose_host
 from jaxplan.robot import Robot
 
 NUM_BRANCHES = 8
@@ -63,18 +64,9 @@ def params_from_spec(family: str, spec: dict[str, Any], where: str) -> Any:
     return OPWParams(*(np.float64(spec[k]) for k in keys[:7]), off, sgn)
 
 
-def _urdf_fk(robot: Robot, q: np.ndarray, link: int) -> np.ndarray:
-    """Float64 numpy FK of link ``link`` for ``q (N, dof)`` from the robot's constant transforms (load-time checks)."""
-    T = np.tile(np.eye(4), (len(q), 1, 1))
-    C_R, C_p = np.asarray(robot.C_R, np.float64), np.asarray(robot.C_p, np.float64)
-    for i in range(robot.link_frame[link]):
-        C = np.eye(4)
-        C[:3, :3], C[:3, 3] = C_R[i], C_p[i]
-        c, s = np.cos(q[:, i]), np.sin(q[:, i])
-        Rz = np.tile(np.eye(4), (len(q), 1, 1))
-        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
-        T = T @ C @ Rz
-    return T @ np.asarray(robot.T_frame_link[link], np.float64)
+_FK_COMPILED = {"ur": jax.jit(ur_fk_dh), "opw": jax.jit(opw_fk)}
+"""The families' forward kinematics for `check_ik_fits`, compiled: a process that loads a robot reads them from
+the persistent compilation cache in milliseconds, where running them op by op compiled every operation."""
 
 
 def check_ik_fits(robot: Robot, where: str, samples: int = 16, tol: float = 1e-4) -> None:
@@ -85,12 +77,11 @@ def check_ik_fits(robot: Robot, where: str, samples: int = 16, tol: float = 1e-4
     rng = np.random.default_rng(0)
     lo, hi = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
     q = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (samples, robot.dof))
-    T_tool = _urdf_fk(robot, q, len(robot.link_names) - 1)
+    T_tool = link_pose_host(robot, q, len(robot.link_names) - 1)
     T_base = np.asarray(robot.T_world_ikbase, np.float64)
     T_tip = np.linalg.inv(T_base) @ T_tool @ np.linalg.inv(np.asarray(robot.T_iktip_tool, np.float64))
-    fk = ur_fk_dh if robot.ik_family == "ur" else opw_fk
-    with jax.disable_jit():  # a few eager operations: nothing to compile at load time
-        R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
+    fk = _FK_COMPILED["ur" if robot.ik_family == "ur" else "opw"]
+    R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
     dp = np.linalg.norm(np.asarray(p, np.float64) - T_tip[:, :3, 3], axis=-1)
     # |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2): precise for small angles, unlike arccos of the trace
     dR = np.linalg.norm(np.asarray(R, np.float64) - T_tip[:, :3, :3], axis=(-2, -1))

@@ -29,7 +29,7 @@ from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik import select_branch, solve_ik_core, within_limits
 from jaxplan.ik.opw import opw_wrist
 from jaxplan.ik.subproblems import rotation_matrix, subproblem1, subproblem2
-from jaxplan.kinematics import tool_pose, tool_soa
+from jaxplan.kinematics import link_pose_host, tool_soa
 from jaxplan.robot import Robot
 from jaxplan.workspace import R_DOWN
 
@@ -58,7 +58,7 @@ class VerticalChart:
 def chart_for(robot: Robot, q_ref: object) -> VerticalChart:
     """The chart through the gripper-down configuration ``q_ref`` (e.g. the initial configuration)."""
     q = np.asarray(q_ref, np.float64)
-    tilt = np.degrees(np.arccos(np.clip(-np.asarray(tool_pose(robot, q))[2, 2], -1, 1)))
+    tilt = np.degrees(np.arccos(np.clip(-link_pose_host(robot, q[None], len(robot.link_names) - 1)[0, 2, 2], -1, 1)))
     if tilt > 0.05:
         raise InvalidInput(f"reference configuration is not gripper-down (tilt {tilt:.3f}°)")
     if robot.ik_family == "ur":
