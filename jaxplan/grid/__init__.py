@@ -2,7 +2,8 @@
 
 Modules: `params` (`GridParams`), `compute` (the pipeline), `fill` (OMPL fill-in, resumable), `neighbours`
 (cells served by their neighbours' motions), `shortcut` (stored motions shortened offline),
-`worker` / `executors` / `ray_executor` (where the fill-in runs), `verify` (verification and re-validation
+`worker` / `executors` / `ray_executor` (where the fill-in and grid tiles run), `tiles` (a grid computed in
+workspace blocks, each block's whole pipeline one task), `verify` (verification and re-validation
 against a new scene), `store` (`CellGrid`: orbax storage with checksums and the robot-model check).
 """
 
