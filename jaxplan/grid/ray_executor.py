@@ -10,6 +10,9 @@ re-run (``max_retries``); since every job is seeded by its cell and kind alone
 (``params.seed + 2 * cell + is_retract``), the retried shard gives the same paths, and the driver keeps
 exactly one result per job.
 
+Grid tiles (`jaxplan.grid.tiles`) go the same way through `RayExecutor.map_tasks`: each tile one task of one
+single-threaded CPU, at most ``workers`` in flight, retried if its worker dies, cancelled if the driver stops.
+
 Cluster use: every node needs jaxplan (and its robot assets) installed at the same version as the
 driver; the driver connects with ``address`` (or ``RAY_ADDRESS``).
 """
@@ -59,7 +62,7 @@ _remote_task = ray.remote(_task)
 
 
 class RayExecutor:
-    """Runs the fill-in shards as Ray tasks (see the module docstring).
+    """Runs the fill-in shards and grid tiles as Ray tasks (see the module docstring).
 
     ``address``: a running cluster (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``); None connects
     to ``RAY_ADDRESS`` if set, otherwise starts a local instance (no dashboard). ``workers``: shards in
