@@ -251,9 +251,9 @@ def run(args) -> dict:
 
     Ts = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
     pp.set_scene(scene0)
-    pp.plan_approaches(Ts)
+    first = pp.plan_approaches(Ts)  # untimed: warms the batch path; its modes are reported
     batch_modes: dict[str, int] = {}
-    for r in pp.plan_approaches(Ts):
+    for r in first:
         batch_modes[r.mode] = batch_modes.get(r.mode, 0) + 1
 
     def batch_vs_sequential(targets) -> tuple[float, float]:
@@ -272,7 +272,7 @@ def run(args) -> dict:
 
     tb, ts = batch_vs_sequential(Ts)
     # The same without the picks a full plan serves (or none does): those plan one by one either way.
-    served_T = np.asarray([T for T, r in zip(Ts, pp.plan_approaches(Ts)) if r.mode in ("grid", "direct", "repair")])
+    served_T = np.asarray([T for T, r in zip(Ts, first) if r.mode in ("grid", "direct", "repair")])
     tb_served, ts_served = batch_vs_sequential(served_T) if len(served_T) else (math.nan, math.nan)
     served = ms.get("grid", []) + ms.get("direct", [])
     fig = {

@@ -21,6 +21,7 @@ import numpy as np
 
 from jaxplan.errors import GridFileError
 from jaxplan.grid.store import CellGrid
+from jaxplan.paths import pad_paths
 from jaxplan.robot import Robot
 from jaxplan.workspace import PoseGrid, WorkspaceSpec
 
@@ -65,18 +66,6 @@ def subset(grid: PoseGrid, index: np.ndarray) -> PoseGrid:
     return PoseGrid(grid.positions[index], grid.yaws[index], grid.poses[index])
 
 
-def _repad(paths: np.ndarray, lengths: np.ndarray, T: int) -> np.ndarray:
-    """Padded paths ``(N, T_i, dof)`` to ``(N, T, dof)``, each padded with its last waypoint (zeros when empty)."""
-    n, t, dof = paths.shape
-    if t == T:
-        return paths
-    out = np.zeros((n, T, dof), paths.dtype)
-    out[:, :t] = paths
-    last = paths[np.arange(n), np.maximum(lengths, 1) - 1]
-    out[:, t:] = np.where((lengths > 0)[:, None, None], last[:, None], 0.0)
-    return out
-
-
 def merge_tiles(spec: WorkspaceSpec, grid: PoseGrid, index: list[np.ndarray], parts: list[CellGrid]) -> CellGrid:
     """One `CellGrid` of all of ``grid`` from the tiles ``parts`` (tile ``i`` holds the poses ``index[i]``).
 
@@ -91,11 +80,12 @@ def merge_tiles(spec: WorkspaceSpec, grid: PoseGrid, index: list[np.ndarray], pa
             full[idx] = getattr(p, f)
         out[f] = full
     for f, n in (("approach", "approach_len"), ("retract", "retract_len")):
-        T = max(getattr(p, f).shape[1] for p in parts)
-        full = np.zeros((M, T, first.q.shape[1]), getattr(first, f).dtype)
+        paths: list[np.ndarray | None] = [None] * M
         for idx, p in zip(index, parts):
-            full[idx] = _repad(getattr(p, f), getattr(p, n), T)
-        out[f] = full
+            P, L = getattr(p, f), getattr(p, n)
+            for c, k in zip(idx.tolist(), range(len(idx))):
+                paths[c] = P[k, : L[k]] if L[k] > 0 else None
+        out[f], _ = pad_paths(paths, first.q.shape[1], getattr(first, f).dtype)  # re-padded to the longest tile's
     params = {"grid": first.params["grid"]}
     timings: dict[str, float] = {}
     for p in parts:
