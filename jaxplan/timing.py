@@ -411,6 +411,37 @@ def _profile(grids: list[_Grid]) -> list[np.ndarray]:
     return [x[i, : n[i]] for i in range(B)]
 
 
+def _bare_grid(q, t, s, xmax, seg) -> _Grid:
+    """A grid without constraint rows (it needs no passes)."""
+    e = np.zeros((0, 1))
+    return _Grid(q, t, s, xmax, seg, e, e, e, e, e, e, e[:, 0])
+
+
+def _line_profile(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[_Grid, np.ndarray]:
+    """Grid and σ² of a path that is one straight edge (rest to rest), in closed form.
+
+    On a straight edge every tangent is the edge direction ``u``, so each interval's rows reduce to
+    ``|x' − x| ≤ 2ℓ A`` with ``A = min_j amax_j / |u_j|``, under ``x ≤ V² = min_j (vmax_j / |u_j|)²``; the backward
+    and forward passes then give ``x(s) = min(V², 2 A s, 2 A (L − s))`` at every point: what `_profile` returns for
+    it (tested), without building the rows or running the passes (~0.5 ms per path)."""
+    u = p.U[0]
+    L = float(p.S[-1])
+    au = np.abs(u)
+    with np.errstate(divide="ignore"):
+        V2 = float(np.min((vmax / au) ** 2))
+        A = float(np.min(amax / au))
+    f = s / L
+    q = p.W[0] + f[:, None] * (p.W[1] - p.W[0])
+    q[0], q[-1] = p.W[0], p.W[1]
+    x = np.minimum(V2, 2.0 * A * np.minimum(s, L - s))
+    x[0] = x[-1] = 0.0
+    seg = np.full(len(s), p.seg_of_wp[0], np.int64)
+    seg[-1] = p.seg_of_wp[1]
+    xmax = np.full(len(s), V2)
+    xmax[0] = xmax[-1] = 0.0
+    return _bare_grid(q, np.broadcast_to(u, q.shape).copy(), s, xmax, seg), np.maximum(x, 0.0)
+
+
 def _build(g: _Grid, x: np.ndarray, names, labels) -> tuple[JointTrajectory, np.ndarray]:
     sig = np.sqrt(x)
     V = sig[:, None] * g.t
@@ -447,15 +478,22 @@ def _run(
         ]
     svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
     for _ in range(64):
-        grids = []
-        for p, s in zip(prepared, svals):
+        grids, xs, passes = [], [], []
+        for i, (p, s) in enumerate(zip(prepared, svals)):
+            if len(p.W) == 2:  # one straight edge: the passes' answer in closed form (`_line_profile`)
+                g, x = _line_profile(p, s, vmax, amax)
+                grids.append(g)
+                xs.append(x)
+                continue
             if len(p.W) > 1:
                 grids.append(_grid(p, s, vmax, amax))
+                passes.append(i)
             else:
-                e = np.zeros((0, 1))
-                rest = (p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp)
-                grids.append(_Grid(*rest, e, e, e, e, e, e, e[:, 0]))
-        xs = _profile(grids)
+                grids.append(_bare_grid(p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp))
+            xs.append(np.zeros(1))
+        if passes:
+            for i, x in zip(passes, _profile([grids[i] for i in passes])):
+                xs[i] = x
         out = [_build(g, x, names, lab) for g, x, lab in zip(grids, xs, labels)]
         if dt is None:
             return [o[0] for o in out]

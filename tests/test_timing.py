@@ -211,3 +211,29 @@ def test_jerk_on_blended_path_and_batch(limits):
     for p, tb in zip(paths, batch):
         tl = parameterize(p, vmax, amax, names, jerk=jmax)
         np.testing.assert_allclose(tb.time_from_start, tl.time_from_start, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_straight_edge_closed_form_is_the_passes_answer(limits, seed):
+    """A one-edge path is timed in closed form (`_line_profile`): same grid and σ² as the rows + passes."""
+    from jaxplan import timing as tm
+
+    vmax, amax, _, names = limits
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-2, 2, len(vmax))
+    b = a + rng.uniform(-1, 1, len(vmax)) * rng.choice([1e-3, 0.1, 3.0])
+    b[rng.integers(len(vmax))] = a[rng.integers(len(vmax))] if seed % 2 else b[0]  # some joints still
+    W = np.linspace(a, b, int(rng.integers(2, 40)))  # a densified straight line: one edge after _prepare
+    p = tm._prepare(W, np.zeros(1, np.int64), math.radians(10.0))
+    assert len(p.W) == 2
+    for max_step, pieces in ((0.05, 32), (0.02, 64), (0.5, 2)):
+        s = tm._initial_s(p, max_step, pieces)
+        g_fast, x_fast = tm._line_profile(p, s, vmax, amax)
+        g = tm._grid(p, s, vmax, amax)
+        (x,) = tm._profile([g])
+        np.testing.assert_allclose(x_fast, x, rtol=1e-9, atol=1e-12 * max(1.0, x.max()))
+        for k in ("q", "t", "s", "xmax", "seg"):
+            np.testing.assert_allclose(getattr(g_fast, k), getattr(g, k), rtol=1e-12, atol=1e-12, err_msg=k)
+    traj = parameterize(W, vmax, amax, names, dt=0.01)
+    assert np.all(np.diff(traj.time_from_start) <= 0.01 * (1 + 1e-9))
+    assert np.all(np.abs(traj.velocities) <= vmax * (1 + 1e-9)) and np.all(np.abs(traj.accelerations) <= amax * (1 + 1e-6))
