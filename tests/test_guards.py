@@ -322,11 +322,25 @@ def test_pick_short_motion_is_checked(ur10, tiny):
     assert not res.success, res.reason
 
 
-def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
-    """Whatever the OMPL stage returns is re-checked: a path through the box is not passed on. The stored
-    approaches are blocked (a box halfway along them) and the shortcut is off, so repair and full plan run OMPL."""
-    import jaxplan.pick.planner as pick
+def _careless_ompl(monkeypatch, robot, q_mid=None):
+    """OMPL replaced by a planner that returns start (→ ``q_mid``) → goal on the chart, checking nothing."""
+    import jaxplan.planning.ompl as ompl_mod
+    from jaxplan.planning.chart import chart_from_joints
+    from jaxplan.planning.ompl import PlanResult
 
+    chart = chart_for(robot, robot.q_initial)
+    via = [] if q_mid is None else [np.asarray(chart_from_joints(robot, chart, np.asarray(q_mid)[None]), np.float64)[0]]
+
+    def careless(start, goal, lower, upper, is_valid, config):
+        return PlanResult(np.stack([start, *via, np.atleast_2d(goal)[0]]).astype(np.float64), True, 0.0, 1, 0.0, "ok")
+
+    monkeypatch.setattr(ompl_mod, "plan", careless)
+
+
+def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
+    """Whatever OMPL returns is re-checked densely (`plan_motion`): a path through the box is not passed on. The
+    stored approaches are blocked (a box halfway along them) and the shortcut is off, so repair and full plan run
+    OMPL."""
     c = int(np.nonzero(tiny.ok)[0][0])
     stored = tiny.approach[c, : tiny.approach_len[c]]
     dense = densify(stored, np.radians(1.0))
@@ -334,14 +348,9 @@ def test_pick_rejects_an_invalid_ompl_path(ur10, tiny, monkeypatch):
     p = np.asarray(jaxplan.tool_pose(ur10, q_mid[None]))[0, :3, 3]
     box = jaxplan.Scene.build(boxes=[(p, None, [0.04, 0.04, 0.04])])
     assert not states_valid(ur10, box, q_mid[None], CheckParams())[0]
-    params = dataclasses.replace(_fast(), shortcut=False)
+    params = dataclasses.replace(_fast(), shortcut=False, exact=None)
     planner = jaxplan.PickPlanner(ur10, tiny, box, params)
-
-    def careless(robot, scene, check, planner_cfg, chart, q0, q1, *args, **kwargs):
-        goal = np.atleast_2d(q1)[0]
-        return np.stack([q0, q_mid, goal]).astype(np.float32), 0.0  # never checked: through the box
-
-    monkeypatch.setattr(pick, "plan_motion", careless)
+    _careless_ompl(monkeypatch, ur10, q_mid)  # through the box
     yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0])
     res = planner.plan_approach(gripper_down(tiny.poses[c, :3, 3][None] + [0.01, 0, 0], np.array([yaw]))[0])
     assert res.mode != "grid" and not res.success, res.reason
@@ -410,7 +419,8 @@ def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
 
 
 def test_fill_in_drops_a_planned_path_the_dense_check_rejects(monkeypatch, ur10):
-    """OMPL checks its edges at a uniform chart step; the fill-in keeps only what the dense check passes."""
+    """OMPL checks its edges at a uniform chart step; `plan_motion` returns only what the dense check passes, so
+    the fill-in keeps no path through a cube between OMPL's samples."""
     from jaxplan.grid import worker
     from jaxplan.kinematics import tool_pose
     from jaxplan.scene import Scene
@@ -419,9 +429,8 @@ def test_fill_in_drops_a_planned_path_the_dense_check_rejects(monkeypatch, ur10)
     params = dataclasses.replace(params, geometry=params.geometry.resolve(ur10))
     q0 = np.asarray(ur10.q_initial, np.float64)
     q_cell = (q0 + np.array([0.4, 0, 0, 0, 0, 0]))[None]
-    straight = np.linspace(q0, q_cell[0], 5)  # what the (replaced) planner returns
-    monkeypatch.setattr(worker, "plan_motion", lambda *a, **k: (straight, 0.1))
-    tool_mid = np.asarray(tool_pose(ur10, (straight[1] + straight[2]) / 2))[:3, 3] + [0.0, 0.0, 0.1]  # in the gripper
+    _careless_ompl(monkeypatch, ur10)  # the straight chart motion, unchecked
+    tool_mid = np.asarray(tool_pose(ur10, (q0 + q_cell[0]) / 2))[:3, 3] + [0.0, 0.0, 0.1]  # in the gripper's way
     boxes = params.geometry.virtual_boxes(np.array([[0.6, -0.6, 0.2]]))
 
     def run(scene):
@@ -432,7 +441,7 @@ def test_fill_in_drops_a_planned_path_the_dense_check_rejects(monkeypatch, ur10)
 
     try:
         assert run(Scene.build()) is not None  # clear: kept
-        assert run(Scene.build(boxes=[(tool_mid, None, [0.01, 0.01, 0.01])])) is None  # a cube between waypoints
+        assert run(Scene.build(boxes=[(tool_mid, None, [0.01, 0.01, 0.01])])) is None  # a cube on the way
     finally:
         worker._STATE.clear()
 

@@ -18,7 +18,6 @@ import numpy as np
 
 from jaxplan.grid.params import GridParams
 from jaxplan.planning.chart import VerticalChart
-from jaxplan.planning.checker import paths_valid
 from jaxplan.planning.motion import plan_motion, warm_up_motion_checks
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -104,11 +103,7 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
         seed = params.seed + 2 * c + (kind == "retract")
         path, dt = plan_motion(robot, w["scene"], params.check, params.planner, chart, np.asarray(q0),
                                np.asarray(q1), vb, att, vba, seed=seed if seed >= 1 else None)
-        # OMPL checks its edges at a uniform step on the chart, the dense check at the arm's own (finer for the
-        # joints that move the most): a path that check rejects is no path (it would fail verification).
-        vba1 = None if vba is None else vba[None]
-        keep = path is None or bool(paths_valid(robot, w["scene"], path[None], np.array([len(path)]), params.check, vb[None], att, vba1)[0])  # guard: fill-in path re-check
-        out[(c, kind)] = (path if keep else None, dt)
+        out[(c, kind)] = (path, dt)  # densely re-checked by plan_motion
     return out
 
 

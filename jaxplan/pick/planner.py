@@ -566,9 +566,7 @@ class PickPlanner:
         path, _ = plan_motion(self.robot, self.live.full, self.params.check, planner, self.chart,
                               np.asarray(q_from, np.float32), np.asarray(goals, np.float32), None, att, None,
                               self.params.seed, near=self._near)
-        if path is not None and not self._check([np.asarray(path, np.float64)], attached)[0]:  # guard: OMPL path re-check
-            return None  # never trust a path the dense checker rejects
-        return None if path is None else np.asarray(path, np.float64)
+        return None if path is None else np.asarray(path, np.float64)  # densely re-checked by plan_motion
 
     def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False,
                 exact=False) -> PickResult:

@@ -1,7 +1,10 @@
 """One motion on the tool-vertical chart with OMPL: the planner the grid fill-in and the online picks share.
 
 OMPL samples the chart's 4 coordinates, so the tilt constraint holds by construction; every edge is
-checked by one batched call of the dense state checker on the joint states the chart maps it to.
+checked by one batched call of the dense state checker on the joint states the chart maps it to. OMPL steps
+along its edges uniformly in chart coordinates, the dense check at the arm's own joint weights (finer for the
+joints that move the most), so the realized path is checked densely once more before it is returned: every
+caller (the grid fill-in, online picks, the set-up trial) gets only paths the dense check passes.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import math
 import numpy as np
 
 from jaxplan.planning.chart import VerticalChart, chart_bounds, chart_from_joints, chart_to_joints, realize
-from jaxplan.planning.checker import states_valid
+from jaxplan.planning.checker import paths_valid, states_valid
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -36,7 +39,7 @@ def plan_motion(
     """Plan ``q_start (dof,) → q_goal`` on ``chart``; ``q_goal`` is one configuration ``(dof,)`` or several
     ``(K, dof)`` (any of them will do: e.g. every IK branch of a target). Returns joint waypoints ``(T, dof)`` (or
     None) and the seconds spent. ``vboxes (V, 6)`` / ``attached (A, 4)`` / ``vboxes_attached`` as in
-    `states_valid` (``near`` too)."""
+    `states_valid` (``near`` too). A path the dense check (`paths_valid`) rejects is no path: None."""
     from jaxplan.planning.ompl import plan  # OMPL is loaded only when something is planned
 
     def is_valid(U: np.ndarray) -> np.ndarray:
@@ -56,6 +59,9 @@ def plan_motion(
     reached = int(np.argmin(np.abs(ug - res.path[-1]).max(axis=1)))
     corners[0], corners[-1] = q_start, goals[reached]
     path = realize(robot, chart, corners[None], math.radians(check.resolution_deg))[0]
+    per_path = [None if b is None else np.asarray(b, np.float32)[None] for b in (vboxes, vboxes_attached)]
+    if not paths_valid(robot, scene, path[None], np.array([len(path)]), check, per_path[0], attached, per_path[1], near)[0]:  # guard: OMPL path re-check
+        return None, res.planning_time
     return path, res.planning_time
 
 
