@@ -103,6 +103,9 @@ def online(_: dict) -> str:
         ("query_p50_ms / p95 (served by a direct or grid motion, end to end)",
          lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5",
          lambda d: d["query_p50_ms"] <= 1 and d["query_p95_ms"] <= 5),
+        ("of a served query, p50 ms: IK / dense check / blend / time parameterization / the rest (Python between)",
+         lambda d: " / ".join(f"{d['served_phase_p50_ms'][k]:.2f}" for k in
+                              ("ik", "check", "blend", "time_parameterization", "rest")), "", None),
         ("direct_p50_ms / grid_p50_ms", lambda d: f"{_f(d['direct_p50_ms'], '.1f')} / {_f(d['grid_p50_ms'], '.1f')}", "", None),
         ("repair_p50_ms / full_plan_p50_ms", lambda d: f"{_f(d['repair_p50_ms'], '.0f')} / {_f(d['full_plan_p50_ms'], '.0f')}",
          "", None),
@@ -134,9 +137,8 @@ def online(_: dict) -> str:
             except KeyError:
                 vals.append("–")
         out.append(f"| {name} | " + " | ".join(vals) + f" | {target} | {' / '.join(met)} |")
-    m = runs[0][1]["machine"] if runs else {}
-    return "\n".join(out) + (f"\n\n({m.get('cpu', '')}, each benchmark alone on the machine, commit "
-                             f"{', '.join(d['commit'] for _, d in runs)})" if runs else "")
+    where = "; ".join(f"{lab}: {d['machine'].get('cpu', '')}, commit {d['commit']}" for lab, d in runs)
+    return "\n".join(out) + (f"\n\n(each benchmark alone on the machine; {where})" if runs else "")
 
 
 KINDS = ("approach", "retract")  # as stored: the kinds of motion of a grid cell

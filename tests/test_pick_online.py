@@ -11,6 +11,7 @@ from jaxplan.pick import planner as planner_mod
 from jaxplan.planning import checker
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.scene import Scene
+from jaxplan.timing import parameterize
 from jaxplan.workspace import gripper_down
 
 FAST = PickParams(full=PlannerConfig(time_limit=0.5, attempts=1, repeats=1),
@@ -221,6 +222,10 @@ def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid
         assert r.success, r.reason
         planner.plan_retract(r.path[-1])
         planner.plan_approaches(np.stack([T] * 3))
+    q = np.asarray(ur10.q_initial, np.float64)
+    for edges, length in ((2, 0.01), (2, 3.0), (5, 0.5), (40, 6.0), (200, 20.0)):  # what a pick's path may be
+        W = q + np.cumsum(rng.normal(0.0, length / edges / 2.5, (edges + 1, ur10.dof)), 0)
+        parameterize(W, planner._vmax, planner._amax, ur10.joint_names, **planner_mod.TIMING)
     assert compiles == [], len(compiles)
 
 

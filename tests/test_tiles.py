@@ -64,7 +64,7 @@ def test_every_tile_is_as_computed_alone(ur10, tiled):
     params = dataclasses.replace(PARAMS, geometry=PARAMS.geometry.resolve(ur10))
     idx = tile_indices(PoseGrid.from_spec(SPEC), 3)
     for i in (0, 2):
-        part = compute_tile(ur10, SPEC, params, Scene.build(), i, 3, None)
+        part = compute_tile(ur10, SPEC, params, Scene.build(), idx[i], None)
         for f in ("status", "q", "approach_len", "retract_len", "source", "poses"):
             np.testing.assert_array_equal(getattr(tiled, f)[idx[i]], getattr(part, f), err_msg=f)
         for f, n in (("approach", "approach_len"), ("retract", "retract_len")):

@@ -184,6 +184,19 @@ def _pct(a, p):
     return float(np.percentile(a, p)) if len(a) else math.nan
 
 
+PHASES = ("ik_s", "check_s", "blend_s", "time_parameterization_s")
+"""The phases a grid-served query times (`PickResult.timings`); the rest of its ``total_s`` is Python between them."""
+
+
+def _phase_p50(timings: list[dict]) -> dict:
+    """Median milliseconds per phase of the served queries, and of the rest (lookup, options, lines, merging)."""
+    if not timings:
+        return {}
+    out = {k[:-2]: float(np.median([t.get(k, 0.0) for t in timings])) * 1e3 for k in PHASES}
+    out["rest"] = float(np.median([t["total_s"] - sum(t.get(k, 0.0) for k in PHASES) for t in timings])) * 1e3
+    return out
+
+
 def run(args) -> dict:
     from jaxplan.exact import ExactChecker, object_geometry
     from jaxplan.pick import PickParams, PickPlanner
@@ -202,7 +215,7 @@ def run(args) -> dict:
         pp.set_scene(scene)
         pp.plan_approach(T)
     ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
-    retract_ok, retract_ms, sizes, why_ours = 0, [], [], []
+    retract_ok, retract_ms, sizes, why_ours, phases = 0, [], [], [], []
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
         counter.armed = True  # only the planner's own calls count, not this benchmark's checks
@@ -214,6 +227,8 @@ def run(args) -> dict:
         modes[res.mode] = modes.get(res.mode, 0) + 1
         why_ours.append(res.reason)
         ms.setdefault(res.mode, []).append(dt)
+        if res.mode in ("grid", "direct"):
+            phases.append(res.timings)
         if not res.success:
             continue
         ours_ok[i] = True
@@ -294,6 +309,7 @@ def run(args) -> dict:
         "peer_outcomes": peer_why,
         "query_p50_ms": float(np.median(served)) if served else math.nan,
         "query_p95_ms": _pct(served, 95),
+        "served_phase_p50_ms": _phase_p50(phases),
         "direct_p50_ms": _pct(ms.get("direct", []), 50),
         "grid_p50_ms": _pct(ms.get("grid", []), 50),
         "repair_p50_ms": _pct(ms.get("repair", []), 50),

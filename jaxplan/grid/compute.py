@@ -164,13 +164,13 @@ def compute_grid(
     return _compute(robot, spec, params, scene, grid, workers, checkpoint_dir, progress, executor)
 
 
-def compute_tile(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene, i: int, tiles: int,
+def compute_tile(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: Scene, index: np.ndarray,
                  checkpoint_dir: str | None) -> CellGrid:
-    """Tile ``i`` of ``tiles`` of the grid of ``spec`` (`jaxplan.grid.tiles.tile_indices`), the whole pipeline on
-    its poses with the fill-in inline: the task a tile worker runs. ``params`` must be resolved."""
-    grid = PoseGrid.from_spec(spec)
-    index = tile_indices(grid, tiles)[i]
-    return _compute(robot, spec, params, scene, subset(grid, index), 1, checkpoint_dir, None, None, tile=True)
+    """The tile of the grid of ``spec`` made of its poses ``index (K,)`` (one block of
+    `jaxplan.grid.tiles.tile_indices`), the whole pipeline on them with the fill-in inline: the task a tile worker
+    runs. ``params`` must be resolved."""
+    return _compute(robot, spec, params, scene, subset(PoseGrid.from_spec(spec), np.asarray(index)), 1, checkpoint_dir,
+                    None, None, tile=True)
 
 
 def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_dir, progress, executor) -> CellGrid:
@@ -197,7 +197,7 @@ def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_
     executor = executor if executor is not None else LocalExecutor(workers)
     local = bool(getattr(executor, "local_files", False))  # a task on another machine keeps no files here
     stats: list[dict] = []
-    tasks = [(robot, spec, params, scene, i, tiles, str(store.work(i)) if store and local else None) for i in todo]
+    tasks = [(robot, spec, params, scene, index[i], str(store.work(i)) if store and local else None) for i in todo]
     done = tiles - len(todo)
     _log(progress, "tiles", done, tiles, resumed=done)
     try:

@@ -58,6 +58,10 @@ def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
     return qa, inside, best, found
 
 
+TIMING = {"max_step": 0.05, "min_pieces": 32}
+"""How returned paths are time-parameterized (`jaxplan.timing.parameterize`): points at most 0.05 rad apart, at
+least 32 intervals on an edge that starts or ends at rest."""
+
 STRAIGHT = math.radians(0.1)
 """Turns below this [rad] between the edges of a stored motion count as straight (`path_corners`)."""
 
@@ -277,9 +281,15 @@ class PickPlanner:
             qs = np.repeat(q[None], n, 0)
             chart_to_joints(robot, self.chart, chart_from_joints(robot, self.chart, qs))
             n *= 4
-        for k in range(1, 13):  # time parameterization: its passes are compiled per padded path length
-            W = q[None] + np.linspace(0.0, 0.05 * 2 ** k, 2 ** k)[:, None] * np.ones(robot.dof) / math.sqrt(robot.dof)
-            parameterize(W, self._vmax, self._amax, robot.joint_names, max_step=0.05, min_pieces=32)
+        # Time parameterization: its passes are compiled per padded interval count, 64 … 8,192 (a path of one
+        # edge is timed in closed form; two edges have at least 2 × `TIMING` min_pieces intervals).
+        d = np.ones(robot.dof) / math.sqrt(robot.dof)
+        e = d.copy()
+        e[0] = -e[0]
+        for k in range(6, 14):
+            leg = 0.999 * TIMING["max_step"] * 2 ** (k - 1)  # 2^(k-1) intervals per edge (not one more)
+            W = np.stack([q, q + leg * d, q + leg * (d + e)])
+            parameterize(W, self._vmax, self._amax, robot.joint_names, **TIMING)
         if len(self._ok):
             c = int(self._ok[0])
             res = self.plan_approach(np.asarray(self.grid.poses[c], np.float64))
@@ -578,8 +588,7 @@ class PickPlanner:
                 path, segments = b.path, b.segments  # the rest of the blended path lies on the checked one
             timings["blend_s"] = time.perf_counter() - t
             t = time.perf_counter()
-        traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, max_step=0.05,
-                            min_pieces=32)
+        traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, **TIMING)
         timings["time_parameterization_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0
         return PickResult(True, path, segments, traj, mode, reason, cell, timings, predicted_s=predicted)
