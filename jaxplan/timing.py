@@ -82,7 +82,9 @@ is the reference on straight segments; ``jaxplan/bench/timing.py`` compares.
 Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
 passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two
 length so that few shapes compile) — and vectorised over the batch: :func:`parameterize_batch` runs all
-paths through one pair of passes.
+paths through one pair of passes. A path that is one straight edge (after dropping collinear waypoints: a
+straight joint motion) needs neither: every tangent is the edge direction, the rows reduce to
+``|x' − x| ≤ 2ℓ A`` under ``x ≤ V²``, and the passes' answer is ``x(s) = min(V², 2As, 2A(L − s))`` in closed form.
 
 Limitations: the jerk option is a check-and-correct scheme, not a third-order time-optimal solver: on
 curved (blended) paths it is conservative, and it costs tens of milliseconds (offline use).

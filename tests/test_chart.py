@@ -15,6 +15,7 @@ from jaxplan.planning.chart import (
     chart_ik,
     from_joints,
     realize,
+    realize_lines,
     to_joints,
 )
 from jaxplan.workspace import gripper_down
@@ -127,6 +128,32 @@ def test_realize_on_a_nonlinear_chart_returns_a_writable_dense_path():
     assert path.flags.writeable and path.shape[1] > 2
     np.testing.assert_allclose(path[0, [0, -1]], corners[0], atol=1e-6)
     tilt = np.degrees(np.asarray(jaxplan.tool_tilt(robot, path[0])))
+    assert tilt.max() < 0.1
+
+
+@pytest.mark.parametrize("name", ["ur10", "fanuc_m20ia20m"])
+def test_realize_lines_samples_each_line_on_its_own(name):
+    """One pick's straight lines in one call, each with its own samples: a long line as `realize` gives it alone,
+    a short one with few samples (not the long one's), ends exact."""
+    robot = jaxplan.load_robot(name)
+    chart = chart_for(robot, robot.q_initial)
+    q0, q1 = np.asarray(robot.q_initial, np.float64), np.asarray(robot.q_final, np.float64)
+    a = np.stack([q0, q0, q1])
+    b = np.stack([q1, q0 + 0.02 * (q1 - q0), q1])  # long, short, zero length
+    res = np.radians(1.0)
+    lines = realize_lines(robot, chart, a, b, res)
+    assert len(lines) == 3
+    for p, x, y in zip(lines, a, b):
+        np.testing.assert_array_equal(p[0], x)
+        np.testing.assert_array_equal(p[-1], y)
+    if chart.linear:
+        assert [len(p) for p in lines] == [2, 2, 2]
+        return
+    alone = realize(robot, chart, np.stack([a[0], b[0]])[None], res)[0]
+    assert len(lines[0]) == len(alone) > 10
+    np.testing.assert_allclose(lines[0], alone, atol=2e-5)
+    assert 2 <= len(lines[1]) <= 4 and len(lines[2]) == 2
+    tilt = np.degrees(np.asarray(jaxplan.tool_tilt(robot, np.concatenate(lines).astype(np.float32))))
     assert tilt.max() < 0.1
 
 

@@ -36,7 +36,7 @@ from jaxplan.pick.live import KINDS, LiveScene
 from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams, PickResult
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
-                                    realize)
+                                    realize_lines)
 from jaxplan.planning.checker import FULL_SIZES, NEAR_SIZES, paths_valid, poses_valid, resolve_margin, sampling, states_valid
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
@@ -216,11 +216,7 @@ class PickPlanner:
 
     def _lines(self, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
         """Straight chart motions ``a[i] → b[i]`` (joint waypoints), all in one call."""
-        if len(a) == 0:
-            return []
-        res = math.radians(self.params.check.resolution_deg)
-        P = realize(self.robot, self.chart, np.stack([a, b], 1), res).astype(np.float64)
-        return list(P)
+        return realize_lines(self.robot, self.chart, a, b, math.radians(self.params.check.resolution_deg))
 
     def _variant_poses(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The grasp-equivalent poses of ``T (N, 4, 4)`` (turned about the tool axis by the gripper's
@@ -452,9 +448,10 @@ class PickPlanner:
         flat = [o for opts in options for o in opts if o.kind != "warp"]
         starts = np.array([q_cur if o.kind == "direct" else o.via if o.kind == "lift" else self._qc[o.cell]
                            for o in flat]).reshape(-1, dof)
-        lines = self._lines(starts, np.array([o.q_target for o in flat]).reshape(-1, dof))
         lifts = [o for o in flat if o.kind == "lift"]
-        up = self._lines(np.repeat(q_cur[None], len(lifts), 0), np.array([o.via for o in lifts]).reshape(-1, dof))
+        lines = self._lines(np.concatenate([starts, np.repeat(q_cur[None], len(lifts), 0)]),  # one call for both
+                            np.array([o.q_target for o in flat] + [o.via for o in lifts]).reshape(-1, dof))
+        lines, up = lines[: len(flat)], lines[len(flat):]
         for o, line in zip(lifts, up):
             o.first = line
         hit_of = {int(c): int(h) for c, h in zip(idx, first_hit)}
@@ -637,9 +634,11 @@ class PickPlanner:
         dof = self.robot.dof
         lined = [o for o in options if o.kind != "warp"]
         starts = np.array([o.via if o.kind == "lift" else q_g for o in lined]).reshape(-1, dof)
-        lines = self._lines(starts, np.array([o.q_target for o in lined]).reshape(-1, dof))
         lifts = [o for o in lined if o.kind == "lift"]
-        for o, line in zip(lifts, self._lines(np.repeat(q_g[None], len(lifts), 0), np.array([o.via for o in lifts]).reshape(-1, dof))):
+        lines = self._lines(np.concatenate([starts, np.repeat(q_g[None], len(lifts), 0)]),  # one call for both
+                            np.array([o.q_target for o in lined] + [o.via for o in lifts]).reshape(-1, dof))
+        lines, up = lines[: len(lined)], lines[len(lined):]
+        for o, line in zip(lifts, up):
             o.first = line
         for o, line in zip(lined, lines):
             o.line, o.check = line, [line] if o.kind != "lift" else [o.first, line]

@@ -249,6 +249,28 @@ def realize(robot: Robot, chart: VerticalChart, corners: np.ndarray, resolution:
     return q
 
 
+def realize_lines(robot: Robot, chart: VerticalChart, a: np.ndarray, b: np.ndarray, resolution: float) -> list[np.ndarray]:
+    """The straight chart motions ``a[i] → b[i]`` (joint configurations ``(C, dof)``) as joint paths, each densified
+    at ``resolution`` [rad] on its own: path ``i`` is ``(T_i, dof)``, its ends exactly ``a[i]`` and ``b[i]``.
+
+    `realize` gives every path of a batch the samples of its longest one; for the lines of one pick (a few long
+    ones from the start, many short ones from nearby cells) that maps most states for nothing. Here all samples go
+    through one chart map call."""
+    a, b = np.asarray(a, np.float64).reshape(-1, robot.dof), np.asarray(b, np.float64).reshape(-1, robot.dof)
+    if chart.linear or len(a) == 0:
+        return [np.stack([x, y]) for x, y in zip(a, b)]
+    u = chart_from_joints(robot, chart, np.concatenate([a, b])).astype(np.float64)
+    ua, ub = u[: len(a)], u[len(a):]
+    n = np.maximum(1, np.ceil(np.abs(ub - ua).max(axis=1) / resolution - 1e-9)).astype(np.int64)
+    owner = np.repeat(np.arange(len(a)), n + 1)
+    t = (np.arange(len(owner)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)) / n[owner]
+    q = chart_to_joints(robot, chart, ua[owner] + (ub - ua)[owner] * t[:, None]).astype(np.float64)
+    out = np.split(q, np.cumsum(n + 1)[:-1])
+    for p, x, y in zip(out, a, b):
+        p[0], p[-1] = x, y
+    return out
+
+
 def chart_branch(robot: Robot, chart: VerticalChart, qs: jax.Array, valid: jax.Array, q_ref: jax.Array
                  ) -> tuple[jax.Array, jax.Array]:
     """Of IK branches ``qs (*B, 8, dof)`` / ``valid (*B, 8)``, the one on ``chart`` (moved onto its 2π-branch),
@@ -361,4 +383,4 @@ def chart_bounds(robot: Robot, chart: VerticalChart, u0: np.ndarray, u1: np.ndar
 __all__ = ["VerticalChart", "align_to_chart", "chart_bounds", "chart_branch", "chart_for", "chart_ik", "chart_ik_core",
            "chart_from_joints", "chart_newton", "chart_solutions", "chart_to_joints",
            "from_joints_core", "generic_wrist", "padded_size", "to_joints_core", "from_joints",
-           "realize", "to_joints"]
+           "realize", "realize_lines", "to_joints"]
