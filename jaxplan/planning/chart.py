@@ -30,6 +30,7 @@ from jaxplan.ik import select_branch, solve_ik_core, within_limits
 from jaxplan.ik.opw import opw_wrist
 from jaxplan.ik.subproblems import rotation_matrix, subproblem1, subproblem2
 from jaxplan.kinematics import link_pose_host, tool_soa
+from jaxplan.paths import sample_positions
 from jaxplan.robot import Robot
 from jaxplan.workspace import R_DOWN
 
@@ -263,7 +264,7 @@ def realize_lines(robot: Robot, chart: VerticalChart, a: np.ndarray, b: np.ndarr
     ua, ub = u[: len(a)], u[len(a):]
     n = np.maximum(1, np.ceil(np.abs(ub - ua).max(axis=1) / resolution - 1e-9)).astype(np.int64)
     owner = np.repeat(np.arange(len(a)), n + 1)
-    t = (np.arange(len(owner)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)) / n[owner]
+    t = sample_positions(owner, len(a))[0] / n[owner]
     q = chart_to_joints(robot, chart, ua[owner] + (ub - ua)[owner] * t[:, None]).astype(np.float64)
     out = np.split(q, np.cumsum(n + 1)[:-1])
     for p, x, y in zip(out, a, b):
