@@ -143,7 +143,7 @@ def test_options_are_served_in_rank_order():
         c = _Option(1.5, "grid", np.zeros(6), check=["line"])
         return [a, b, c]
 
-    stub = types.SimpleNamespace(_check=fake_check)
+    stub = types.SimpleNamespace(_check=fake_check, _realize_warps=lambda options: None)
     verdict.update(direct=False, warped=True, line=True)
     chosen = PickPlanner._serve(stub, [opts()], False)[0]
     assert chosen.kind == "warp" and rounds == [["direct", "line"], ["warped"]]

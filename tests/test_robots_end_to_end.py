@@ -96,3 +96,31 @@ def test_picks_on_the_stored_grid(computed):
         assert back.success, back.reason
         np.testing.assert_allclose(back.path[-1], np.asarray(robot.q_final), atol=1e-4)
     assert served >= 1
+
+
+def test_a_warped_motion_through_an_obstacle_is_not_returned(computed):
+    """A box on the warped approach a pick is served with (at the flange, 60 % along): planned again, whatever is
+    returned is clear of it on the real meshes. On a non-linear chart (FANUC, xArm6) a warp is ranked by its
+    joint-space estimate and mapped through the chart only when it comes up for its check
+    (`PickPlanner._realize_warps`); this is that check, on every robot."""
+    robot, grid, _, _ = computed
+    planner = jaxplan.PickPlanner(robot, grid, params=jaxplan.PickParams(shortcut=False))
+    exact = ExactChecker(robot)
+    for c in np.nonzero(grid.ok)[0]:
+        P = grid.poses[c].astype(float)
+        T = gripper_down(P[:3, 3][None] + [0.02, -0.015, 0.0], np.array([np.arctan2(P[1, 0], P[0, 0]) + 0.3]))[0]
+        free = planner.plan_approach(T)
+        if free.success and [lab for _, lab in free.segments] == ["warped"]:
+            break
+    else:
+        pytest.fail("no pick near a cell was served by a warped approach")
+    dense = densify(free.path, np.radians(1.0))
+    q = dense[int(0.6 * len(dense))]
+    flange = robot.link_names.index(robot.tool_link)
+    p = np.asarray(jaxplan.link_poses(robot, q[None].astype(np.float32)))[0, flange, :3, 3]
+    scene = jaxplan.Scene.build(boxes=[(p, None, [0.03] * 3)])
+    assert exact.path_collides(free.path, scene)
+    planner.set_scene(scene)
+    res = planner.plan_approach(T)
+    if res.success:
+        assert not exact.path_collides(res.path, scene, resolution_deg=1.0), res.reason

@@ -58,6 +58,16 @@ def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
     return qa, inside, best, found
 
 
+@jax.jit
+def _pick_ik_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array, lift: jax.Array):
+    """`_branches_core`'s nearest branch of ``T (R, 4, 4)`` from ``q_ref (R, dof)``: ``q (R, dof)``, ``found (R,)``;
+    and of the point ``lift`` [m] above each target from that branch (a pick's lift point): ``q_lift (R, dof)``,
+    ``found_lift (R,)``. One program for both, as a query needs both (the second starts from the first)."""
+    _, _, best, found = _branches_core(robot, chart, T, q_ref)
+    _, _, q_lift, found_lift = _branches_core(robot, chart, T.at[:, 2, 3].add(lift), best)
+    return best, found, q_lift, found & found_lift
+
+
 TIMING = {"max_step": 0.05, "min_pieces": 32}
 """How returned paths are time-parameterized (`jaxplan.timing.parameterize`): points at most 0.05 rad apart, at
 least 32 intervals on an edge that starts or ends at rest."""
@@ -89,7 +99,12 @@ class _Option:
     line: np.ndarray | None = None
     """The straight chart motion (start → target, or grasp → cell for a retract)."""
     stored: np.ndarray | None = None
-    """The stored motion (``grid``) or the warped one (``warp``)."""
+    """The stored motion (``grid``) or the warped one (``warp``; on a non-linear chart mapped only when the option
+    comes up for its check, `PickPlanner._realize_warps`)."""
+    q_warp: np.ndarray | None = None
+    """The configuration a ``warp`` option moves its stored motion's end (approach) or start (retract) to."""
+    approach: bool = True
+    """Whether a ``warp`` option warps a stored approach (else a retract)."""
     first_hit: int = 0
     """First piece of the stored motion whose swept AABB may meet an obstacle (`SEGMENTS`: none)."""
     via: np.ndarray | None = None
@@ -190,17 +205,29 @@ class PickPlanner:
 
     # -- compiled pieces ---------------------------------------------------------------------------
 
-    def _ik(self, T: np.ndarray, q_ref: np.ndarray):
-        """`_branches_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)``, padded to a compiled size."""
+    def _padded_rows(self, T: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows ``T (R, 4, 4)``, ``q_ref (R, dof)`` padded to a compiled size (`_rows`) with the last row."""
         R = len(T)
         n = _rows(R)
         Tp = np.empty((n, 4, 4), np.float32)
         Qp = np.empty((n, self.robot.dof), np.float32)
         Tp[:R], Tp[R:] = T, T[-1]
         Qp[:R], Qp[R:] = q_ref, q_ref[-1]
-        qa, inside, best, found = _branches_core(self.robot, self.chart, Tp, Qp)
+        return Tp, Qp
+
+    def _ik(self, T: np.ndarray, q_ref: np.ndarray):
+        """`_branches_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)``, padded to a compiled size."""
+        R = len(T)
+        qa, inside, best, found = _branches_core(self.robot, self.chart, *self._padded_rows(T, q_ref))
         return (np.asarray(qa)[:R].astype(np.float64), np.asarray(inside)[:R], np.asarray(best)[:R].astype(np.float64),
                 np.asarray(found)[:R])
+
+    def _ik_lift(self, T: np.ndarray, q_ref: np.ndarray):
+        """`_pick_ik_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)`` with the grid's lift height, padded."""
+        R = len(T)
+        out = _pick_ik_core(self.robot, self.chart, *self._padded_rows(T, q_ref), np.float32(self.gparams.lift))
+        q, found, ql, fl = (np.asarray(x)[:R] for x in out)
+        return q.astype(np.float64), found, ql.astype(np.float64), fl
 
     def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
         """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
@@ -261,6 +288,7 @@ class PickPlanner:
         n = 16
         while n <= _rows(max_batch * (self._variants + self.params.candidates)):
             self._ik(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
+            self._ik_lift(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
             n *= 4
         args = (self.robot, self.live.full)
         for n in NEAR_SIZES:  # the dense check's sizes near obstacles (`states_valid`)
@@ -321,14 +349,44 @@ class PickPlanner:
         S = hit.shape[1]
         return np.where(hit.any(1), np.argmax(hit, 1), S)
 
-    def _warped(self, rows: np.ndarray, q_new: np.ndarray, approach: bool):
+    def _warped(self, rows: np.ndarray, q_new: np.ndarray, approach: bool, in_joints: bool = False):
         """The stored approaches (retracts) of ok-cell rows ``rows (R,)`` warped to end (start) at ``q_new (R, dof)``:
-        ``(paths (R, T, dof), lengths (R,), predicted durations (R,), ok (R,))``."""
+        ``(paths (R, T, dof), lengths (R,), predicted durations (R,), ok (R,))``; ``in_joints``: the joint-space
+        estimate of the warp (`warp`), for ranking."""
         cells = self._ok[rows]
         paths, lens = (self.grid.approach, self.grid.approach_len) if approach else (self.grid.retract, self.grid.retract_len)
         L = lens[cells].astype(np.int64)
-        W, ok = warp(self.robot, self.chart, paths[cells], L, q_new, approach, self._vmax)
+        W, ok = warp(self.robot, self.chart, paths[cells], L, q_new, approach, self._vmax, in_joints)
         return W, L, path_durations(W, L, self._vmax, self._amax), ok
+
+    def _warp_options(self, rows: np.ndarray, q_new: np.ndarray, approach: bool, q_target: np.ndarray,
+                      variants: np.ndarray | None = None) -> list[_Option]:
+        """One ``warp`` option per ok-cell row ``rows (R,)``, to ``q_new (R, dof)`` (grasp variants ``variants (R,)``),
+        with its predicted time. On a non-linear chart that is the joint-space estimate of the warp: the chart maps
+        of a pick's eight warps (~1 ms on the FANUC) are left to the one or two that come up for their check
+        (`_realize_warps`)."""
+        estimate = not self.chart.linear
+        W, L, pw, _ = self._warped(rows, q_new, approach, in_joints=estimate)  # (joint-space warps always map)
+        return [_Option(float(pw[k]), "warp", q_target[k], int(r), 0 if variants is None else int(variants[k]),
+                        q_warp=q_new[k], approach=approach, stored=None if estimate else W[k, : L[k]])
+                for k, r in enumerate(rows)]
+
+    def _realize_warps(self, options: list[_Option]) -> None:
+        """The warped motions among ``options`` as the paths to check: those not yet mapped through the chart mapped
+        now (one call per direction); a warp the chart cannot map (or whose end misses) is marked checked and
+        failed."""
+        for approach in (True, False):
+            todo = [o for o in options if o.kind == "warp" and o.stored is None and o.approach == approach]
+            if not todo:
+                continue
+            W, L, pw, ok = self._warped(np.array([o.cell for o in todo]), np.array([o.q_warp for o in todo]), approach)
+            for k, o in enumerate(todo):
+                o.stored, o.predicted = W[k, : L[k]], float(pw[k])
+                if not ok[k]:
+                    o.checked, o.passed = True, [False]
+        for o in options:
+            if o.kind == "warp":
+                o.check = [o.stored]  # guard: warped approach and retract check
 
     def _retime(self, options: list[_Option], stored_s: np.ndarray) -> None:
         """Predicted durations of straight-line options from their realized lines: on a non-linear chart a straight
@@ -359,6 +417,8 @@ class PickPlanner:
                 if take[0].kind != "grid":
                     take += [o for o in todo[1:] if o.kind == "grid"][:1]
                 batch += [(i, o) for o in take]
+            self._realize_warps([o for _, o in batch])
+            batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
             paths = [p for _, o in batch for p in o.check]
             ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
             k = 0
@@ -394,8 +454,6 @@ class PickPlanner:
         TV, yawv = self._variant_poses(T)
         # IK rows: every symmetric variant from the current configuration (direct), and per candidate cell the
         # variant nearest the cell's yaw from the cell's configuration (so the wrist turns the least).
-        lifted = TV.copy()
-        lifted[..., 2, 3] += self.gparams.lift
         rows_T, rows_ref = [TV.reshape(-1, 4, 4)], [np.repeat(q_cur[None], N * V, 0)]
         if at_start and len(self._ok):
             qid, idx, dist = self._index.near(T[:, :3, 3])
@@ -408,12 +466,12 @@ class PickPlanner:
         else:
             qid = idx = var = dist = np.zeros(0, np.int64)
         t = time.perf_counter()
-        _, _, q_t, found = self._ik(np.concatenate(rows_T), np.concatenate(rows_ref))
+        # With them, the lift points above the direct targets (the grid's lift height), on the same branch as the
+        # target (computed for the cells' rows too: one program, and analytic IK costs little per row).
+        q_t, found, q_l, f_l = self._ik_lift(np.concatenate(rows_T), np.concatenate(rows_ref))
         qd, fd = q_t[: N * V].reshape(N, V, dof), found[: N * V].reshape(N, V)
         qg, fg = q_t[N * V:], found[N * V:]
-        # The lift points above the direct targets (the grid's lift height), on the same branch as the target.
-        _, _, ql, fl = self._ik(lifted.reshape(-1, 4, 4), qd.reshape(-1, dof))
-        ql, fl = ql.reshape(N, V, dof), fl.reshape(N, V) & fd
+        ql, fl = q_l[: N * V].reshape(N, V, dof), f_l[: N * V].reshape(N, V)
         t_ik = time.perf_counter() - t
         first_hit = self._stored_first_hit(idx, 0) if len(idx) else np.zeros(0, np.int64)
         options: list[list[_Option]] = [[] for _ in range(N)]
@@ -434,17 +492,12 @@ class PickPlanner:
                 if self.params.shortcut:  # the direct option of the same configuration covers these
                     same = ((np.abs(qd[qid[rows]] - qg[rows][:, None]).max(-1) < 1e-6) & fd[qid[rows]]).any(-1)
                     rows = rows[~(same & self._approach_straight[idx[rows]])]
-                W, L, pw, okw = self._warped(idx[rows], qg[rows], approach=True)
-                for k, r in enumerate(rows):
-                    if okw[k]:
-                        options[qid[r]].append(_Option(float(pw[k]), "warp", qg[r], int(idx[r]), int(var[r]),
-                                                       stored=W[k, : L[k]]))
+                for o, i in zip(self._warp_options(idx[rows], qg[rows], True, qg[rows], var[rows]), qid[rows]):
+                    options[i].append(o)
         for o in options:
             o.sort(key=lambda x: x.predicted)
         # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
         # phase may hit; a warped motion always (it is new).
-        for o in (o for opts in options for o in opts if o.kind == "warp"):
-            o.check = [o.stored]  # guard: warped approach check
         flat = [o for opts in options for o in opts if o.kind != "warp"]
         starts = np.array([q_cur if o.kind == "direct" else o.via if o.kind == "lift" else self._qc[o.cell]
                            for o in flat]).reshape(-1, dof)
@@ -624,12 +677,8 @@ class PickPlanner:
             if self.params.warp:
                 if self.params.shortcut:  # the straight motion to the final configuration covers these
                     idx = idx[~self._retract_straight[idx]]
-                W, L, pw, okw = self._warped(idx, np.repeat(q_g[None], len(idx), 0), approach=False)
-                for k, r in enumerate(idx):
-                    if okw[k]:
-                        o = _Option(float(pw[k]), "warp", q_f, int(r), stored=W[k, : L[k]])
-                        o.check = [o.stored]  # guard: warped retract check
-                        options.append(o)
+                options += self._warp_options(idx, np.repeat(q_g[None], len(idx), 0), False,
+                                              np.repeat(q_f[None], len(idx), 0))
         options.sort(key=lambda x: x.predicted)
         dof = self.robot.dof
         lined = [o for o in options if o.kind != "warp"]

@@ -36,11 +36,15 @@ def progress(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray) -> np.nda
 
 
 def warp(robot: Robot, chart: VerticalChart, paths: np.ndarray, lengths: np.ndarray, q_new: np.ndarray,
-         at_end: bool, vmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+         at_end: bool, vmax: np.ndarray, in_joints: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Motions ``paths (R, T, dof)`` (real length ``lengths (R,)``, padded with their last waypoint) moved so
     that they end (``at_end``, an approach) or start (a retract) at ``q_new (R, dof)`` instead, the other end
     kept: ``(warped (R, T, dof), ok (R,))``; ``ok`` False where the chart could not map a waypoint or the
-    moved end misses ``q_new`` (by more than `END_TOL`)."""
+    moved end misses ``q_new`` (by more than `END_TOL`).
+
+    ``in_joints``: spread the offset in joint coordinates instead (the same motion on a linear chart; on another
+    chart its first-order estimate, off the chart, e.g. to rank warps by their time before mapping the few that
+    are checked)."""
     P = np.asarray(paths, np.float64)
     R, T, dof = P.shape
     if R == 0:
@@ -53,7 +57,7 @@ def warp(robot: Robot, chart: VerticalChart, paths: np.ndarray, lengths: np.ndar
     w = progress(P, L, vmax)
     w = w if at_end else 1.0 - w
     k = L - 1 if at_end else np.zeros(R, np.int64)
-    if chart.linear:  # joint space is the chart (up to a constant): exact
+    if chart.linear or in_joints:  # joint space is the chart (up to a constant): exact on a linear chart
         W = P + w[..., None] * (q_new - P[rows, k])[:, None]
         ok = np.ones(R, bool)
     else:
