@@ -58,16 +58,6 @@ def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
     return qa, inside, best, found
 
 
-@jax.jit
-def _pick_ik_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array, lift: jax.Array):
-    """`_branches_core`'s nearest branch of ``T (R, 4, 4)`` from ``q_ref (R, dof)``: ``q (R, dof)``, ``found (R,)``;
-    and of the point ``lift`` [m] above each target from that branch (a pick's lift point): ``q_lift (R, dof)``,
-    ``found_lift (R,)``. One program for both, as a query needs both (the second starts from the first)."""
-    _, _, best, found = _branches_core(robot, chart, T, q_ref)
-    _, _, q_lift, found_lift = _branches_core(robot, chart, T.at[:, 2, 3].add(lift), best)
-    return best, found, q_lift, found & found_lift
-
-
 TIMING = {"max_step": 0.05, "min_pieces": 32}
 """How returned paths are time-parameterized (`jaxplan.timing.parameterize`): points at most 0.05 rad apart, at
 least 32 intervals on an edge that starts or ends at rest."""
@@ -205,29 +195,17 @@ class PickPlanner:
 
     # -- compiled pieces ---------------------------------------------------------------------------
 
-    def _padded_rows(self, T: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rows ``T (R, 4, 4)``, ``q_ref (R, dof)`` padded to a compiled size (`_rows`) with the last row."""
+    def _ik(self, T: np.ndarray, q_ref: np.ndarray):
+        """`_branches_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)``, padded to a compiled size."""
         R = len(T)
         n = _rows(R)
         Tp = np.empty((n, 4, 4), np.float32)
         Qp = np.empty((n, self.robot.dof), np.float32)
         Tp[:R], Tp[R:] = T, T[-1]
         Qp[:R], Qp[R:] = q_ref, q_ref[-1]
-        return Tp, Qp
-
-    def _ik(self, T: np.ndarray, q_ref: np.ndarray):
-        """`_branches_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)``, padded to a compiled size."""
-        R = len(T)
-        qa, inside, best, found = _branches_core(self.robot, self.chart, *self._padded_rows(T, q_ref))
+        qa, inside, best, found = _branches_core(self.robot, self.chart, Tp, Qp)
         return (np.asarray(qa)[:R].astype(np.float64), np.asarray(inside)[:R], np.asarray(best)[:R].astype(np.float64),
                 np.asarray(found)[:R])
-
-    def _ik_lift(self, T: np.ndarray, q_ref: np.ndarray):
-        """`_pick_ik_core` of rows ``T (R, 4, 4)``, ``q_ref (R, dof)`` with the grid's lift height, padded."""
-        R = len(T)
-        out = _pick_ik_core(self.robot, self.chart, *self._padded_rows(T, q_ref), np.float32(self.gparams.lift))
-        q, found, ql, fl = (np.asarray(x)[:R] for x in out)
-        return q.astype(np.float64), found, ql.astype(np.float64), fl
 
     def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
         """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
@@ -288,7 +266,6 @@ class PickPlanner:
         n = 16
         while n <= _rows(max_batch * (self._variants + self.params.candidates)):
             self._ik(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
-            self._ik_lift(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
             n *= 4
         args = (self.robot, self.live.full)
         for n in NEAR_SIZES:  # the dense check's sizes near obstacles (`states_valid`)
@@ -466,12 +443,15 @@ class PickPlanner:
         else:
             qid = idx = var = dist = np.zeros(0, np.int64)
         t = time.perf_counter()
-        # With them, the lift points above the direct targets (the grid's lift height), on the same branch as the
-        # target (computed for the cells' rows too: one program, and analytic IK costs little per row).
-        q_t, found, q_l, f_l = self._ik_lift(np.concatenate(rows_T), np.concatenate(rows_ref))
+        _, _, q_t, found = self._ik(np.concatenate(rows_T), np.concatenate(rows_ref))
         qd, fd = q_t[: N * V].reshape(N, V, dof), found[: N * V].reshape(N, V)
         qg, fg = q_t[N * V:], found[N * V:]
-        ql, fl = q_l[: N * V].reshape(N, V, dof), f_l[: N * V].reshape(N, V)
+        # The lift points above the direct targets (the grid's lift height), on the same branch as the target. (One
+        # program for both IK calls saves ~0.1 ms per query but costs a FANUC process ~0.3 s more to start.)
+        lifted = TV.copy()
+        lifted[..., 2, 3] += self.gparams.lift
+        _, _, ql, fl = self._ik(lifted.reshape(-1, 4, 4), qd.reshape(-1, dof))
+        ql, fl = ql.reshape(N, V, dof), fl.reshape(N, V) & fd
         t_ik = time.perf_counter() - t
         first_hit = self._stored_first_hit(idx, 0) if len(idx) else np.zeros(0, np.int64)
         options: list[list[_Option]] = [[] for _ in range(N)]
