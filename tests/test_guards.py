@@ -413,8 +413,10 @@ def test_pick_rechecks_the_blended_corners(ur10, tiny, monkeypatch):
     c = int(np.nonzero(tiny.ok)[0][0])
     yaw = np.arctan2(tiny.poses[c, 1, 0], tiny.poses[c, 0, 0]) + 0.3
     T = gripper_down(tiny.poses[c, :3, 3][None] + [0.02, 0.01, 0], np.array([yaw]))[0]
-    res = jaxplan.PickPlanner(ur10, tiny, EMPTY, dataclasses.replace(_fast(), shortcut=False)).plan_approach(T)
-    assert res.success and res.mode == "grid", res.reason
+    # Stored + short motion (no warp: a warped motion has no corner to blend), so the cell is a corner.
+    params = dataclasses.replace(_fast(), shortcut=False, warp=False)
+    res = jaxplan.PickPlanner(ur10, tiny, EMPTY, params).plan_approach(T)
+    assert res.success and res.mode == "grid" and [lab for _, lab in res.segments] == ["stored", "online"], res.reason
     assert path_tilt_deg(ur10, res.path[None], np.array([len(res.path)]))[0] <= 1.0
 
 
