@@ -342,10 +342,9 @@ class PickPlanner:
         with its predicted time. On a non-linear chart that is the joint-space estimate of the warp: the chart maps
         of a pick's eight warps (~1 ms on the FANUC) are left to the one or two that come up for their check
         (`_realize_warps`)."""
-        estimate = not self.chart.linear
-        W, L, pw, _ = self._warped(rows, q_new, approach, in_joints=estimate)  # (joint-space warps always map)
+        W, L, pw, _ = self._warped(rows, q_new, approach, in_joints=True)  # (the exact warp on a linear chart)
         return [_Option(float(pw[k]), "warp", q_target[k], int(r), 0 if variants is None else int(variants[k]),
-                        q_warp=q_new[k], approach=approach, stored=None if estimate else W[k, : L[k]])
+                        q_warp=q_new[k], approach=approach, stored=W[k, : L[k]] if self.chart.linear else None)
                 for k, r in enumerate(rows)]
 
     def _realize_warps(self, options: list[_Option]) -> None:
