@@ -50,8 +50,8 @@ def grid(d: dict) -> str:
         ("cells total / IK-reachable", f"{d['cells_total']} / {d['cells_ik_reachable']}", ""),
         ("cells ok", str(d["cells_ok"]), "≥ 2,600"),
         ("statuses", ", ".join(f"{k} {v}" for k, v in d["counts"].items()), ""),
-        ("wall_s (whole grid, 2 workers, incl. verification and save; first run, everything compiled)",
-         f"{d['wall_s']:.1f} s", "≤ 60 s"),
+        ("wall_s (whole grid, 2 workers, incl. verification and save; first run, everything compiled; median)",
+         f"{d['wall_s']:.1f} s" + (f" ({_runs(d, 'wall_s_runs')[2:]})" if "wall_s_runs" in d else ""), "≤ 60 s"),
         ("wall_s_warm_cache (a rerun: compiled code from the persistent compilation cache)",
          f"{d['wall_s_warm_cache']:.1f} s" if "wall_s_warm_cache" in d else "–", ""),
         ("phases", f"IK {p['ik_s']:.1f} s, batch {p['batch_s']:.1f} s, OMPL {p['ompl_s']:.1f} s ({p['ompl_jobs']} jobs"
@@ -155,12 +155,20 @@ def _stored(kind: str, what: str):
     return cell
 
 
+def _runs(d: dict, key: str) -> str:
+    """``"; runs a / b / c s"`` for a benchmark that kept its single runs, else nothing."""
+    return "; runs " + " / ".join(f"{w:.1f}" for w in d[key]) + " s" if key in d else ""
+
+
 def grid_all(_: dict) -> str:
     runs = _per_robot("grid")
     rows = [
         ("cells total / IK-reachable / ok", lambda d: f"{d['cells_total']} / {d['cells_ik_reachable']} / {d['cells_ok']}"),
-        ("wall_s (whole grid incl. verification and save; first run)", lambda d: f"{d['wall_s']:.1f} s ({d['workers']} workers)"),
-        ("wall_s_warm_cache (rerun, persistent compilation cache filled)", lambda d: f"{d['wall_s_warm_cache']:.1f} s"),
+        ("wall_s (whole grid incl. verification and save; first run: empty compilation cache; median of the runs)",
+         lambda d: f"{d['wall_s']:.1f} s ({d['workers']} workers" + _runs(d, "wall_s_runs") + ")"),
+        ("wall_s_warm_cache (rerun, persistent compilation cache filled; median)",
+         lambda d: f"{d['wall_s_warm_cache']:.1f} s" + (f" ({_runs(d, 'wall_s_warm_cache_runs')[2:]})"
+                                                       if "wall_s_warm_cache_runs" in d else "")),
         ("phases (IK, batch, OMPL, verify)", lambda d: "{ik_s:.1f} / {batch_s:.1f} / {ompl_s:.1f} ({ompl_jobs} jobs) / {verify_s:.1f} s".format(**d["phases_s"])),
         ("motions served by neighbours (before OMPL)", lambda d: str(d["phases_s"]["neighbour_reused"])),
         ("speed-up vs OMPL only (thesis' way, 20-cell sample)", lambda d: f"{d['speedup_vs_ompl_only']:.0f}×"),

@@ -18,8 +18,8 @@ import numpy as np
 
 
 def run(args) -> dict:
-    """The dispatcher's entry point: ``args.robot``, ``args.workers``."""
-    return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2))
+    """The dispatcher's entry point: ``args.robot``, ``args.workers``, ``args.runs``."""
+    return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2), runs=getattr(args, "runs", None) or 3)
 
 
 def stored_motions(robot, chart, grid) -> dict:
@@ -45,7 +45,7 @@ def stored_motions(robot, chart, grid) -> dict:
     return out
 
 
-def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20) -> dict:
+def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20, runs: int = 3) -> dict:
     import shutil
     import tempfile
 
@@ -56,10 +56,11 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
     from jaxplan.planning.motion import plan_motion
 
     work = Path(tempfile.mkdtemp(prefix="jaxplan-bench-"))
-    # As the grid command runs: JAX's persistent compilation cache on (here a fresh, empty one), for this process
-    # and the fill-in workers. The first run compiles everything (wall_s); the second, after dropping this
-    # process's in-memory caches, gets its compiled code from the persistent cache, as a rerun does (e.g. after
-    # the cell changed): wall_s_warm_cache.
+    # As the grid command runs: JAX's persistent compilation cache on, for this process and the fill-in workers.
+    # A cold run starts from an empty cache and this process's in-memory caches dropped, as a first run on a
+    # machine does (wall_s); a warm run after it gets its compiled code from the persistent cache, as a rerun
+    # does (e.g. after the cell changed): wall_s_warm_cache. Cold and warm alternate, `runs` of each; the
+    # figures are their medians (one run on this VM varies by ±10 %).
     import jax
 
     from jaxplan.cache import enable_compilation_cache
@@ -72,19 +73,29 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
     spec = jaxplan.default_workspace(robot_name)
     params = GridParams(seed=1)
     try:
-        walls = []
-        for run_ in ("cold", "warm"):
-            jax.clear_caches()
-            t0 = time.perf_counter()
-            g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=work / f"ck_{run_}")
-            g.save(work / f"grid_{run_}")
-            walls.append(time.perf_counter() - t0)
-            if run_ == "cold":
-                t1 = time.perf_counter()
-                stored = CellGrid.load(work / "grid_cold", robot)
-                load_s = time.perf_counter() - t1
-        wall, wall_warm, warm_phases = walls[0], walls[1], g.params["timings"]
-        same_warm = bool(np.array_equal(g.status, stored.status))
+        walls: dict[str, list[float]] = {"cold": [], "warm": []}
+        phases: dict[str, list[dict]] = {"cold": [], "warm": []}
+        statuses = []
+        for i in range(runs):
+            for run_ in ("cold", "warm"):
+                if run_ == "cold":
+                    for f in cache.iterdir():
+                        shutil.rmtree(f, ignore_errors=True) if f.is_dir() else f.unlink(missing_ok=True)
+                jax.clear_caches()
+                t0 = time.perf_counter()
+                g = compute_grid(robot, spec, params, workers=workers, checkpoint_dir=work / f"ck_{run_}{i}")
+                g.save(work / f"grid_{run_}{i}")
+                walls[run_].append(time.perf_counter() - t0)
+                phases[run_].append(g.params["timings"])
+                statuses.append(g.status)
+                if run_ == "cold" and i == 0:
+                    t1 = time.perf_counter()
+                    stored = CellGrid.load(work / "grid_cold0", robot)
+                    load_s = time.perf_counter() - t1
+        wall, wall_warm = float(np.median(walls["cold"])), float(np.median(walls["warm"]))
+        median_phases = {r: {k: v if isinstance(v, int) else float(np.median([p[k] for p in phases[r]]))
+                             for k, v in phases[r][0].items()} for r in phases}  # counts: the same in every run
+        same_runs = all(np.array_equal(s_, stored.status) for s_ in statuses)
         # The same grid with its motions stored as planned (no offline shortcuts), for the stored-motion figures.
         plain = compute_grid(robot, spec, dataclasses.replace(params, shortcut_rounds=0), workers=workers,
                              checkpoint_dir=work / "ck_plain")
@@ -144,10 +155,12 @@ def bench_grid(robot_name: str = "ur10", workers: int = 2, ompl_sample: int = 20
         "cells_ik_reachable": stored.params["ik_reachable"],
         "counts": stored.counts(),
         "wall_s": wall,
-        "phases_s": stored.params["timings"],
+        "wall_s_runs": walls["cold"],
+        "phases_s": median_phases["cold"],
         "wall_s_warm_cache": wall_warm,
-        "phases_s_warm_cache": warm_phases,
-        "warm_cache_same_statuses": same_warm,
+        "wall_s_warm_cache_runs": walls["warm"],
+        "phases_s_warm_cache": median_phases["warm"],
+        "runs_same_statuses": same_runs,
         "load_s": load_s,
         "workers": workers,
         "wall_s_ompl_only": ompl_only,

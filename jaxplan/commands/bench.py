@@ -31,6 +31,8 @@ class Args:
     """Where to write the figures."""
     workers: int = 2
     """Processes (grid)."""
+    runs: int = 3
+    """Cold and warm-cache runs of the grid, alternating; their medians are reported (grid)."""
     trials: int = 50
     """Trials per configuration (thesis)."""
     seed: int = 0
