@@ -117,7 +117,8 @@ def online(_: dict) -> str:
         ("tilt_max_deg (returned approaches)", lambda d: f"{d['tilt_max_deg']:.3f}°", "≤ 1°", lambda d: d["tilt_max_deg"] <= 1),
         ("compiles_after_warmup", lambda d: str(d["compiles_after_warmup"]), "0", lambda d: d["compiles_after_warmup"] == 0),
         ("warm_up_s (first process) / cold_start_s (second process to first answer)",
-         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s", "– / ≤ 3 s", lambda d: d["cold_start_s"] <= 3),
+         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s"
+         + (" (median of " + " / ".join(f"{x:.1f}" for x in d["cold_start_runs_s"]) + ")" if "cold_start_runs_s" in d else ""), "– / ≤ 3 s", lambda d: d["cold_start_s"] <= 3),
         ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
          lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×",
          "≥ 5×", lambda d: d["batch_speedup"] >= 5),

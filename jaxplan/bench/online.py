@@ -146,7 +146,6 @@ def peer_plan(pp, exact, scene, T, time_limit: float):
 
 COLD = """
 import time, sys
-t0 = time.perf_counter()
 import numpy as np
 import jaxplan
 from jaxplan.cache import enable_compilation_cache
@@ -159,25 +158,26 @@ c = int(np.nonzero(grid.ok)[0][len(np.nonzero(grid.ok)[0]) // 2])
 T = grid.poses[c].astype(float)
 T[:3, 3] += 0.02
 res = pp.plan_approach(T)
-print("COLD", time.perf_counter() - t0, res.success)
+print("COLD", time.time(), res.success, flush=True)
 """
 
 
-def cold_start(robot_name: str) -> float:
-    """Seconds from process start to the first answered query, the persistent cache filled by a first run."""
+def cold_start(robot_name: str, runs: int = 3) -> tuple[float, list[float]]:
+    """Seconds from a new process's launch to its first answered query (the process's exit after it is not
+    counted), the persistent cache filled by a first process: the median of ``runs`` processes after it, and each
+    of them."""
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=d, JAX_ENABLE_COMPILATION_CACHE="true")
         out = []
-        for _ in range(2):
-            t = time.perf_counter()
+        for _ in range(1 + runs):
+            t = time.time()  # the child reports the wall clock at its answer
             r = subprocess.run([sys.executable, "-c", COLD, robot_name], env=env, capture_output=True, text=True,
                                cwd=os.getcwd())
-            wall = time.perf_counter() - t
             line = [x for x in r.stdout.splitlines() if x.startswith("COLD")]
             if r.returncode != 0 or not line:
                 raise RuntimeError(f"cold-start process failed: {r.stderr[-2000:]}")
-            out.append(wall)
-        return out[1]
+            out.append(float(line[0].split()[1]) - t)
+        return float(np.median(out[1:])), out[1:]
 
 
 def _pct(a, p):
@@ -329,7 +329,7 @@ def run(args) -> dict:
         "batch_served_n": len(served_T),
         "batch_speedup_served": ts_served / tb_served,
         "batch_served_queries_per_s": len(served_T) / tb_served,
-        "cold_start_s": cold_start(args.robot),
+        **dict(zip(("cold_start_s", "cold_start_runs_s"), cold_start(args.robot))),
     }
     for k in ("success_rate", "success_rate_peer", "lost_solvable", "compiles_after_warmup", "query_p50_ms",
               "query_p95_ms", "full_plan_p50_ms", "repair_p50_ms", "peer_p50_ms", "colliding_returned_exact",

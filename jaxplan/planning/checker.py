@@ -384,7 +384,12 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
     out = np.zeros(len(paths))
     for g in path_groups(paths, lengths, *samp):
         samples, owner = densify_batch(paths[g], lengths[g], *samp)
-        tilt = np.degrees(np.asarray(tool_tilt(robot, samples.astype(np.float32))))
+        samples = samples.astype(np.float32)
+        tilt = np.empty(len(samples))
+        for s in range(0, len(samples), CHUNK):  # padded to the check's sizes: a new path length compiles nothing
+            e = min(s + CHUNK, len(samples))
+            idx = _padded(s, e, next(k for k in FULL_SIZES if k >= e - s))
+            tilt[s:e] = np.degrees(np.asarray(tool_tilt(robot, samples[idx])))[: e - s]
         np.maximum.at(out[g], owner, tilt)
     return out
 
