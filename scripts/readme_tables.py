@@ -408,19 +408,40 @@ def tables() -> dict[str, str]:
     return out
 
 
-def main() -> None:
+def updated(text: str, t: dict[str, str]) -> tuple[str, list[str]]:
+    """``text`` with every ``<!-- table:NAME -->`` … ``<!-- /table -->`` block replaced by table NAME of ``t``, and
+    the names of the tables it has no block for."""
     import re
+
+    missing = []
+    for name, body in t.items():
+        pat = re.compile(rf"(<!-- table:{re.escape(name)} -->\n).*?(<!-- /table -->)", re.S)
+        text, n = pat.subn(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+        if n == 0:
+            missing.append(name)
+    return text, missing
+
+
+def main() -> None:
+    """``--update README.md`` rewrites the README's tables from the benchmark JSONs; ``--check README.md`` exits 1
+    if any is stale or missing; no arguments prints them."""
     import sys
 
     t = tables()
-    if len(sys.argv) == 3 and sys.argv[1] == "--update":
+    if len(sys.argv) == 3 and sys.argv[1] in ("--update", "--check"):
         readme = Path(sys.argv[2])
         text = readme.read_text()
-        for name, body in t.items():
-            pat = re.compile(rf"(<!-- table:{re.escape(name)} -->\n).*?(<!-- /table -->)", re.S)
-            text = pat.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+        new, missing = updated(text, t)
+        if sys.argv[1] == "--check":
+            stale = [name for name, body in t.items() if name not in missing
+                     and f"<!-- table:{name} -->\n{body}\n<!-- /table -->" not in text]
+            if stale or missing:
+                print(f"{readme}: tables stale {stale}, without a block {missing}; run "
+                      f"`python scripts/readme_tables.py --update {readme}`")
+                sys.exit(1)
+            return
         tmp = readme.with_suffix(".tmp")
-        tmp.write_text(text)
+        tmp.write_text(new)
         tmp.replace(readme)
         return
     for name, body in t.items():
