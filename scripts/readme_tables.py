@@ -138,8 +138,18 @@ def online(_: dict) -> str:
             except KeyError:
                 vals.append("–")
         out.append(f"| {name} | " + " | ".join(vals) + f" | {target} | {' / '.join(met)} |")
-    where = "; ".join(f"{lab}: {d['machine'].get('cpu', '')}, commit {d['commit']}" for lab, d in runs)
+    where = "; ".join(f"{lab}: {d['machine'].get('cpu', '')}, commit {d['commit']}{_speed(d['machine'])}"
+                      for lab, d in runs)
     return "\n".join(out) + (f"\n\n(each benchmark alone on the machine; {where})" if runs else "")
+
+
+def _speed(m: dict) -> str:
+    """The machine's speed before / after the run (`jaxplan.bench.common.speed`), where the benchmark recorded it."""
+    if "speed_before" not in m:
+        return ""
+    b, a = m["speed_before"], m["speed_after"]
+    return (f", speed before / after: Python {b['python_ms']:.1f} / {a['python_ms']:.1f} ms, 1,000 JAX calls "
+            f"{b['jax_calls_ms']:.1f} / {a['jax_calls_ms']:.1f} ms")
 
 
 KINDS = ("approach", "retract")  # as stored: the kinds of motion of a grid cell

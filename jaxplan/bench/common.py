@@ -41,6 +41,46 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "jax": jax.__version__}
 
 
+def speed() -> dict:
+    """Milliseconds of three fixed workloads on this machine now (medians of 5): pure Python, a NumPy matrix
+    product, 1,000 calls of a tiny compiled JAX function. This VM's speed changes over a session by tens of
+    percent; a benchmark records these before and after its run, so that two runs can be told apart from two
+    machine states."""
+    import time
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    f = jax.jit(lambda x: jnp.sin(x) * 2.0 + 1.0)
+    x = jnp.ones(64, jnp.float32)
+    f(x).block_until_ready()
+    a = np.random.default_rng(0).random((256, 256))
+
+    def python():
+        sum(i * i for i in range(200_000))
+
+    def numpy():
+        for _ in range(20):
+            a @ a
+
+    def jax_calls():
+        y = x
+        for _ in range(1000):
+            y = f(y)
+        y.block_until_ready()
+
+    out = {}
+    for name, fn in (("python_ms", python), ("numpy_ms", numpy), ("jax_calls_ms", jax_calls)):
+        ts = []
+        for _ in range(5):
+            t = time.perf_counter()
+            fn()
+            ts.append((time.perf_counter() - t) * 1e3)
+        out[name] = float(np.median(ts))
+    return out
+
+
 def commit() -> str:
     """Short commit of the checkout jaxplan runs from ("" for an installed package or without git)."""
     root = checkout()
@@ -65,4 +105,4 @@ def write_json(path: Path | None, figures: dict) -> None:
         print(f"-> {path}")
 
 
-__all__ = ["commit", "machine", "median_time", "write_json"]
+__all__ = ["commit", "machine", "median_time", "speed", "write_json"]

@@ -57,11 +57,13 @@ class Args:
 def main(args: Args) -> int:
     import importlib
 
-    from jaxplan.bench.common import commit, machine, write_json
+    from jaxplan.bench.common import commit, machine, speed, write_json
 
     code = commit()  # the code this run imported (a commit made while it runs is not what it measured)
+    before = speed()
     fig = importlib.import_module(f"jaxplan.bench.{args.which}").run(args)
-    fig = {"benchmark": args.which, "commit": code, "machine": machine(), **fig}
+    fig = {"benchmark": args.which, "commit": code, "machine": {**machine(), "speed_before": before,
+                                                                 "speed_after": speed()}, **fig}
     write_json(args.json, fig)  # after run: the thesis benchmark may re-point args.json
     return 0
 
