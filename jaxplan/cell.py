@@ -186,9 +186,9 @@ class Cell:
 
 
 def _jnp(a):
-    import jax.numpy as jnp
+    from jaxplan._arrays import device_f32
 
-    return jnp.asarray(a, jnp.float32)
+    return device_f32(a)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._arrays import device_f32
 from jaxplan.errors import InvalidInput
 from jaxplan.kinematics import Frame, check_q, frames_soa, link_soa
 from jaxplan.robot import Robot
@@ -173,7 +174,7 @@ def _check_attached(a: object) -> jax.Array:
     a = np.asarray(a, np.float64)
     if a.ndim != 2 or a.shape[1] != 4 or not np.all(np.isfinite(a)) or np.any(a[:, 3] < 0):
         raise InvalidInput(f"attached spheres must be finite (A, 4) rows [x, y, z, r>=0], got shape {a.shape}")
-    return jnp.asarray(a, jnp.float32)
+    return device_f32(a)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -14,9 +14,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._arrays import device_f32
 from jaxplan._toml import read_toml
 from jaxplan.errors import RobotDescriptionError, where
 from jaxplan.ik import IK_FAMILIES, IK_FRAMES, check_ik_fits, params_from_spec
@@ -479,7 +479,7 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
         code, c_int[k] = _pattern(np.asarray(c), unit=False)
         S_code.append(code)
 
-    f32 = lambda x: jnp.asarray(np.asarray(x, dtype=np.float64), dtype=jnp.float32)  # noqa: E731
+    f32 = lambda x: device_f32(np.asarray(x, dtype=np.float64))  # noqa: E731 (23 arrays: ~0.25 s with jnp.asarray)
     reach = _joint_reach(C_p, link_frame, T_frame_link, s_frame, c_int, radii)
     robot = Robot(
         name=name,
@@ -559,7 +559,7 @@ def mount(robot: Robot, T_world_base: np.ndarray) -> Robot:
     for k, f in enumerate(robot.sphere_frame):
         if f == 0:
             sphere_pattern[k], centers[k] = _pattern(R @ centers[k] + p, unit=False)
-    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    f32 = device_f32
     out = dataclasses.replace(
         robot, C_R=f32(C_R), C_p=f32(C_p), C_pattern=C_pattern, T_frame_link=f32(links),
         link_pattern=tuple(link_pattern), T_frame_tool=f32(links[-1]) if robot.link_frame[-1] == 0 else robot.T_frame_tool,

@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._arrays import device_f32
 from jaxplan.errors import InvalidInput
 from jaxplan.robot import Robot
 
@@ -117,10 +118,11 @@ def check_q(robot: Robot, q: object) -> jax.Array:
     a = np.asarray(q) if not isinstance(q, jax.Array) else q
     if a.ndim < 1 or a.shape[-1] != robot.dof:
         raise InvalidInput(f"joint array must have shape (*batch, {robot.dof}), got {tuple(a.shape)}")
-    if not bool(jnp.all(jnp.isfinite(a))):
+    finite = bool(jnp.all(jnp.isfinite(a))) if isinstance(a, jax.Array) else bool(np.all(np.isfinite(a)))
+    if not finite:
         bad = np.argwhere(~np.isfinite(np.asarray(a)))[0]
         raise InvalidInput(f"joint array has a non-finite value at index {tuple(int(i) for i in bad)}")
-    return jnp.asarray(a, jnp.float32)
+    return device_f32(a)
 
 
 @jax.jit

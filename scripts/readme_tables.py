@@ -86,6 +86,14 @@ def _f(x, fmt: str) -> str:
     return "–" if x is None or (isinstance(x, float) and x != x) else format(x, fmt)
 
 
+def _cold(d: dict) -> dict:
+    """The cold-start figures of the online run ``d``'s robot (`jaxplan bench coldstart`; KeyError if not run)."""
+    for _, c in _per_robot("coldstart"):
+        if c["robot"] == d["robot"]:
+            return c
+    raise KeyError("coldstart")
+
+
 def online(_: dict) -> str:
     runs = _per_robot("online")
     yes = lambda ok: "yes" if ok else "**no**"  # noqa: E731
@@ -116,9 +124,10 @@ def online(_: dict) -> str:
          "0", lambda d: d["colliding_returned_exact"] == 0),
         ("tilt_max_deg (returned approaches)", lambda d: f"{d['tilt_max_deg']:.3f}°", "≤ 1°", lambda d: d["tilt_max_deg"] <= 1),
         ("compiles_after_warmup", lambda d: str(d["compiles_after_warmup"]), "0", lambda d: d["compiles_after_warmup"] == 0),
-        ("warm_up_s (first process) / cold_start_s (second process to first answer)",
-         lambda d: f"{d['warm_up_s']:.0f} s / {d['cold_start_s']:.1f} s"
-         + (" (median of " + " / ".join(f"{x:.1f}" for x in d["cold_start_runs_s"]) + ")" if "cold_start_runs_s" in d else ""), "– / ≤ 3 s", lambda d: d["cold_start_s"] <= 3),
+        ("warm_up_s (first process) / cold_start_s (a later process, launch to first answer; `bench coldstart`)",
+         lambda d: f"{d['warm_up_s']:.0f} s / {_cold(d)['cold_start_s']:.1f} s (median of "
+                   + " / ".join(f"{x:.1f}" for x in _cold(d)["cold_start_runs_s"]) + f"; commit {_cold(d)['commit']})",
+         "– / ≤ 3 s", lambda d: _cold(d)["cold_start_s"] <= 3),
         ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
          lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×",
          "≥ 5×", lambda d: d["batch_speedup"] >= 5),

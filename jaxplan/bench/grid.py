@@ -19,7 +19,7 @@ import numpy as np
 
 def run(args) -> dict:
     """The dispatcher's entry point: ``args.robot``, ``args.workers``, ``args.runs``."""
-    return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2), runs=getattr(args, "runs", None) or 3)
+    return bench_grid(getattr(args, "robot", "ur10"), getattr(args, "workers", 2), runs=getattr(args, "runs", 0) or 3)
 
 
 def stored_motions(robot, chart, grid) -> dict:

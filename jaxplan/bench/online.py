@@ -329,11 +329,10 @@ def run(args) -> dict:
         "batch_served_n": len(served_T),
         "batch_speedup_served": ts_served / tb_served,
         "batch_served_queries_per_s": len(served_T) / tb_served,
-        **dict(zip(("cold_start_s", "cold_start_runs_s"), cold_start(args.robot))),
     }
     for k in ("success_rate", "success_rate_peer", "lost_solvable", "compiles_after_warmup", "query_p50_ms",
               "query_p95_ms", "full_plan_p50_ms", "repair_p50_ms", "peer_p50_ms", "colliding_returned_exact",
-              "batch_speedup", "batch_speedup_served", "cold_start_s"):
+              "batch_speedup", "batch_speedup_served"):
         print(f"{k:26s} {fig[k]}")
     return fig
 

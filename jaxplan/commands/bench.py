@@ -23,7 +23,7 @@ class Args:
     """Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures."""
 
     which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing",
-                                         "density"]]
+                                         "density", "coldstart"]]
     """Which benchmark (a module of jaxplan.bench)."""
     robot: str = "ur10"
     """Robot (grid, online, cycle, thesis): a name in robots/ or a path to a robot.toml."""
@@ -31,8 +31,9 @@ class Args:
     """Where to write the figures."""
     workers: int = 2
     """Processes (grid)."""
-    runs: int = 3
-    """Cold and warm-cache runs of the grid, alternating; their medians are reported (grid)."""
+    runs: int = 0
+    """Cold and warm-cache runs of the grid, alternating (grid; 0 = 3), or processes timed (coldstart; 0 = 5);
+    their medians are reported."""
     trials: int = 50
     """Trials per configuration (thesis)."""
     seed: int = 0

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._arrays import device_f32
 from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik.numeric import ik_numeric_core
 from jaxplan.ik.opw import OPWParams, opw_fk, opw_ik
@@ -81,7 +82,7 @@ def check_ik_fits(robot: Robot, where: str, samples: int = 16, tol: float = 1e-4
     T_base = np.asarray(robot.T_world_ikbase, np.float64)
     T_tip = np.linalg.inv(T_base) @ T_tool @ np.linalg.inv(np.asarray(robot.T_iktip_tool, np.float64))
     fk = _FK_COMPILED["ur" if robot.ik_family == "ur" else "opw"]
-    R, p = fk(robot.ik_params, jnp.asarray(q, jnp.float32))
+    R, p = fk(robot.ik_params, device_f32(q))
     dp = np.linalg.norm(np.asarray(p, np.float64) - T_tip[:, :3, 3], axis=-1)
     # |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2): precise for small angles, unlike arccos of the trace
     dR = np.linalg.norm(np.asarray(R, np.float64) - T_tip[:, :3, :3], axis=(-2, -1))
@@ -111,7 +112,7 @@ def check_pose_array(T: object) -> np.ndarray:
 
 def check_poses(T: object) -> jax.Array:
     """`check_pose_array` as a float32 device array."""
-    return jnp.asarray(check_pose_array(T).astype(np.float32))
+    return device_f32(check_pose_array(T))
 
 
 def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
@@ -178,7 +179,7 @@ def solve_ik(robot: Robot, T_world_tool: object, q_ref: object | None = None) ->
     if robot.ik_family not in ("ur", "opw"):
         raise InvalidInput(f"robot {robot.name!r} has no analytic IK; use solve_ik_numeric")
     T = check_poses(T_world_tool)
-    ref = robot.q_initial if q_ref is None else jnp.asarray(q_ref, jnp.float32)
+    ref = robot.q_initial if q_ref is None else device_f32(q_ref)
     if ref.shape[-1] != robot.dof:
         raise InvalidInput(f"q_ref must end in {robot.dof} joints, got shape {ref.shape}")
     return solve_ik_core(robot, T, jnp.broadcast_to(ref, T.shape[:-2] + (robot.dof,)))
@@ -213,7 +214,7 @@ def solve_ik_numeric(
     """
     T = check_poses(T_world_tool)
     batch = T.shape[:-2]
-    seed = robot.q_initial if q0 is None else jnp.asarray(q0, jnp.float32)
+    seed = robot.q_initial if q0 is None else device_f32(q0)
     seed = jnp.broadcast_to(seed, batch + (robot.dof,)).reshape(-1, robot.dof)
     q, ep, er = ik_numeric_core(robot, T.reshape(-1, 4, 4), seed, iterations=iterations)
     ok = (ep < tol_pos) & (er < tol_rot)

@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._arrays import device_f32
 from jaxplan._pytree import pytree_dataclass, static
 from jaxplan.errors import InvalidInput, RobotDescriptionError
 from jaxplan.ik import select_branch, solve_ik_core, within_limits
@@ -75,7 +76,7 @@ def chart_for(robot: Robot, q_ref: object) -> VerticalChart:
     # ones: eagerly, each of the maps' few hundred operations compiles on its own in every new process.
     u = chart_from_joints(robot, VerticalChart(family, 0, jnp.float32(0), jnp.float32(0), jnp.zeros(3)), q[None])
     for branch in (0, 1):
-        ch = VerticalChart(family, branch, jnp.float32(0), jnp.float32(0), jnp.asarray(q[3:], jnp.float32))
+        ch = VerticalChart(family, branch, jnp.float32(0), jnp.float32(0), device_f32(q[3:]))
         back = chart_to_joints(robot, ch, u)[0]
         if np.all(np.isfinite(back)) and np.abs(back - q).max() < 1e-3:
             return ch
