@@ -427,18 +427,21 @@ def tables() -> dict[str, str]:
     return out
 
 
-def updated(text: str, t: dict[str, str]) -> tuple[str, list[str]]:
-    """``text`` with every ``<!-- table:NAME -->`` … ``<!-- /table -->`` block replaced by table NAME of ``t``, and
-    the names of the tables it has no block for."""
+def updated(text: str, t: dict[str, str]) -> tuple[str, list[str], list[str]]:
+    """``text`` with every ``<!-- table:NAME -->`` … ``<!-- /table -->`` block replaced by table NAME of ``t``; the
+    names of the tables whose block changed, and of those it has no block for."""
     import re
 
-    missing = []
+    stale, missing = [], []
     for name, body in t.items():
         pat = re.compile(rf"(<!-- table:{re.escape(name)} -->\n).*?(<!-- /table -->)", re.S)
-        text, n = pat.subn(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+        new, n = pat.subn(lambda m: m.group(1) + body + "\n" + m.group(2), text)
         if n == 0:
             missing.append(name)
-    return text, missing
+        elif new != text:
+            stale.append(name)
+        text = new
+    return text, stale, missing
 
 
 def main() -> None:
@@ -450,10 +453,8 @@ def main() -> None:
     if len(sys.argv) == 3 and sys.argv[1] in ("--update", "--check"):
         readme = Path(sys.argv[2])
         text = readme.read_text()
-        new, missing = updated(text, t)
+        new, stale, missing = updated(text, t)
         if sys.argv[1] == "--check":
-            stale = [name for name, body in t.items() if name not in missing
-                     and f"<!-- table:{name} -->\n{body}\n<!-- /table -->" not in text]
             if stale or missing:
                 print(f"{readme}: tables stale {stale}, without a block {missing}; run "
                       f"`python scripts/readme_tables.py --update {readme}`")

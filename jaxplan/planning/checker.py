@@ -199,15 +199,21 @@ def _bounds(robot: Robot, params: CheckParams) -> tuple[np.ndarray, np.ndarray, 
     return lo, hi, np.float32(math.cos(math.radians(params.tilt_tol_deg)))
 
 
+def _full_chunks(n: int):
+    """``(s, e, idx)`` for rows ``s .. e-1`` of ``n``, in chunks of one `FULL_SIZES` size, padded to it (`_padded`):
+    the compiled shapes of the checks without obstacles."""
+    size = next(k for k in FULL_SIZES if k >= min(n, CHUNK)) if n else 1
+    for s in range(0, n, size):
+        e = min(s + size, n)
+        yield s, e, _padded(s, e, size)
+
+
 def poses_valid(robot: Robot, q: np.ndarray, params: CheckParams = CheckParams()) -> np.ndarray:
     """Joint limits (or restrictions), coupled limits and tool tilt of states ``q (N, dof)``, no collision: ``(N,)``."""
     q = np.asarray(q, np.float32).reshape(-1, robot.dof)
-    n, out = len(q), np.empty(len(q), bool)
+    out = np.empty(len(q), bool)
     lo, hi, cos_tol = _bounds(robot, params)
-    size = next(k for k in FULL_SIZES if k >= min(n, CHUNK)) if n else 0
-    for s in range(0, n, size or 1):
-        e = min(s + size, n)
-        idx = _padded(s, e, size)
+    for s, e, idx in _full_chunks(len(q)):
         out[s:e] = np.asarray(_pose_core(robot, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol))[: e - s]
     return out
 
@@ -386,9 +392,7 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
         samples, owner = densify_batch(paths[g], lengths[g], *samp)
         samples = samples.astype(np.float32)
         tilt = np.empty(len(samples))
-        for s in range(0, len(samples), CHUNK):  # padded to the check's sizes: a new path length compiles nothing
-            e = min(s + CHUNK, len(samples))
-            idx = _padded(s, e, next(k for k in FULL_SIZES if k >= e - s))
+        for s, e, idx in _full_chunks(len(samples)):  # the check's sizes: a new path length compiles nothing
             tilt[s:e] = np.degrees(np.asarray(tool_tilt(robot, samples[idx])))[: e - s]
         np.maximum.at(out[g], owner, tilt)
     return out
