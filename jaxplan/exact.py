@@ -128,6 +128,36 @@ def object_geometry(geometry) -> tuple[object, np.ndarray]:
     return coal.Cylinder(geometry.object_diameter / 2, geometry.object_height), T
 
 
+def _local_aabb(g) -> tuple[np.ndarray, np.ndarray]:
+    """coal's local AABB of a geometry ``(lo (3,), hi (3,))``; unbounded shapes (a halfspace) get ±inf."""
+    g.computeLocalAABB()
+    lo, hi = np.array(g.aabb_local.min_, np.float64), np.array(g.aabb_local.max_, np.float64)
+    if max(np.abs(lo).max(), np.abs(hi).max()) > 1e12:
+        return np.full(3, -np.inf), np.full(3, np.inf)
+    return lo, hi
+
+
+def _world_aabbs(boxes: list[tuple[np.ndarray, np.ndarray]], T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World AABBs ``(lo, hi) (..., G, 3)`` of local boxes ``boxes`` (G,) (`_local_aabb`) at poses
+    ``T (..., G, 4, 4)``: each box's centre moved, its half-extents through ``|R|`` (a box that contains the
+    rotated local box)."""
+    lo, hi = (np.stack(a) for a in zip(*boxes))
+    free = ~np.isfinite(lo).all(1)
+    lo, hi = np.where(free[:, None], 0.0, lo), np.where(free[:, None], 0.0, hi)
+    c, h = (lo + hi) / 2, (hi - lo) / 2
+    R = T[..., :3, :3]
+    wc = np.einsum("...ij,...j->...i", R, np.broadcast_to(c, T.shape[:-2] + (3,))) + T[..., :3, 3]
+    wh = np.einsum("...ij,...j->...i", np.abs(R), np.broadcast_to(h, T.shape[:-2] + (3,)))
+    wh = np.where(free[:, None], np.inf, wh)
+    return wc - wh, wc + wh
+
+
+def _overlap(lo1, hi1, lo2, hi2, pad: float) -> np.ndarray:
+    """Boxes (broadcast) whose gap is at most ``pad`` on every axis."""
+    with np.errstate(invalid="ignore"):
+        return np.all((lo1 <= hi2 + pad) & (lo2 <= hi1 + pad), axis=-1) | ~np.isfinite(pad)
+
+
 class ExactChecker:
     """Collision of configurations on the real meshes, with coal (see the module docstring)."""
 
@@ -154,6 +184,8 @@ class ExactChecker:
                  for a, b in zip(ia, ib)}
         known = set(self.geometry) | ({self.end_effector[0]} if self.end_effector is not None else set())
         self.self_pairs = sorted(p for p in pairs if p[0] in known and p[1] in known)
+        shapes = [g for gs in self.geometry.values() for g, _ in gs] + ([self.end_effector[1]] if self.end_effector else [])
+        self._boxes = {id(g): _local_aabb(g) for g in shapes}  # the broad phase's local boxes of the robot's shapes
 
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World pose ``(N, 4, 4)`` of every link with collision geometry, from pytorch-kinematics."""
@@ -185,43 +217,62 @@ class ExactChecker:
         return self.collides_with(q, scene_geometry(scene), margin, attached, self_collision)
 
     def collides_with(self, q: np.ndarray, obstacles: list[tuple[object, np.ndarray]], margin: float = 0.0,
-                      attached: tuple | None = None, self_collision: bool = True) -> np.ndarray:
+                      attached: tuple | None = None, self_collision: bool = True, broadphase: bool = True) -> np.ndarray:
         """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh.
 
         As in the planner's check, the links before the first joint (the base) are not checked against obstacles:
-        they never move, and a cell's mount surface touches them (self-collision pairs still include them)."""
+        they never move, and a cell's mount surface touches them (self-collision pairs still include them).
+        ``broadphase``: coal is asked only about pairs whose world AABBs (coal's local boxes, transformed) come
+        within the margin (+ 1 mm) of each other; no other pair can be within the margin, so the answer is the
+        same as with every pair (False: every pair, the reference the broad phase is tested against)."""
         import coal
 
         q = np.atleast_2d(np.asarray(q, np.float64))
+        N = len(q)
+        if N == 0:
+            return np.zeros(0, bool)
         poses = self.link_poses(q)
-        obstacles = [(g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())) for g, T in obstacles]
         tool = self.tcp_poses(q) if attached is not None else None
         req = coal.CollisionRequest()
         req.security_margin = float(margin)
-        out = np.zeros(len(q), bool)
+        pad = float(margin) + 1e-3 if broadphase else math.inf
 
-        def hit(g1, T1, g2, t2) -> bool:
+        def hit(g1, T1, g2, T2) -> bool:
             res = coal.CollisionResult()
-            return coal.collide(g1, coal.Transform3s(T1[:3, :3].copy(), T1[:3, 3].copy()), g2, t2, req, res) > 0
+            return coal.collide(g1, coal.Transform3s(T1[:3, :3].copy(), T1[:3, 3].copy()),
+                                g2, coal.Transform3s(T2[:3, :3].copy(), T2[:3, 3].copy()), req, res) > 0
 
         geometry = dict(self.geometry)
         if self.end_effector is not None:
             geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
         moving = {n for n in geometry if self.robot.link_frame[self.robot.link_names.index(n)] >= 1}
-        for k in range(len(q)):
-            bodies = [(g, poses[n][k] @ T) for n, shapes in geometry.items() if n in moving for g, T in shapes]
-            if attached is not None:
-                bodies.append((attached[0], tool[k] @ attached[1]))
-            if any(hit(g, T, og, ot) for g, T in bodies for og, ot in obstacles):
-                out[k] = True
-                continue
-            if self_collision:
-                for a, b in self.self_pairs:
-                    if any(hit(ga, poses[a][k] @ Ta, gb, coal.Transform3s((poses[b][k] @ Tb)[:3, :3].copy(),
-                                                                             (poses[b][k] @ Tb)[:3, 3].copy()))
-                           for ga, Ta in geometry[a] for gb, Tb in geometry[b]):
-                        out[k] = True
-                        break
+        # Bodies: every moving shape per state, world poses (N, 4, 4).
+        bodies = [(g, poses[n] @ T) for n, shapes in geometry.items() if n in moving for g, T in shapes]
+        if attached is not None:
+            bodies.append((attached[0], tool @ attached[1]))
+        out = np.zeros(N, bool)
+        box = lambda g: self._boxes[id(g)] if id(g) in self._boxes else _local_aabb(g)  # noqa: E731
+        if bodies and obstacles:
+            b_lo, b_hi = _world_aabbs([box(g) for g, _ in bodies], np.stack([T for _, T in bodies], 1))  # (N, B, 3)
+            o_lo, o_hi = _world_aabbs([_local_aabb(g) for g, _ in obstacles], np.stack([T for _, T in obstacles])[None])
+            o_lo, o_hi = o_lo[0], o_hi[0]  # (O, 3)
+            near = _overlap(b_lo.min(0).min(0), b_hi.max(0).max(0), o_lo, o_hi, pad)  # obstacles any body may reach
+            o_idx = np.flatnonzero(near)
+            for k in range(N):
+                pairs = np.argwhere(_overlap(b_lo[k][:, None], b_hi[k][:, None], o_lo[o_idx], o_hi[o_idx], pad))
+                out[k] = any(hit(bodies[b][0], bodies[b][1][k], *obstacles[o_idx[o]]) for b, o in pairs)
+        if self_collision:
+            for a, b in self.self_pairs:
+                todo = np.flatnonzero(~out)
+                if not len(todo):
+                    break
+                A = [(g, poses[a][todo] @ T) for g, T in geometry[a]]
+                B = [(g, poses[b][todo] @ T) for g, T in geometry[b]]
+                a_lo, a_hi = _world_aabbs([box(g) for g, _ in A], np.stack([T for _, T in A], 1))
+                c_lo, c_hi = _world_aabbs([box(g) for g, _ in B], np.stack([T for _, T in B], 1))
+                for j, k in enumerate(todo):
+                    pairs = np.argwhere(_overlap(a_lo[j][:, None], a_hi[j][:, None], c_lo[j], c_hi[j], pad))
+                    out[k] = any(hit(A[u][0], A[u][1][j], B[v][0], B[v][1][j]) for u, v in pairs)
         return out
 
     def path_collides(self, path: np.ndarray, scene: Scene, *, resolution_deg: float = 0.5, margin: float = 0.0,
