@@ -108,7 +108,8 @@ import numpy as np
 
 from jaxplan.trajectory import JointTrajectory, check_waypoints
 
-__all__ = ["Blend", "blend", "corners_stop", "parameterize", "parameterize_batch", "parameterize_lines"]
+__all__ = ["Blend", "blend", "corners_stop", "parameterize", "parameterize_batch", "parameterize_lines",
+           "parameterize_many"]
 
 _DUP_TOL = 1e-12
 """Consecutive waypoints closer than this [rad] are one waypoint."""
@@ -323,6 +324,14 @@ def _pass_coefficients(g: _Grid, lo: int, hi: int):
     return F, p, qq, P, Q
 
 
+_BATCH = 8  # paths per call of the passes (`_profile`)
+
+
+def _padded_intervals(M: int) -> int:
+    """The interval count a path of ``M`` intervals is padded to in the passes (a power of two, ≥ 16)."""
+    return 1 << max(4, (M - 1).bit_length())
+
+
 def _passes(F, p, q, P, Q, n):
     """The backward and forward passes as one compiled `lax.scan` each (float64), on arrays padded to a
     power-of-two length so that few shapes are compiled. Semantics of the plain loops::
@@ -334,7 +343,7 @@ def _passes(F, p, q, P, Q, n):
 
     B, M = F.shape
     N = M + 1
-    L = 1 << max(4, (M - 1).bit_length())  # padded interval count
+    L = _padded_intervals(M)
 
     def padded(a, fill):
         out = np.full((a.shape[0], L) + a.shape[2:], fill, np.float64)
@@ -409,8 +418,24 @@ def _profile(grids: list[_Grid]) -> list[np.ndarray]:
         for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, Rl, Ru) pair arrays
             hi = min(lo + _CHUNK, n[i] - 1)
             F[i, lo:hi], p[i, lo:hi], q[i, lo:hi], P[i, lo:hi], Q[i, lo:hi] = _pass_coefficients(g, lo, hi)
-    X, x = _passes(F, p, q, P, Q, n)
-    return [x[i, : n[i]] for i in range(B)]
+    out: list[np.ndarray] = [np.zeros(0)] * B
+    # Paths of the same padded interval count go through the passes together, _BATCH at a time (a shorter chunk
+    # padded with empty rows when it holds more than a few paths): two batch sizes per interval count compile.
+    bucket = np.array([_padded_intervals(max(int(k) - 1, 1)) for k in n])
+    for L in np.unique(bucket):
+        rows = np.flatnonzero(bucket == L)
+        for lo in range(0, len(rows), _BATCH):
+            r = rows[lo: lo + _BATCH]
+            groups = [r] if len(r) > _BATCH // 4 else [r[k: k + 1] for k in range(len(r))]
+            for g in groups:
+                b = _BATCH if len(g) > 1 else 1
+                m = min(int(L), M)
+                pad = lambda a, fill: np.concatenate([a[g, :m], np.full((b - len(g), m) + a.shape[2:], fill)])  # noqa: E731
+                X, x = _passes(pad(F, 0.0), pad(p, np.inf), pad(q, 0.0), pad(P, np.inf), pad(Q, 0.0),
+                               np.concatenate([n[g], np.ones(b - len(g), n.dtype)]))
+                for k, i in enumerate(g):
+                    out[i] = x[k, : n[i]]
+    return out
 
 
 def _bare_grid(q, t, s, xmax, seg) -> _Grid:
@@ -444,6 +469,47 @@ def _line_profile(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -
     return _bare_grid(q, np.broadcast_to(u, q.shape).copy(), s, xmax, seg), np.maximum(x, 0.0)
 
 
+def _line_trajectories(W: np.ndarray, seg: np.ndarray, labels: list, vmax: np.ndarray, amax: np.ndarray, names,
+                       max_step: float, min_pieces: int) -> list[JointTrajectory]:
+    """What `_initial_s`, `_line_profile` and `_build` give straight paths ``W (K, 2, dof)`` (distinct ends,
+    segments ``seg (K, 2)``) one by one, for all at once: the same operations on ``(K, points)`` arrays padded to
+    the longest (sequential sums per row, so every figure is the one-by-one figure)."""
+    D = W[:, 1] - W[:, 0]
+    L = np.linalg.norm(D, axis=1)
+    u = D / L[:, None]
+    n = np.maximum(np.maximum(np.ceil(L / max_step), 1).astype(np.int64), min_pieces)
+    j = np.arange(int(n.max()) + 1)[None]
+    end = j >= n[:, None]
+    s = np.where(end, L[:, None], L[:, None] * (j / n[:, None]))
+    au = np.abs(u)
+    with np.errstate(divide="ignore"):
+        V2 = np.min((vmax / au) ** 2, axis=1)
+        A = np.min(amax / au, axis=1)
+    f = s / L[:, None]
+    q = W[:, :1] + f[..., None] * D[:, None]
+    q[:, 0] = W[:, 0]
+    q = np.where(end[..., None], W[:, 1:], q)
+    x = np.minimum(V2[:, None], 2.0 * A[:, None] * np.minimum(s, L[:, None] - s))
+    x[:, 0] = 0.0
+    x = np.maximum(np.where(end, 0.0, x), 0.0)
+    sig = np.sqrt(x)
+    V = sig[..., None] * u[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):  # (the padding: 0 / 0)
+        dt = 2.0 * np.diff(s, axis=1) / (sig[:, :-1] + sig[:, 1:])
+        Acc = np.zeros_like(V)
+        Acc[:, :-1] = (V[:, 1:] - V[:, :-1]) / dt[..., None]
+    time = np.concatenate([np.zeros((len(W), 1)), np.cumsum(dt, axis=1)], axis=1)
+    out = []
+    for k in range(len(W)):
+        m = int(n[k]) + 1
+        a = Acc[k, :m].copy()
+        a[-1] = 0.0
+        sg = np.full(m, seg[k, 0], np.int64)
+        sg[-1] = seg[k, 1]
+        out.append(JointTrajectory(names, q[k, :m].copy(), V[k, :m].copy(), a, time[k, :m].copy(), sg, labels[k]))
+    return out
+
+
 def _build(g: _Grid, x: np.ndarray, names, labels) -> tuple[JointTrajectory, np.ndarray]:
     sig = np.sqrt(x)
     V = sig[:, None] * g.t
@@ -470,6 +536,21 @@ def _run(
     min_pieces: int,
     jmax: np.ndarray | None = None,
 ) -> list[JointTrajectory]:
+    if jmax is None and dt is None:  # straight two-waypoint paths (direct motions) in one vectorized step
+        lines = [i for i, W in enumerate(paths) if len(W) == 2 and np.linalg.norm(W[1] - W[0]) >= _DUP_TOL]
+        if len(lines) > 1:
+            out: list = [None] * len(paths)
+            segs = [np.searchsorted(starts[i], np.arange(2), side="right") - 1 for i in lines]
+            for i, traj in zip(lines, _line_trajectories(np.stack([paths[i] for i in lines]), np.stack(segs),
+                                                        [labels[i] for i in lines], vmax, amax, names, max_step,
+                                                        min_pieces)):
+                out[i] = traj
+            rest = [i for i in range(len(paths)) if out[i] is None]
+            for i, traj in zip(rest, _run([paths[i] for i in rest], [starts[i] for i in rest],
+                                          [labels[i] for i in rest], vmax, amax, names, dt, corner_angle, max_step,
+                                          min_pieces) if rest else []):
+                out[i] = traj
+            return out
     prepared = [_prepare(W, st, corner_angle) for W, st in zip(paths, starts)]
     if jmax is not None:
         return [
@@ -562,6 +643,39 @@ def parameterize(
     starts, labels = _segments(segments, len(W))
     _check_options(dt, corner_angle, max_step, min_pieces)
     return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)[0]
+
+
+def parameterize_many(
+    paths: Sequence[np.ndarray],
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    joint_names: Sequence[str],
+    segments: Sequence[Sequence[tuple[int, str]] | None] | None = None,
+    *,
+    corner_angle: float = math.radians(10.0),
+    max_step: float = 0.02,
+    min_pieces: int = 64,
+) -> list[JointTrajectory]:
+    """:func:`parameterize` of many polylines ``paths[b] (T_b, dof)`` (their own lengths and ``segments[b]``) in
+    one run: the backward/forward passes of paths of similar length go through one compiled call together.
+    Each result equals ``parameterize`` of that path alone."""
+    paths = list(paths)
+    segments = [None] * len(paths) if segments is None else list(segments)
+    if len(segments) != len(paths):
+        raise ValueError(f"segments must have one entry per path ({len(paths)}), got {len(segments)}")
+    if not paths:
+        return []
+    W = [check_waypoints(P, f"paths[{b}]") for b, P in enumerate(paths)]
+    dof = W[0].shape[1]
+    bad = [b for b, P in enumerate(W) if P.shape[1] != dof]
+    if bad:
+        raise ValueError(f"paths[{bad[0]}] has {W[bad[0]].shape[1]} joints, paths[0] {dof}")
+    vmax = _limits(vmax, dof, "vmax")
+    amax = _limits(amax, dof, "amax")
+    names = _names(joint_names, dof)
+    starts, labels = zip(*(_segments(sg, len(P)) for sg, P in zip(segments, W)))
+    _check_options(None, corner_angle, max_step, min_pieces)
+    return _run(W, list(starts), list(labels), vmax, amax, names, None, corner_angle, max_step, min_pieces)
 
 
 def corners_stop(path: np.ndarray, corner_angle: float = math.radians(10.0)) -> bool:

@@ -237,3 +237,42 @@ def test_straight_edge_closed_form_is_the_passes_answer(limits, seed):
     traj = parameterize(W, vmax, amax, names, dt=0.01)
     assert np.all(np.diff(traj.time_from_start) <= 0.01 * (1 + 1e-9))
     assert np.all(np.abs(traj.velocities) <= vmax * (1 + 1e-9)) and np.all(np.abs(traj.accelerations) <= amax * (1 + 1e-6))
+
+
+def test_many_equals_one_by_one(limits, monkeypatch):
+    """`parameterize_many` gives each path what `parameterize` gives it alone: paths of mixed lengths (several in
+    one padded interval count, so they share the passes, and single ones), segments, a line, a point."""
+    from jaxplan import timing as tm
+
+    vmax, amax, _, names = limits
+    rng = np.random.default_rng(4)
+    paths, segments = [], []
+    for k in range(13):
+        n = [3, 3, 4, 5, 12][k % 5]
+        W = np.cumsum(rng.uniform(-0.4, 0.4, (n, len(vmax))) * (1 + 3 * (k % 3)), axis=0)
+        paths.append(W)
+        segments.append([(0, "stored"), (n // 2, "online")] if k % 2 else None)
+    # Straight lines (timed together, vectorized): short and long, a joint that stays, a segment that starts at
+    # the end point; a point.
+    for k, scale in enumerate((1e-3, 0.05, 0.7, 2.5, 6.0)):
+        a = rng.uniform(-2, 2, len(vmax))
+        b = a + rng.uniform(-1, 1, len(vmax)) * scale
+        b[k] = a[k]
+        paths.append(np.stack([a, b]))
+        segments.append([(0, "online"), (1, "end")] if k == 2 else None)
+    paths += [paths[1][:1]]
+    segments += [None]
+    calls = []
+    passes = tm._passes
+    monkeypatch.setattr(tm, "_passes", lambda *a: calls.append(a[0].shape[0]) or passes(*a))
+    many = tm.parameterize_many(paths, vmax, amax, names, segments, max_step=0.05, min_pieces=32)
+    assert max(calls) == tm._BATCH and 1 in calls and len(calls) < 13  # batched chunks and single paths
+    for P, sg, tb in zip(paths, segments, many):
+        tl = tm.parameterize(P, vmax, amax, names, sg, max_step=0.05, min_pieces=32)
+        np.testing.assert_allclose(tb.time_from_start, tl.time_from_start, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(tb.positions, tl.positions, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(tb.segment, tl.segment)
+        assert tb.segment_labels == tl.segment_labels
+    with pytest.raises(ValueError, match="segments must have one entry per path"):
+        tm.parameterize_many(paths, vmax, amax, names, segments[:2])
+    assert tm.parameterize_many([], vmax, amax, names) == []

@@ -42,7 +42,7 @@ from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.timing import blend, parameterize
+from jaxplan.timing import blend, parameterize, parameterize_many
 from jaxplan.trajectory import concatenate_paths
 
 
@@ -283,14 +283,16 @@ class PickPlanner:
             chart_to_joints(robot, self.chart, chart_from_joints(robot, self.chart, qs))
             n *= 4
         # Time parameterization: its passes are compiled per padded interval count, 64 … 8,192 (a path of one
-        # edge is timed in closed form; two edges have at least 2 × `TIMING` min_pieces intervals).
+        # edge is timed in closed form; two edges have at least 2 × `TIMING` min_pieces intervals), for one path
+        # and for a batch's chunk of paths (`parameterize_many`).
         d = np.ones(robot.dof) / math.sqrt(robot.dof)
         e = d.copy()
         e[0] = -e[0]
         for k in range(6, 14):
             leg = 0.999 * TIMING["max_step"] * 2 ** (k - 1)  # 2^(k-1) intervals per edge (not one more)
             W = np.stack([q, q + leg * d, q + leg * (d + e)])
-            parameterize(W, self._vmax, self._amax, robot.joint_names, **TIMING)
+            parameterize(W, self._vmax, self._amax, robot.joint_names, **TIMING)  # one path: its passes alone
+            parameterize_many([W] * 3, self._vmax, self._amax, robot.joint_names, **TIMING)  # a batch's passes
         if len(self._ok):
             c = int(self._ok[0])
             res = self.plan_approach(np.asarray(self.grid.poses[c], np.float64))
@@ -379,20 +381,24 @@ class PickPlanner:
 
     def _serve(self, options: list[list[_Option]], attached: bool) -> list[_Option | None]:
         """The quickest option of every pick that passes the dense check (options ranked by predicted time). Per
-        round every unserved pick's next unchecked option is checked, and with it, if that is not one, the next
+        round every unserved pick's next unchecked options are checked, and with them, if none is one, the next
         stored + short option (cheap: a short line, its stored motion only where the broad phase may hit), so a
-        failed first choice rarely costs another round; all picks' paths in one call. A pick takes its first
-        option in rank order once every option before it has been checked and failed."""
+        failed first choice rarely costs another round; all picks' paths in one call. The number of options
+        taken doubles every round (1, 2, 4, …): a pick whose first choices all fail (clutter around the target)
+        costs a few rounds, not one per option, and checks at most twice the options it needed. A pick takes its
+        first option in rank order once every option before it has been checked and failed."""
         chosen: list[_Option | None] = [None] * len(options)
         pending = [i for i in range(len(options)) if options[i]]
+        width = 1
         while pending:
             batch = []
             for i in pending:
                 todo = [o for o in options[i] if not o.checked]
-                take = todo[:1]
-                if take[0].kind != "grid":
-                    take += [o for o in todo[1:] if o.kind == "grid"][:1]
+                take = todo[:width]
+                if all(o.kind != "grid" for o in take):
+                    take += [o for o in todo[width:] if o.kind == "grid"][:1]
                 batch += [(i, o) for o in take]
+            width *= 2
             self._realize_warps([o for _, o in batch])
             batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
             paths = [p for _, o in batch for p in o.check]
@@ -503,30 +509,34 @@ class PickPlanner:
         t = time.perf_counter()
         chosen = self._serve(options, attached=False)
         t_check = time.perf_counter() - t
-        out = []
+        out: list[PickResult | None] = [None] * N
+        jobs, served = [], []
         for i in range(N):
             timings = {"ik_s": t_ik, "check_s": t_check}
             o = chosen[i]
             if o is not None:
                 if o.kind == "direct":
-                    res = self._finish([(o.line, "online")], "direct", "straight chart motion from the start is "
-                                       "the quickest and clear", -1, timings, t0, o.predicted)
+                    job = ([(o.line, "online")], "direct", "straight chart motion from the start is the quickest and "
+                           "clear", -1, timings, o.predicted)
                 elif o.kind == "lift":
-                    res = self._finish([(o.first, "online"), (o.line, "online")], "direct",
-                                       f"straight chart motions via the point {self.gparams.lift * 100:.0f} cm above "
-                                       "the target are the quickest and clear", -1, timings, t0, o.predicted)
+                    job = ([(o.first, "online"), (o.line, "online")], "direct",
+                           f"straight chart motions via the point {self.gparams.lift * 100:.0f} cm above the target "
+                           "are the quickest and clear", -1, timings, o.predicted)
                 else:
                     c = int(self._ok[o.cell])
                     d = float(np.linalg.norm(self.grid.poses[c, :3, 3] - T[i, :3, 3]))
                     if o.kind == "warp":
-                        res = self._finish([(o.stored, "warped")], "grid", f"cell {c}'s stored approach warped "
-                                           f"onto the target ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
+                        job = ([(o.stored, "warped")], "grid", f"cell {c}'s stored approach warped onto the target "
+                               f"({d * 100:.1f} cm away)", c, timings, o.predicted)
                     else:
-                        res = self._finish([(o.stored, "stored"), (o.line, "online")], "grid",
-                                           f"cell {c} ({d * 100:.1f} cm away)", c, timings, t0, o.predicted)
+                        job = ([(o.stored, "stored"), (o.line, "online")], "grid", f"cell {c} ({d * 100:.1f} cm away)",
+                               c, timings, o.predicted)
+                jobs.append(job)
+                served.append(i)
             else:
-                res = self._fallback(T[i], q_cur, options[i], at_start, timings, t0)
-            out.append(res)
+                out[i] = self._fallback(T[i], q_cur, options[i], at_start, timings, t0)
+        for i, res in zip(served, self._finish_many(jobs, t0)):
+            out[i] = res
         return out
 
     def _why(self, options: list[_Option], at_start: bool) -> str:
@@ -609,18 +619,38 @@ class PickPlanner:
 
     def _finish(self, pieces, mode, reason, cell, timings, t0, predicted=math.nan, attached=False,
                 exact=False) -> PickResult:
-        path, segments = concatenate_paths(pieces)
+        return self._finish_many([(pieces, mode, reason, cell, timings, predicted)], t0, attached, exact)[0]
+
+    def _finish_many(self, jobs: list[tuple], t0: float, attached: bool = False, exact: bool = False) -> list[PickResult]:
+        """The results of picks ``jobs`` ``[(pieces, mode, reason, cell, timings, predicted), ...]``: each path's
+        corners blended where its blend windows pass the re-check (all picks' windows in one call; an exact
+        plan's corners stay: no sphere re-check), then every path timed in one run (`parameterize_many`). In a
+        batch, each pick's blend and timing phases are the batch's."""
+        cat = [concatenate_paths(job[0]) for job in jobs]
         t = time.perf_counter()
-        if self.params.blend > 0 and len(path) > 2 and not exact:  # (an exact plan's corners stay: no sphere re-check)
-            b = blend(path, self.params.blend, segments)
-            if b.windows and self._check([b.path[i : j + 1] for i, j in b.windows], attached).all():  # guard: blend re-check
-                path, segments = b.path, b.segments  # the rest of the blended path lies on the checked one
-            timings["blend_s"] = time.perf_counter() - t
-            t = time.perf_counter()
-        traj = parameterize(path, self._vmax, self._amax, self.robot.joint_names, segments, **TIMING)
-        timings["time_parameterization_s"] = time.perf_counter() - t
-        timings["total_s"] = time.perf_counter() - t0
-        return PickResult(True, path, segments, traj, mode, reason, cell, timings, predicted_s=predicted)
+        tried = [self.params.blend > 0 and len(path) > 2 and not exact for path, _ in cat]
+        blends = [blend(path, self.params.blend, sg) if on else None for (path, sg), on in zip(cat, tried)]
+        windows = [[b.path[i : j + 1] for i, j in b.windows] if b is not None else [] for b in blends]
+        flat = [w for ws in windows for w in ws]
+        ok = self._check(flat, attached) if flat else np.ones(0, bool)  # guard: blend re-check
+        k = 0
+        for n, (b, ws) in enumerate(zip(blends, windows)):
+            if ws and ok[k : k + len(ws)].all():
+                cat[n] = (b.path, b.segments)  # the rest of the blended path lies on the checked one
+            k += len(ws)
+        t_blend = time.perf_counter() - t
+        t = time.perf_counter()
+        trajs = parameterize_many([path for path, _ in cat], self._vmax, self._amax, self.robot.joint_names,
+                                  [sg for _, sg in cat], **TIMING)
+        t_time = time.perf_counter() - t
+        out = []
+        for (_, mode, reason, cell, timings, predicted), (path, segments), traj, on in zip(jobs, cat, trajs, tried):
+            if on:
+                timings["blend_s"] = t_blend
+            timings["time_parameterization_s"] = t_time
+            timings["total_s"] = time.perf_counter() - t0
+            out.append(PickResult(True, path, segments, traj, mode, reason, cell, timings, predicted_s=predicted))
+        return out
 
     def plan_retract(self, grasp_q: np.ndarray) -> PickResult:
         """Motion from the grasp configuration to the final configuration with the object attached: the
