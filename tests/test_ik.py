@@ -67,3 +67,24 @@ def test_numeric_ik_on_any_urdf(robot):
     Tn = np.asarray(tool_pose(bare, np.asarray(qn)))
     ok = np.asarray(ok)
     assert np.abs(Tn[ok, :3, 3] - T[ok, :3, 3]).max() < 1e-4
+
+
+@pytest.mark.parametrize("solver", ["solve_ik", "solve_ik_numeric"])
+def test_bad_reference_joints_are_named(ur10, solver):
+    """A reference / seed that is not joint values fails as an `InvalidInput` naming the argument."""
+    from jaxplan import ik
+    from jaxplan.errors import InvalidInput
+
+    fn = getattr(ik, solver)
+    name = "q_ref" if solver == "solve_ik" else "q0"
+    T = np.eye(4)[None].repeat(3, 0)
+    T[:, :3, 3] = [0.6, 0.2, 0.4]
+    T[:, :3, :3] = np.diag([1.0, -1.0, -1.0])
+    for bad, message in ((["a"] * 6, "must be numbers"), ({"q": 1}, "must be numbers"), ([0.0] * 5, "end in 6 joints"),
+                         ([0.0, np.nan, 0, 0, 0, 0], r"non-finite value at index \(1,\)"),
+                         (np.zeros((2, 6)), r"does not broadcast to the \(3,\) poses")):
+        with pytest.raises(InvalidInput, match=f"{name}.*{message}|{message}.*{name}|{name} {message}"):
+            fn(ur10, T, bad)
+    q, _ = fn(ur10, T, np.zeros((3, 6)))  # one reference per pose, and one for all, are fine
+    assert q.shape[0] == 3
+    fn(ur10, T, np.zeros(6))

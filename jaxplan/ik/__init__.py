@@ -115,6 +115,28 @@ def check_poses(T: object) -> jax.Array:
     return device_f32(check_pose_array(T))
 
 
+def check_joints(x: object, name: str, dof: int, batch: tuple[int, ...] = ()) -> jax.Array:
+    """``x`` as float32 joint values ``(..., dof)`` on the device that broadcast to ``batch + (dof,)``; anything
+    else (not numbers, non-finite, the wrong joint count or batch) is an `InvalidInput` naming ``name``. A JAX
+    array is taken as it is (its values may be traced)."""
+    if isinstance(x, jax.Array):
+        a = x
+    else:
+        try:
+            a = np.asarray(x, np.float64)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"{name} must be numbers (joint values), got {type(x).__name__} {str(x)[:60]!r}") from None
+        if not np.isfinite(a).all():
+            raise InvalidInput(f"{name} has a non-finite value at index {tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])}")
+    if a.ndim < 1 or a.shape[-1] != dof:
+        raise InvalidInput(f"{name} must end in {dof} joints, got shape {a.shape}")
+    try:
+        np.broadcast_shapes(a.shape[:-1], batch)
+    except ValueError:
+        raise InvalidInput(f"{name} of shape {a.shape} does not broadcast to the {batch} poses") from None
+    return device_f32(a)
+
+
 def wrap_near(q: jax.Array, q_ref: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
     """Each joint of ``q`` moved by a multiple of 2π to the value nearest ``q_ref``, then by ±2π back
     inside the limits if that one is outside (joints with less than 2π of range may stay outside)."""
@@ -179,9 +201,7 @@ def solve_ik(robot: Robot, T_world_tool: object, q_ref: object | None = None) ->
     if robot.ik_family not in ("ur", "opw"):
         raise InvalidInput(f"robot {robot.name!r} has no analytic IK; use solve_ik_numeric")
     T = check_poses(T_world_tool)
-    ref = robot.q_initial if q_ref is None else device_f32(q_ref)
-    if ref.shape[-1] != robot.dof:
-        raise InvalidInput(f"q_ref must end in {robot.dof} joints, got shape {ref.shape}")
+    ref = robot.q_initial if q_ref is None else check_joints(q_ref, "q_ref", robot.dof, T.shape[:-2])
     return solve_ik_core(robot, T, jnp.broadcast_to(ref, T.shape[:-2] + (robot.dof,)))
 
 
@@ -214,7 +234,7 @@ def solve_ik_numeric(
     """
     T = check_poses(T_world_tool)
     batch = T.shape[:-2]
-    seed = robot.q_initial if q0 is None else device_f32(q0)
+    seed = robot.q_initial if q0 is None else check_joints(q0, "q0", robot.dof, batch)
     seed = jnp.broadcast_to(seed, batch + (robot.dof,)).reshape(-1, robot.dof)
     q, ep, er = ik_numeric_core(robot, T.reshape(-1, 4, 4), seed, iterations=iterations)
     ok = (ep < tol_pos) & (er < tol_rot)
@@ -226,6 +246,7 @@ __all__ = [
     "IK_FRAMES",
     "NUM_BRANCHES",
     "check_ik_fits",
+    "check_joints",
     "check_pose_array",
     "check_poses",
     "params_from_spec",
