@@ -153,7 +153,12 @@ def main(args: Args) -> int:
             print(f"{r['status']:9s} {r.get('seconds', 0):6.1f}s {m.describe()}  {r.get('by', '')}", flush=True)
     results.sort(key=lambda mr: (mr[0].file, mr[0].line))
     survived = [m for m, r in results if r["status"] != "killed"]
+    from jaxplan.bench.common import commit
+
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "jaxplan", "tests"], cwd=ROOT, capture_output=True,
+                           text=True).stdout.strip()
     out = {
+        "commit": commit() + ("+changes" if dirty else ""),  # the mutants are of the working tree
         "mutants": len(results),
         "killed": sum(r["status"] == "killed" for _, r in results),
         "survived": len(survived),

@@ -273,7 +273,8 @@ def gripper(d: dict) -> str:
 
 
 def mutation(d: dict) -> str:
-    out = [f"{d['mutants']} mutants of the marked guard lines, {d['killed']} killed, {d['survived']} survived, "
+    at = f" (commit {d['commit']})" if d.get("commit") else ""
+    out = [f"{d['mutants']} mutants of the marked guard lines{at}, {d['killed']} killed, {d['survived']} survived, "
            f"{d['wall_s'] / 60:.0f} min with 2 workers (tests: {', '.join(d['tests'])}).", "",
            "| guard | file:line | mutation | killed by |", "|---|---|---|---|"]
     for r in d["details"]:
