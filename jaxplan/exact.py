@@ -246,33 +246,31 @@ class ExactChecker:
         if self.end_effector is not None:
             geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
         moving = {n for n in geometry if self.robot.link_frame[self.robot.link_names.index(n)] >= 1}
-        # Bodies: every moving shape per state, world poses (N, 4, 4).
-        bodies = [(g, poses[n] @ T) for n, shapes in geometry.items() if n in moving for g, T in shapes]
-        if attached is not None:
-            bodies.append((attached[0], tool @ attached[1]))
-        out = np.zeros(N, bool)
         box = lambda g: self._boxes[id(g)] if id(g) in self._boxes else _local_aabb(g)  # noqa: E731
+        # Every shape's world poses (N, 4, 4) and world boxes (N, S, 3), once for the obstacle and self checks.
+        shapes = {n: [(g, poses[n] @ T) for g, T in gs] for n, gs in geometry.items() if gs}
+        if attached is not None:
+            shapes[None] = [(attached[0], tool @ attached[1])]
+        boxes = {n: _world_aabbs([box(g) for g, _ in ss], np.stack([T for _, T in ss], 1)) for n, ss in shapes.items()}
+        out = np.zeros(N, bool)
+        bodies = [n for n in shapes if n in moving or n is None]
         if bodies and obstacles:
-            b_lo, b_hi = _world_aabbs([box(g) for g, _ in bodies], np.stack([T for _, T in bodies], 1))  # (N, B, 3)
-            o_lo, o_hi = _world_aabbs([_local_aabb(g) for g, _ in obstacles], np.stack([T for _, T in obstacles])[None])
-            o_lo, o_hi = o_lo[0], o_hi[0]  # (O, 3)
-            near = _overlap(b_lo.min(0).min(0), b_hi.max(0).max(0), o_lo, o_hi, pad)  # obstacles any body may reach
+            body = [sh for n in bodies for sh in shapes[n]]
+            b_lo, b_hi = (np.concatenate([boxes[n][k] for n in bodies], 1) for k in (0, 1))  # (N, B, 3)
+            o_lo, o_hi = (a[0] for a in _world_aabbs([_local_aabb(g) for g, _ in obstacles],
+                                                     np.stack([T for _, T in obstacles])[None]))  # (O, 3)
+            near = _overlap(b_lo.min((0, 1)), b_hi.max((0, 1)), o_lo, o_hi, pad)  # obstacles any body may reach
             o_idx = np.flatnonzero(near)
             for k in range(N):
                 pairs = np.argwhere(_overlap(b_lo[k][:, None], b_hi[k][:, None], o_lo[o_idx], o_hi[o_idx], pad))
-                out[k] = any(hit(bodies[b][0], bodies[b][1][k], *obstacles[o_idx[o]]) for b, o in pairs)
+                out[k] = any(hit(body[b][0], body[b][1][k], *obstacles[o_idx[o]]) for b, o in pairs)
         if self_collision:
-            for a, b in self.self_pairs:
-                todo = np.flatnonzero(~out)
-                if not len(todo):
-                    break
-                A = [(g, poses[a][todo] @ T) for g, T in geometry[a]]
-                B = [(g, poses[b][todo] @ T) for g, T in geometry[b]]
-                a_lo, a_hi = _world_aabbs([box(g) for g, _ in A], np.stack([T for _, T in A], 1))
-                c_lo, c_hi = _world_aabbs([box(g) for g, _ in B], np.stack([T for _, T in B], 1))
-                for j, k in enumerate(todo):
-                    pairs = np.argwhere(_overlap(a_lo[j][:, None], a_hi[j][:, None], c_lo[j], c_hi[j], pad))
-                    out[k] = any(hit(A[u][0], A[u][1][j], B[v][0], B[v][1][j]) for u, v in pairs)
+            for a, b in (p for p in self.self_pairs if p[0] in shapes and p[1] in shapes):
+                for k in np.flatnonzero(~out):
+                    pairs = np.argwhere(_overlap(boxes[a][0][k][:, None], boxes[a][1][k][:, None], boxes[b][0][k],
+                                                 boxes[b][1][k], pad))
+                    out[k] = any(hit(shapes[a][u][0], shapes[a][u][1][k], shapes[b][v][0], shapes[b][v][1][k])
+                                 for u, v in pairs)
         return out
 
     def path_collides(self, path: np.ndarray, scene: Scene, *, resolution_deg: float = 0.5, margin: float = 0.0,

@@ -634,15 +634,8 @@ def parameterize(
             jerk is :meth:`JointTrajectory.jerks`). With it, ``dt`` is the spacing of the time samples
             added between waypoints (default: an eighth of the filter window, at most 0.02 s).
     """
-    W = check_waypoints(path)
-    dof = W.shape[1]
-    vmax = _limits(vmax, dof, "vmax")
-    amax = _limits(amax, dof, "amax")
-    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
-    names = _names(joint_names, dof)
-    starts, labels = _segments(segments, len(W))
-    _check_options(dt, corner_angle, max_step, min_pieces)
-    return _run([W], [starts], [labels], vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)[0]
+    return parameterize_many([check_waypoints(path)], vmax, amax, joint_names, [segments], dt,
+                             corner_angle=corner_angle, max_step=max_step, min_pieces=min_pieces, jerk=jerk)[0]
 
 
 def parameterize_many(
@@ -651,18 +644,21 @@ def parameterize_many(
     amax: np.ndarray,
     joint_names: Sequence[str],
     segments: Sequence[Sequence[tuple[int, str]] | None] | None = None,
+    dt: float | None = None,
     *,
     corner_angle: float = math.radians(10.0),
     max_step: float = 0.02,
     min_pieces: int = 64,
+    jerk: np.ndarray | None = None,
 ) -> list[JointTrajectory]:
     """:func:`parameterize` of many polylines ``paths[b] (T_b, dof)`` (their own lengths and ``segments[b]``) in
-    one run: the backward/forward passes of paths of similar length go through one compiled call together.
-    Each result equals ``parameterize`` of that path alone."""
+    one run: straight lines together, and the backward/forward passes of paths of similar length in one compiled
+    call. Each result equals ``parameterize`` of that path alone."""
     paths = list(paths)
     segments = [None] * len(paths) if segments is None else list(segments)
     if len(segments) != len(paths):
         raise ValueError(f"segments must have one entry per path ({len(paths)}), got {len(segments)}")
+    _check_options(dt, corner_angle, max_step, min_pieces)
     if not paths:
         return []
     W = [check_waypoints(P, f"paths[{b}]") for b, P in enumerate(paths)]
@@ -672,10 +668,10 @@ def parameterize_many(
         raise ValueError(f"paths[{bad[0]}] has {W[bad[0]].shape[1]} joints, paths[0] {dof}")
     vmax = _limits(vmax, dof, "vmax")
     amax = _limits(amax, dof, "amax")
+    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
     names = _names(joint_names, dof)
     starts, labels = zip(*(_segments(sg, len(P)) for sg, P in zip(segments, W)))
-    _check_options(None, corner_angle, max_step, min_pieces)
-    return _run(W, list(starts), list(labels), vmax, amax, names, None, corner_angle, max_step, min_pieces)
+    return _run(W, list(starts), list(labels), vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)
 
 
 def corners_stop(path: np.ndarray, corner_angle: float = math.radians(10.0)) -> bool:
@@ -760,8 +756,8 @@ def parameterize_batch(
 ) -> list[JointTrajectory]:
     """:func:`parameterize` for padded ``paths (B, T, dof)``; path ``b`` is ``paths[b, :lengths[b]]``.
 
-    Grids are built per path (numpy over its points); the backward/forward passes run once over the
-    whole padded batch. Padding beyond ``lengths[b]`` is ignored (it may hold anything, even NaN).
+    Padding beyond ``lengths[b]`` is ignored (it may hold anything, even NaN); the paths are timed together
+    as by :func:`parameterize_many`.
     """
     P = np.asarray(paths, dtype=np.float64)
     if P.ndim != 3 or P.shape[1] < 1 or P.shape[2] < 1:
@@ -773,17 +769,8 @@ def parameterize_batch(
     bad = np.flatnonzero((n < 1) | (n > T))
     if len(bad):
         raise ValueError(f"lengths must be in [1, {T}], got lengths[{bad[0]}] = {n[bad[0]]}")
-    vmax = _limits(vmax, dof, "vmax")
-    amax = _limits(amax, dof, "amax")
-    jmax = None if jerk is None else _limits(jerk, dof, "jerk")
-    names = _names(joint_names, dof)
-    _check_options(dt, corner_angle, max_step, min_pieces)
-    if B == 0:
-        return []
-    paths_ = [check_waypoints(P[b, : n[b]], f"paths[{b}]") for b in range(B)]
-    starts = [np.zeros(1, dtype=np.int64)] * B
-    labels = [("path",)] * B
-    return _run(paths_, starts, labels, vmax, amax, names, dt, corner_angle, max_step, min_pieces, jmax)
+    return parameterize_many([P[b, : n[b]] for b in range(B)], vmax, amax, joint_names, None, dt,
+                             corner_angle=corner_angle, max_step=max_step, min_pieces=min_pieces, jerk=jerk)
 
 
 # ----------------------------------------------------------------------------------------------
