@@ -152,6 +152,10 @@ def _world_aabbs(boxes: list[tuple[np.ndarray, np.ndarray]], T: np.ndarray) -> t
     return wc - wh, wc + wh
 
 
+_PAIRS_PER_CHUNK = 1 << 20
+"""Broad-phase box pairs tested per NumPy call (bounds the memory of a chunk of states)."""
+
+
 def _overlap(lo1, hi1, lo2, hi2, pad: float) -> np.ndarray:
     """Boxes (broadcast) whose gap is at most ``pad`` on every axis."""
     with np.errstate(invalid="ignore"):
@@ -261,16 +265,26 @@ class ExactChecker:
                                                      np.stack([T for _, T in obstacles])[None]))  # (O, 3)
             near = _overlap(b_lo.min((0, 1)), b_hi.max((0, 1)), o_lo, o_hi, pad)  # obstacles any body may reach
             o_idx = np.flatnonzero(near)
-            for k in range(N):
-                pairs = np.argwhere(_overlap(b_lo[k][:, None], b_hi[k][:, None], o_lo[o_idx], o_hi[o_idx], pad))
-                out[k] = any(hit(body[b][0], body[b][1][k], *obstacles[o_idx[o]]) for b, o in pairs)
+            if len(o_idx):
+                o_lo, o_hi = o_lo[o_idx], o_hi[o_idx]
+                step = max(1, _PAIRS_PER_CHUNK // (b_lo.shape[1] * len(o_idx)))
+                for s in range(0, N, step):  # candidate pairs (state, body shape, obstacle) of a chunk of states
+                    cand = np.argwhere(_overlap(b_lo[s : s + step, :, None], b_hi[s : s + step, :, None], o_lo, o_hi, pad))
+                    for k, b, o in cand.tolist():
+                        k += s
+                        if not out[k] and hit(body[b][0], body[b][1][k], *obstacles[o_idx[o]]):
+                            out[k] = True
         if self_collision:
             for a, b in (p for p in self.self_pairs if p[0] in shapes and p[1] in shapes):
-                for k in np.flatnonzero(~out):
-                    pairs = np.argwhere(_overlap(boxes[a][0][k][:, None], boxes[a][1][k][:, None], boxes[b][0][k],
-                                                 boxes[b][1][k], pad))
-                    out[k] = any(hit(shapes[a][u][0], shapes[a][u][1][k], shapes[b][v][0], shapes[b][v][1][k])
-                                 for u, v in pairs)
+                ks = np.flatnonzero(~out)
+                if not len(ks):
+                    break
+                (a_lo, a_hi), (b_lo, b_hi) = boxes[a], boxes[b]
+                cand = np.argwhere(_overlap(a_lo[ks][:, :, None], a_hi[ks][:, :, None], b_lo[ks][:, None], b_hi[ks][:, None], pad))
+                for r, u, v in cand.tolist():
+                    k = ks[r]
+                    if not out[k] and hit(shapes[a][u][0], shapes[a][u][1][k], shapes[b][v][0], shapes[b][v][1][k]):
+                        out[k] = True
         return out
 
     def path_collides(self, path: np.ndarray, scene: Scene, *, resolution_deg: float = 0.5, margin: float = 0.0,
