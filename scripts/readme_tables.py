@@ -403,6 +403,25 @@ def density(d: dict) -> str:
     return "\n".join(out) + f"\n\n({d['robot']}, {d['workers']} workers, commit {d['commit']})"
 
 
+def simplify(_: dict) -> str:
+    """Our batched shortcutting vs OMPL's simplifyMax on the same raw RRTConnect paths, one column per robot."""
+    runs = _per_robot("simplify")
+    rows = [
+        ("raw paths simplified (vertices p50)", lambda d: f"{d['paths']} ({d['raw_vertices_p50']:.0f})"),
+        ("time p50: OMPL / ours", lambda d: f"{d['ompl_ms_p50']:.0f} / {d['shortcut_ms_p50']:.0f} ms"),
+        ("speed-up p50 (per path)", lambda d: f"{d['speedup_p50']:.1f}×"),
+        ("validity calls p50: OMPL / ours", lambda d: f"{d['ompl_calls_p50']:.0f} / {d['shortcut_calls_p50']:.0f}"),
+        ("path length, ours / OMPL's, p50 / p90", lambda d: f"{d['length_ratio_p50']:.2f} / {d['length_ratio_p90']:.2f}"),
+        ("duration of the timed path, ours / OMPL's, p50 / p90",
+         lambda d: f"{d['duration_ratio_p50']:.2f} / {d['duration_ratio_p90']:.2f}"),
+        ("results failing the dense re-check: OMPL / ours", lambda d: f"{d['invalid_ompl']} / {d['invalid_shortcut']}"),
+    ]
+    out = ["| figure | " + " | ".join(label for label, _ in runs) + " |", "|---|" + "---|" * len(runs)]
+    out += [f"| {name} | " + " | ".join(fn(d) for _, d in runs) + " |" for name, fn in rows]
+    notes = "; ".join(f"{label}: {d['machine']['cpu']}, commit {d['commit']}{_speed(d['machine'])}" for label, d in runs)
+    return "\n".join(out) + f"\n\n({notes})"
+
+
 def tables() -> dict[str, str]:
     out = {}
     for name, fn in (("kinematics", kinematics), ("grid", grid), ("online", online), ("scaling", scaling),
@@ -414,6 +433,8 @@ def tables() -> dict[str, str]:
             out[name] = fn(d)
     if _per_robot("grid"):
         out["grid_robots"] = grid_all({})
+    if _per_robot("simplify"):
+        out["simplify"] = simplify({})
     if any(_load(f"cell_{r}") for r, _ in ROBOTS):
         out["cell"] = cell({})
     import sphere_tables  # scripts/, beside this file

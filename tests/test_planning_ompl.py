@@ -161,9 +161,11 @@ def test_simplification_fallback_to_valid_unsimplified(monkeypatch):
     checker = wall_with_gap(n, margin=0.03)
     # A "simplifier" whose shortcut crosses the wall must never be returned.
     monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path: np.stack([path[0], path[-1]]))
-    res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2))
-    assert res.success and res.message == "ok (unsimplified)"
-    assert res.path.shape[0] > 2 and path_valid(res.path, checker, RES)
+    monkeypatch.setattr(ompl_adapter, "_shortcut", lambda path, is_valid, config: np.stack([path[0], path[-1]]))
+    for simplifier in ("shortcut", "ompl"):
+        res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2, simplifier=simplifier))
+        assert res.success and res.message == "ok (unsimplified)"
+        assert res.path.shape[0] > 2 and path_valid(res.path, checker, RES)
 
 
 def test_failure_when_even_unsimplified_path_fails(monkeypatch):
@@ -177,8 +179,10 @@ def test_failure_when_even_unsimplified_path_fails(monkeypatch):
     assert "re-validation" in res.message
     # (OMPL's simplifier itself repairs such a path, so stub it out as well for the simplify branch.)
     monkeypatch.setattr(ompl_adapter, "_simplify", lambda prob, path: through_wall.copy())
-    res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2))
-    assert not res.success and "re-validation" in res.message
+    monkeypatch.setattr(ompl_adapter, "_shortcut", lambda path, is_valid, config: through_wall.copy())
+    for simplifier in ("shortcut", "ompl"):
+        res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=2, simplifier=simplifier))
+        assert not res.success and "re-validation" in res.message
 
 
 def test_thin_region_simplified_path_still_valid():
@@ -192,8 +196,8 @@ def test_thin_region_simplified_path_still_valid():
         ((0.6 - 1.5 * RES, -2.0), (0.6, 0.3)),
     ]
     checker = Boxes(boxes)
-    for seed in (1, 2, 3):
-        res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=seed, time_limit=1.0))
+    for seed, simplifier in ((1, "shortcut"), (2, "shortcut"), (3, "shortcut"), (1, "ompl"), (2, "ompl")):
+        res = plan(start, goal, lo, hi, checker, PlannerConfig(seed=seed, time_limit=1.0, simplifier=simplifier))
         assert res.success, res.message
         assert path_valid(res.path, checker, RES)
 
@@ -324,12 +328,13 @@ def test_bad_config_raises(kwargs, match):
         PlannerConfig(**kwargs)
 
 
-def test_is_valid_exception_during_simplification_propagates(monkeypatch):
+@pytest.mark.parametrize("simplifier,name", [("ompl", "_simplify"), ("shortcut", "_shortcut")])
+def test_is_valid_exception_during_simplification_propagates(monkeypatch, simplifier, name):
     n = 2
     start, goal, lo, hi = problem(n)
     inner = wall_with_gap(n, margin=0.03)
     phase = {"simplifying": False}
-    original = ompl_adapter._simplify
+    original = getattr(ompl_adapter, name)
 
     def flagged(*args, **kwargs):
         phase["simplifying"] = True
@@ -340,9 +345,9 @@ def test_is_valid_exception_during_simplification_propagates(monkeypatch):
             raise KeyError("during simplify")
         return inner(x)
 
-    monkeypatch.setattr(ompl_adapter, "_simplify", flagged)
+    monkeypatch.setattr(ompl_adapter, name, flagged)
     with pytest.raises(KeyError, match="during simplify"):
-        plan(start, goal, lo, hi, flaky, PlannerConfig(seed=9))
+        plan(start, goal, lo, hi, flaky, PlannerConfig(seed=9, simplifier=simplifier))
 
 
 def test_goal_region_reaches_a_valid_goal():

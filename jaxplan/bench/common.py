@@ -26,6 +26,20 @@ def median_time(fn: Callable[[], object], repeats: int = 20, warmup: int = 2) ->
     return statistics.median(ts)
 
 
+def alternating(fns: dict, repeats: int = 5) -> tuple[dict, dict]:
+    """Run each of ``fns`` once (warm), then ``repeats`` rounds alternating forward/backward order;
+    results of the warm run and median milliseconds per name."""
+    out = {k: f() for k, f in fns.items()}
+    ts = {k: [] for k in fns}
+    names = list(fns)
+    for r in range(repeats):
+        for k in names if r % 2 == 0 else names[::-1]:
+            t = time.perf_counter()
+            fns[k]()
+            ts[k].append(time.perf_counter() - t)
+    return out, {k: statistics.median(v) * 1e3 for k, v in ts.items()}
+
+
 def machine() -> dict:
     """CPU model, core count, Python and JAX versions."""
     import jax

@@ -133,7 +133,7 @@ def peer_plan(pp, exact, scene, T, time_limit: float):
     q0 = np.asarray(robot.q_initial, np.float64)
     u = chart_from_joints(robot, chart, np.concatenate([q0[None], goals])).astype(np.float64)
     blo, bhi = chart_bounds(robot, chart, u[0], u[1:])
-    cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1,
+    cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1, simplifier="ompl",
                         resolution=math.radians(pp.params.check.resolution_deg) / 2, seed=1)
     res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,
                lambda U: ok_q(chart_to_joints(robot, chart, U).astype(np.float64)), cfg)

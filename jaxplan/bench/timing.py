@@ -31,6 +31,8 @@ import time
 
 import numpy as np
 
+from jaxplan.bench.common import alternating
+
 REPEATS = 5
 SWEEP = (0.005, 0.01, 0.02, 0.05)
 """Blend deviations [rad] of the sweep (duration gain and re-check acceptance)."""
@@ -44,20 +46,6 @@ def _timed(fn, repeats: int = REPEATS) -> tuple[object, float]:
         fn()
         ts.append(time.perf_counter() - t)
     return out, statistics.median(ts) * 1e3
-
-
-def _alternating(fns: dict, repeats: int = REPEATS) -> tuple[dict, dict]:
-    """Run each of ``fns`` once (warm), then ``repeats`` rounds alternating forward/backward order;
-    results of the warm run and median milliseconds per name."""
-    out = {k: f() for k, f in fns.items()}
-    ts = {k: [] for k in fns}
-    names = list(fns)
-    for r in range(repeats):
-        for k in names if r % 2 == 0 else names[::-1]:
-            t = time.perf_counter()
-            fns[k]()
-            ts[k].append(time.perf_counter() - t)
-    return out, {k: statistics.median(v) * 1e3 for k, v in ts.items()}
 
 
 def _poly_distance(X: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -225,7 +213,7 @@ def _bench_robot(robot, args) -> tuple[dict, list]:
             "toppra": lambda: _toppra(W, vmax, amax),
             "toppra_blend": lambda: _toppra(b.path, vmax, amax),
         }
-        res, ms = _alternating(fns, args.repeats)
+        res, ms = alternating(fns, args.repeats)
         tr_ours, tr_blend = res["ours"], parameterize(Pb, vmax, amax, names, Sb, **online)
         d_top, traj_top, spline = res["toppra"]
         d_top_b, traj_top_b, _ = res["toppra_blend"]

@@ -23,10 +23,10 @@ class Args:
     """Benchmarks with peers in the same process; medians; a table on stdout and a JSON of the figures."""
 
     which: tyro.conf.Positional[Literal["kinematics", "grid", "online", "cycle", "cell", "gripper", "thesis", "scaling", "timing",
-                                         "density", "coldstart"]]
+                                         "density", "coldstart", "simplify"]]
     """Which benchmark (a module of jaxplan.bench)."""
     robot: str = "ur10"
-    """Robot (grid, online, cycle, thesis): a name in robots/ or a path to a robot.toml."""
+    """Robot (grid, online, cycle, thesis, simplify): a name in robots/ or a path to a robot.toml."""
     json: Path | None = None
     """Where to write the figures."""
     workers: int = 2
@@ -39,7 +39,8 @@ class Args:
     seed: int = 0
     """Seed (online, thesis)."""
     targets: int = 0
-    """Random targets instead of the thesis' single case (thesis; 0 = the single case)."""
+    """Random targets instead of the thesis' single case (thesis; 0 = the single case); planned paths
+    (simplify; 0 = 16)."""
     obstacles: int = 10
     """Random boxes per scene (thesis with --targets)."""
     clutter: int = 30

@@ -12,7 +12,9 @@ Thesis procedure (§4.2.3.2): up to ``attempts`` attempts of ``time_limit`` seco
 succeeds, then the planner is run ``repeats`` times in total (the successful attempt counts as the
 first) and the shortest path is kept, then the path is simplified and re-validated densely with one
 ``path_valid`` call; if the simplified path fails, the unsimplified one is used (which must itself
-pass ``path_valid``).
+pass ``path_valid``). The simplifier (``PlannerConfig.simplifier``) is ours by default
+(`jaxplan.planning.simplify`: many candidate shortcuts per ``is_valid`` call), or OMPL's ``simplifyMax``
+(one call per edge); `jaxplan bench simplify` puts them side by side.
 
 Discrete checking at ``resolution`` cannot see obstacles thinner than the step, and a segment
 between two checked states may clip a corner by up to about ``resolution * sqrt(n) / 2``; the
@@ -43,6 +45,7 @@ from ompl import util as ou
 
 from jaxplan.errors import InvalidInput
 from jaxplan.paths import densify, path_length, segment_points
+from jaxplan.planning.simplify import shortcut_path
 from jaxplan.planning.params import PLANNERS, PlannerConfig
 
 __all__ = ["BatchValidity", "PlanResult", "path_valid", "plan"]
@@ -265,6 +268,12 @@ def _simplify(prob: _Problem, path: np.ndarray) -> np.ndarray | None:
     return out
 
 
+def _shortcut(path: np.ndarray, is_valid: BatchValidity, config: PlannerConfig) -> np.ndarray:
+    out = shortcut_path(path, lambda x: _call_valid(is_valid, x), config.resolution, seed=config.seed or 0)
+    out[0], out[-1] = path[0], path[-1]
+    return out
+
+
 class _QuietOmpl:
     """Raise OMPL's log level to WARN for the duration (restored afterwards)."""
 
@@ -400,7 +409,8 @@ def plan(
                 best = cand
 
         if config.simplify:
-            simplified = _simplify(prob, best)
+            simplified = (_simplify(prob, best) if config.simplifier == "ompl" else
+                          _shortcut(best, is_valid, config))
             if simplified is not None and path_valid(simplified, is_valid, config.resolution):
                 return _success(t0, attempts_run, simplified, "ok")
         if path_valid(best, is_valid, config.resolution):  # guard: planned path re-validation

@@ -15,6 +15,8 @@ from jaxplan.errors import InvalidInput
 PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "KPIECE1", "PRM", "BKPIECE1", "LBKPIECE1", "BITstar"]
 """OMPL geometric planners the adapter offers (OMPL 2.0.1 Python has no BiTRRT, LazyPRM, EST, SBL, STRIDE)."""
 PLANNERS: tuple[str, ...] = get_args(PlannerName)
+SimplifierName = Literal["shortcut", "ompl"]
+SIMPLIFIERS: tuple[str, ...] = get_args(SimplifierName)
 
 _SEED_MAX = 2**32 - 1
 
@@ -70,8 +72,11 @@ class PlannerConfig:
     repeats: int = 2
     """Runs in total after the first success (the successful one included); shortest kept (thesis)."""
     simplify: bool = True
-    """Simplify with ``og.PathSimplifier.simplifyMax`` (until no improvement, no time limit, so the result
-    depends on the seed alone, not on the machine's load); re-validated, else the raw path is kept."""
+    """Simplify the planned path (with ``simplifier``); re-validated, else the raw path is kept."""
+    simplifier: SimplifierName = "shortcut"
+    """``"shortcut"``: `jaxplan.planning.simplify.shortcut_path` (candidate shortcuts checked many per validity call);
+    ``"ompl"``: ``og.PathSimplifier.simplifyMax`` (one call per edge). Both run until they stop improving, with
+    no time limit, so the result depends on the seed alone, not on the machine's load."""
     resolution: float = 0.0174533
     """Maximum coordinate step (rad) between densely checked states (1 degree); callers planning on a
     chart derive it from their `CheckParams`."""
@@ -87,6 +92,8 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise InvalidInput(f"PlannerConfig.planner = {self.planner!r}: unknown planner; choose one of {list(PLANNERS)}")
+        if self.simplifier not in SIMPLIFIERS:
+            raise InvalidInput(f"PlannerConfig.simplifier = {self.simplifier!r}: choose one of {list(SIMPLIFIERS)}")
         for name in ("time_limit", "resolution"):
             _number("PlannerConfig", name, getattr(self, name))
         _number("PlannerConfig", "range", self.range, positive=False)

@@ -35,13 +35,14 @@ def no_goal() -> Trial:
 
 
 def plan_joint(robot, scene, q0, qg, lo, hi, check, time_limit, seed) -> Trial:
-    """RRTConnect in 6-D joint space through the project's OMPL adapter (one batched check per edge)."""
+    """RRTConnect in 6-D joint space through the project's OMPL adapter (one batched check per edge), simplified
+by OMPL's simplifier as MoveIt does."""
     from jaxplan.planning.checker import states_valid
     from jaxplan.planning.ompl import plan
     from jaxplan.planning.params import PlannerConfig
 
     cfg = PlannerConfig(planner="RRTConnect", time_limit=time_limit, attempts=1, repeats=1, simplify=True,
-                        resolution=math.radians(1.0), seed=seed, try_direct=False)
+                        simplifier="ompl", resolution=math.radians(1.0), seed=seed, try_direct=False)
     t = time.perf_counter()
     res = plan(q0, qg, np.asarray(lo, np.float64), np.asarray(hi, np.float64),
                lambda Q: states_valid(robot, scene, Q, check), cfg)
