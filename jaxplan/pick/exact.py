@@ -56,6 +56,15 @@ class ExactFallback:
         self._sampling = sampling(robot, check)
         self._cos_tol = math.cos(math.radians(check.tilt_tol_deg))
         self._reach = float(np.max(np.asarray(robot.joint_reach, np.float64))) + self.margin + 0.05
+        self._near: tuple[Scene, Scene] | None = None  # (live scene, its reachable part): one per set scene
+        self._geometry: tuple[Scene, list] | None = None  # (scene, its coal obstacles): built once per scene
+
+    def _obstacles(self, scene: Scene) -> list:
+        if self._geometry is None or self._geometry[0] is not scene:
+            from jaxplan.exact import scene_geometry
+
+            self._geometry = (scene, scene_geometry(scene))
+        return self._geometry[1]
 
     def valid(self, q: np.ndarray, scene: Scene, attached: bool = False) -> np.ndarray:
         """``(N,)``: restrictions, coupled limits, tool tilt, and the real meshes clear of ``scene`` (and each other)
@@ -72,14 +81,17 @@ class ExactFallback:
             tool = self.exact.tcp_poses(q[ok])
             ok[ok] = -tool[:, 2, 2] >= self._cos_tol
         if ok.any():
-            ok[ok] = ~self.exact.collides(q[ok], scene, self.margin, self.attached_geometry if attached else None)
+            ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(scene), self.margin,
+                                               self.attached_geometry if attached else None)
         return ok
 
     def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
              config: PlannerConfig) -> np.ndarray | None:
         """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
         meshes, or None."""
-        scene = reachable_part(self.robot, scene, self._reach)
+        if self._near is None or self._near[0] is not scene:
+            self._near = (scene, reachable_part(self.robot, scene, self._reach))
+        scene = self._near[1]
         r, chart = self.robot, self.chart
         goals = np.atleast_2d(np.asarray(goals, np.float64))
         goals = goals[self.valid(goals, scene, attached)]
