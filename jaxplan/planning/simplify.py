@@ -39,6 +39,8 @@ def _tidy(P: np.ndarray) -> np.ndarray:
     neighbours (neither changes the states the path passes through)."""
     keep = np.concatenate([[True], np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-12])
     P = P[keep]
+    if len(P) < 3:
+        return P
     out = [P[0]]
     for k in range(1, len(P) - 1):
         u, v = P[k] - out[-1], P[k + 1] - P[k]
