@@ -190,29 +190,36 @@ class ExactChecker:
         self.self_pairs = sorted(p for p in pairs if p[0] in known and p[1] in known)
         shapes = [g for gs in self.geometry.values() for g, _ in gs] + ([self.end_effector[1]] if self.end_effector else [])
         self._boxes = {id(g): _local_aabb(g) for g in shapes}  # the broad phase's local boxes of the robot's shapes
+        self._last_fk: tuple | None = None
+
+    def _fk(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """pytorch-kinematics' link poses ``(N, 4, 4)`` (URDF root frame) by link name; the last batch's kept, so
+        that the TCP and the link poses of the same states (`ExactFallback.valid`) cost one FK call."""
+        import torch
+
+        q = np.ascontiguousarray(q, np.float64)
+        key = (q.shape, q.tobytes())
+        if self._last_fk is None or self._last_fk[0] != key:
+            with torch.no_grad():
+                fk = self.chain.forward_kinematics(torch.as_tensor(q), end_only=False)
+            self._last_fk = (key, {n: m.get_matrix().double().numpy() for n, m in fk.items()})
+        return self._last_fk[1]
 
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World pose ``(N, 4, 4)`` of every link with collision geometry, from pytorch-kinematics."""
-        import torch
-
-        with torch.no_grad():
-            fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
+        fk = self._fk(q)
         root = self.T_world_root  # pytorch-kinematics' poses are in the URDF root; the robot may stand in a cell
-        out = {n: root @ fk[n].get_matrix().double().numpy() for n in self.geometry if n in fk}
+        out = {n: root @ fk[n] for n in self.geometry if n in fk}
         if self.end_effector is not None:
             name, _, T = self.end_effector
-            out[name] = root @ fk[self.robot.tool_link].get_matrix().double().numpy() @ T
+            out[name] = root @ fk[self.robot.tool_link] @ T
         return out
 
     def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """The TCP's world pose ``(N, 4, 4)``: the URDF tool link's, times the robot's constant tool offset."""
-        import torch
-
-        with torch.no_grad():
-            fk = self.chain.forward_kinematics(torch.as_tensor(np.asarray(q, np.float64)), end_only=False)
         Tl = np.asarray(self.robot.T_frame_link, np.float64)
         offset = np.linalg.inv(Tl[self.robot.link_names.index(self.robot.tool_link)]) @ Tl[-1]
-        return self.T_world_root @ fk[self.robot.tool_link].get_matrix().double().numpy() @ offset
+        return self.T_world_root @ self._fk(q)[self.robot.tool_link] @ offset
 
     def collides(self, q: np.ndarray, scene: Scene, margin: float = 0.0, attached: tuple | None = None,
                  self_collision: bool = True) -> np.ndarray:

@@ -7,7 +7,7 @@ import pytest
 
 from jaxplan.errors import InvalidInput
 from jaxplan.paths import densify
-from jaxplan.planning.ompl import plan
+from jaxplan.planning.ompl import plan, simplifier
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.planning.simplify import shortcut_path
 
@@ -98,3 +98,14 @@ def test_plan_simplifies_with_either(simplifier):
 def test_unknown_simplifier_is_named():
     with pytest.raises(InvalidInput, match="simplifier"):
         PlannerConfig(simplifier="spline")
+
+
+@pytest.mark.parametrize("name", ["shortcut", "ompl"])
+def test_simplifier_as_plan_runs_it(name):
+    valid = box_free([1.5, -1.0], [2.5, 1.0])
+    P = wiggly(np.random.default_rng(4), np.array([[0.0, 0.0], [0.5, 1.6], [3.5, 1.6], [4.0, 0.0]]))
+    simplify = simplifier(P[0], P[-1][None], [-1.0, -3.0], [5.0, 3.0], valid,
+                          PlannerConfig(resolution=RES, seed=3, simplifier=name))
+    out = simplify(P)
+    np.testing.assert_array_equal(out[[0, -1]], P[[0, -1]])
+    assert valid(densify(out, RES)).all() and length(out) < 0.9 * length(P)

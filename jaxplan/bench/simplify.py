@@ -13,6 +13,7 @@ planner times returned paths (ours relative to OMPL's), and any result that fail
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,9 +29,8 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
     from jaxplan.pick import PickParams, PickPlanner
     from jaxplan.pick.planner import TIMING
     from jaxplan.planning.chart import chart_bounds, chart_from_joints, chart_to_joints, realize
-    from jaxplan.planning.ompl import _build_problem, _simplify, path_valid, plan
+    from jaxplan.planning.ompl import path_valid, plan, simplifier
     from jaxplan.planning.params import PlannerConfig
-    from jaxplan.planning.simplify import shortcut_path
     from jaxplan.timing import parameterize
 
     robot, spec, grid = default_grid(name)
@@ -67,19 +67,14 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
         if not res.success or len(res.path) < 3:
             continue
         raw = res.path
-        prob = _build_problem(u[0], u[1:], lo, hi, is_valid, cfg)  # OMPL's simplifier needs its space information
-
-        def ompl():
-            return _simplify(prob, raw)
-
-        def ours():
-            return shortcut_path(raw, is_valid, resolution, seed=cfg.seed)
+        ompl = simplifier(u[0], u[1:], lo, hi, is_valid, dataclasses.replace(cfg, simplifier="ompl"))
+        ours = simplifier(u[0], u[1:], lo, hi, is_valid, dataclasses.replace(cfg, simplifier="shortcut"))
 
         counted = {}
         for key, fn in (("ompl", ompl), ("shortcut", ours)):
             calls[0] = 0
-            counted[key] = (fn(), calls[0])
-        out, ms = alternating({"ompl": ompl, "shortcut": ours}, repeats)
+            counted[key] = (fn(raw), calls[0])
+        _, ms = alternating({"ompl": lambda: ompl(raw), "shortcut": lambda: ours(raw)}, repeats)
         row = {"raw_vertices": len(raw), "raw_length": float(np.linalg.norm(np.diff(raw, axis=0), axis=1).sum())}
         for key, (P, c) in counted.items():
             row[key] = {"ms": ms[key], "calls": c, "vertices": None if P is None else len(P),

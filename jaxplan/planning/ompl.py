@@ -48,7 +48,7 @@ from jaxplan.paths import densify, path_length, segment_points
 from jaxplan.planning.simplify import shortcut_path
 from jaxplan.planning.params import PLANNERS, PlannerConfig
 
-__all__ = ["BatchValidity", "PlanResult", "path_valid", "plan"]
+__all__ = ["BatchValidity", "PlanResult", "path_valid", "plan", "simplifier"]
 
 # Constant name -> class table (never eval), in the order of `PLANNERS`.
 _PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
@@ -272,6 +272,18 @@ def _shortcut(path: np.ndarray, is_valid: BatchValidity, config: PlannerConfig) 
     out = shortcut_path(path, lambda x: _call_valid(is_valid, x), config.resolution, seed=config.seed or 0)
     out[0], out[-1] = path[0], path[-1]
     return out
+
+
+def simplifier(start: np.ndarray, goals: np.ndarray, lower: np.ndarray, upper: np.ndarray, is_valid: BatchValidity,
+               config: PlannerConfig) -> Callable[[np.ndarray], np.ndarray | None]:
+    """The simplifier ``config.simplifier`` as `plan` runs it on its paths from ``start (n,)`` to one of
+    ``goals (K, n)`` in the box ``[lower, upper]``: ``path (T, n)`` → a path with the same ends, or None (OMPL's
+    result lost them). OMPL's problem is built here, once (the simplify benchmark times the calls alone)."""
+    if config.simplifier == "shortcut":
+        return lambda path: _shortcut(np.asarray(path, np.float64), is_valid, config)
+    prob = _build_problem(np.asarray(start, np.float64), np.atleast_2d(np.asarray(goals, np.float64)),
+                          np.asarray(lower, np.float64), np.asarray(upper, np.float64), is_valid, config)
+    return lambda path: _simplify(prob, np.asarray(path, np.float64))
 
 
 class _QuietOmpl:
