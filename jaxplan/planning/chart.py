@@ -260,7 +260,7 @@ def realize_lines(robot: Robot, chart: VerticalChart, a: np.ndarray, b: np.ndarr
     through one chart map call."""
     a, b = np.asarray(a, np.float64).reshape(-1, robot.dof), np.asarray(b, np.float64).reshape(-1, robot.dof)
     if chart.linear or len(a) == 0:
-        return [np.stack([x, y]) for x, y in zip(a, b)]
+        return list(np.stack([a, b], axis=1))  # (C, 2, dof) in one call: path i is row i
     u = chart_from_joints(robot, chart, np.concatenate([a, b])).astype(np.float64)
     ua, ub = u[: len(a)], u[len(a):]
     n = np.maximum(1, np.ceil(np.abs(ub - ua).max(axis=1) / resolution - 1e-9)).astype(np.int64)
