@@ -75,8 +75,8 @@ class PlannerConfig:
     """Simplify the planned path (with ``simplifier``); re-validated, else the raw path is kept."""
     simplifier: SimplifierName = "shortcut"
     """``"shortcut"``: `jaxplan.planning.simplify.shortcut_path` (candidate shortcuts checked many per validity call);
-    ``"ompl"``: ``og.PathSimplifier.simplifyMax`` (one call per edge). Both run until they stop improving, with
-    no time limit, so the result depends on the seed alone, not on the machine's load."""
+    ``"ompl"``: ``og.PathSimplifier.simplifyMax`` (one call per edge). Both run until they stop improving (ours at
+    most 10 rounds), with no time limit, so the result depends on the seed alone, not on the machine's load."""
     resolution: float = 0.0174533
     """Maximum coordinate step (rad) between densely checked states (1 degree); callers planning on a
     chart derive it from their `CheckParams`."""
