@@ -26,6 +26,15 @@ def median_time(fn: Callable[[], object], repeats: int = 20, warmup: int = 2) ->
     return statistics.median(ts)
 
 
+def pct(a, p) -> float:
+    """The ``p``-th percentile of ``a`` (NaN for no values)."""
+    import math
+
+    import numpy as np
+
+    return float(np.percentile(np.asarray(a, np.float64), p)) if len(a) else math.nan
+
+
 def alternating(fns: dict, repeats: int = 5) -> tuple[dict, dict]:
     """Run each of ``fns`` once (warm), then ``repeats`` rounds alternating forward/backward order;
     results of the warm run and median milliseconds per name."""

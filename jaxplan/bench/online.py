@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+from jaxplan.bench.common import pct
 from jaxplan.workdir import workdir
 
 
@@ -180,10 +181,6 @@ def cold_start(robot_name: str, runs: int = 3) -> tuple[float, list[float]]:
         return float(np.median(out[1:])), out[1:]
 
 
-def _pct(a, p):
-    return float(np.percentile(a, p)) if len(a) else math.nan
-
-
 PHASES = ("ik_s", "check_s", "blend_s", "time_parameterization_s")
 """The phases a grid-served query times (`PickResult.timings`); the rest of its ``total_s`` is Python between them."""
 
@@ -308,17 +305,17 @@ def run(args) -> dict:
         "lost_solvable_with_margin": sum(d["peer_path_keeps_margin"] for d in lost_detail),
         "peer_outcomes": peer_why,
         "query_p50_ms": float(np.median(served)) if served else math.nan,
-        "query_p95_ms": _pct(served, 95),
+        "query_p95_ms": pct(served, 95),
         "served_phase_p50_ms": _phase_p50(phases),
-        "direct_p50_ms": _pct(ms.get("direct", []), 50),
-        "grid_p50_ms": _pct(ms.get("grid", []), 50),
-        "repair_p50_ms": _pct(ms.get("repair", []), 50),
-        "full_plan_p50_ms": _pct(ms.get("full_plan", []), 50),
-        "failed_p50_ms": _pct(ms.get("failed", []), 50),
-        "peer_p50_ms": _pct(peer_ms, 50),
-        "peer_p95_ms": _pct(peer_ms, 95),
+        "direct_p50_ms": pct(ms.get("direct", []), 50),
+        "grid_p50_ms": pct(ms.get("grid", []), 50),
+        "repair_p50_ms": pct(ms.get("repair", []), 50),
+        "full_plan_p50_ms": pct(ms.get("full_plan", []), 50),
+        "failed_p50_ms": pct(ms.get("failed", []), 50),
+        "peer_p50_ms": pct(peer_ms, 50),
+        "peer_p95_ms": pct(peer_ms, 95),
         "retract_success_rate": retract_ok / max(1, int(ours_ok.sum())),
-        "retract_p50_ms": _pct(retract_ms, 50),
+        "retract_p50_ms": pct(retract_ms, 50),
         "colliding_returned_exact": int(colliding),
         "tilt_max_deg": tilt,
         "batch_n": N,

@@ -18,17 +18,14 @@ import math
 
 import numpy as np
 
-from jaxplan.bench.common import alternating
-
-def _pct(a, p) -> float:
-    return float(np.percentile(np.asarray(a, np.float64), p)) if len(a) else math.nan
-
+from jaxplan.bench.common import alternating, pct
 
 def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
     from jaxplan.bench.online import default_grid, problem
     from jaxplan.pick import PickParams, PickPlanner
     from jaxplan.pick.planner import TIMING
     from jaxplan.planning.chart import chart_bounds, chart_from_joints, chart_to_joints, realize
+    from jaxplan.paths import path_length
     from jaxplan.planning.ompl import path_valid, plan, simplifier
     from jaxplan.planning.params import PlannerConfig
     from jaxplan.timing import parameterize
@@ -75,10 +72,10 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
             calls[0] = 0
             counted[key] = (fn(raw), calls[0])
         _, ms = alternating({"ompl": lambda: ompl(raw), "shortcut": lambda: ours(raw)}, repeats)
-        row = {"raw_vertices": len(raw), "raw_length": float(np.linalg.norm(np.diff(raw, axis=0), axis=1).sum())}
+        row = {"raw_vertices": len(raw), "raw_length": path_length(raw)}
         for key, (P, c) in counted.items():
             row[key] = {"ms": ms[key], "calls": c, "vertices": None if P is None else len(P),
-                        "length": math.nan if P is None else float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()),
+                        "length": math.nan if P is None else path_length(P),
                         "valid": P is not None and path_valid(P, is_valid, resolution),
                         "duration_s": math.nan if P is None else duration(P)}
         rows.append(row)
@@ -89,17 +86,17 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
     return {
         "paths": len(rows),
         "drawn": drawn,
-        "raw_vertices_p50": _pct([r["raw_vertices"] for r in rows], 50),
-        "ompl_ms_p50": _pct([r["ompl"]["ms"] for r in rows], 50),
-        "shortcut_ms_p50": _pct([r["shortcut"]["ms"] for r in rows], 50),
-        "speedup_p50": _pct([r["ompl"]["ms"] / r["shortcut"]["ms"] for r in rows], 50),
-        "ompl_calls_p50": _pct([r["ompl"]["calls"] for r in rows], 50),
-        "shortcut_calls_p50": _pct([r["shortcut"]["calls"] for r in rows], 50),
-        "length_ratio_p50": _pct(ratio("length"), 50),
-        "length_ratio_p90": _pct(ratio("length"), 90),
-        "duration_ratio_p50": _pct(ratio("duration_s"), 50),
-        "duration_ratio_p90": _pct(ratio("duration_s"), 90),
-        "raw_over_ompl_length_p50": _pct([r["raw_length"] / r["ompl"]["length"] for r in both], 50),
+        "raw_vertices_p50": pct([r["raw_vertices"] for r in rows], 50),
+        "ompl_ms_p50": pct([r["ompl"]["ms"] for r in rows], 50),
+        "shortcut_ms_p50": pct([r["shortcut"]["ms"] for r in rows], 50),
+        "speedup_p50": pct([r["ompl"]["ms"] / r["shortcut"]["ms"] for r in rows], 50),
+        "ompl_calls_p50": pct([r["ompl"]["calls"] for r in rows], 50),
+        "shortcut_calls_p50": pct([r["shortcut"]["calls"] for r in rows], 50),
+        "length_ratio_p50": pct(ratio("length"), 50),
+        "length_ratio_p90": pct(ratio("length"), 90),
+        "duration_ratio_p50": pct(ratio("duration_s"), 50),
+        "duration_ratio_p90": pct(ratio("duration_s"), 90),
+        "raw_over_ompl_length_p50": pct([r["raw_length"] / r["ompl"]["length"] for r in both], 50),
         "invalid_ompl": sum(not r["ompl"]["valid"] for r in rows),
         "invalid_shortcut": sum(not r["shortcut"]["valid"] for r in rows),
         "rows": rows,

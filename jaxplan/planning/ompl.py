@@ -274,16 +274,21 @@ def _shortcut(path: np.ndarray, is_valid: BatchValidity, config: PlannerConfig) 
     return out
 
 
+def _simplified(prob: _Problem | None, path: np.ndarray, is_valid: BatchValidity,
+                config: PlannerConfig) -> np.ndarray | None:
+    """``path`` simplified by ``config.simplifier`` (OMPL's needs the problem's space information ``prob``)."""
+    return _simplify(prob, path) if config.simplifier == "ompl" else _shortcut(path, is_valid, config)
+
+
 def simplifier(start: np.ndarray, goals: np.ndarray, lower: np.ndarray, upper: np.ndarray, is_valid: BatchValidity,
                config: PlannerConfig) -> Callable[[np.ndarray], np.ndarray | None]:
     """The simplifier ``config.simplifier`` as `plan` runs it on its paths from ``start (n,)`` to one of
     ``goals (K, n)`` in the box ``[lower, upper]``: ``path (T, n)`` → a path with the same ends, or None (OMPL's
     result lost them). OMPL's problem is built here, once (the simplify benchmark times the calls alone)."""
-    if config.simplifier == "shortcut":
-        return lambda path: _shortcut(np.asarray(path, np.float64), is_valid, config)
-    prob = _build_problem(np.asarray(start, np.float64), np.atleast_2d(np.asarray(goals, np.float64)),
-                          np.asarray(lower, np.float64), np.asarray(upper, np.float64), is_valid, config)
-    return lambda path: _simplify(prob, np.asarray(path, np.float64))
+    prob = None if config.simplifier != "ompl" else _build_problem(
+        np.asarray(start, np.float64), np.atleast_2d(np.asarray(goals, np.float64)), np.asarray(lower, np.float64),
+        np.asarray(upper, np.float64), is_valid, config)
+    return lambda path: _simplified(prob, np.asarray(path, np.float64), is_valid, config)
 
 
 class _QuietOmpl:
@@ -421,8 +426,7 @@ def plan(
                 best = cand
 
         if config.simplify:
-            simplified = (_simplify(prob, best) if config.simplifier == "ompl" else
-                          _shortcut(best, is_valid, config))
+            simplified = _simplified(prob, best, is_valid, config)
             if simplified is not None and path_valid(simplified, is_valid, config.resolution):
                 return _success(t0, attempts_run, simplified, "ok")
         if path_valid(best, is_valid, config.resolution):  # guard: planned path re-validation

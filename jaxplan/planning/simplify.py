@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from jaxplan.paths import segment_points
+from jaxplan.paths import densify_batch, sample_positions
 
 BatchValidity = Callable[[np.ndarray], np.ndarray]
 
@@ -53,18 +53,16 @@ def _tidy(P: np.ndarray) -> np.ndarray:
 
 def _check(a: np.ndarray, b: np.ndarray, is_valid: BatchValidity, resolution: float, stride: int) -> np.ndarray:
     """Which straight segments ``a[m] → b[m]`` are valid at ``resolution``: ``(M,)``, two ``is_valid`` calls."""
-    states = [segment_points(x, y, resolution) for x, y in zip(a, b)]
-    owner = np.concatenate([np.full(len(p), m) for m, p in enumerate(states)])
-    flat = np.concatenate(states)
-    pos = np.concatenate([np.arange(len(p)) for p in states])
-    coarse = (pos % stride == stride - 1) | (pos == np.concatenate([np.full(len(p), len(p) - 1) for p in states]))
-    ok = np.ones(len(a), bool)
-    bad = ~np.asarray(is_valid(flat[coarse]), bool)
-    ok[np.unique(owner[coarse][bad])] = False
+    M = len(a)
+    flat, owner = densify_batch(np.stack([a, b], 1), np.full(M, 2), resolution)
+    flat, owner = flat[M:], owner[M:]  # the states after each a (a lies on the checked path)
+    pos, n = sample_positions(owner, M)
+    coarse = (pos % stride == stride - 1) | (pos == n[owner] - 1)
+    ok = np.ones(M, bool)
+    ok[owner[coarse][~np.asarray(is_valid(flat[coarse]), bool)]] = False
     rest = ~coarse & ok[owner]
     if rest.any():  # guard: shortcut fine check
-        bad = ~np.asarray(is_valid(flat[rest]), bool)
-        ok[np.unique(owner[rest][bad])] = False
+        ok[owner[rest][~np.asarray(is_valid(flat[rest]), bool)]] = False
     return ok
 
 
