@@ -415,6 +415,8 @@ def simplify(_: dict) -> str:
         ("duration of the timed path, ours / OMPL's, p50 / p90",
          lambda d: f"{d['duration_ratio_p50']:.2f} / {d['duration_ratio_p90']:.2f}"),
         ("results failing the dense re-check: OMPL / ours", lambda d: f"{d['invalid_ompl']} / {d['invalid_shortcut']}"),
+        ("results colliding on the real meshes (coal): OMPL / ours",
+         lambda d: f"{d['colliding_exact_ompl']} / {d['colliding_exact_shortcut']}"),
     ]
     out = ["| figure | " + " | ".join(label for label, _ in runs) + " |", "|---|" + "---|" * len(runs)]
     out += [f"| {name} | " + " | ".join(fn(d) for _, d in runs) + " |" for name, fn in rows]

@@ -8,7 +8,8 @@ pick planner's state check (spheres, near obstacles) — what a full online plan
 vertices (the straight motion is clear) need no simplification and are not drawn. Each path is simplified by
 both with the same check and resolution, warmed, then timed in alternating order; medians. Reported per robot:
 time, validity calls, the path's length on the chart and the duration of its realized joint path timed as the
-planner times returned paths (ours relative to OMPL's), and any result that fails the dense re-check.
+planner times returned paths (ours relative to OMPL's), any result that fails the dense re-check, and any
+whose realized joint path collides on the robot's real meshes (coal, `jaxplan.exact`, 1° steps).
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
     from jaxplan.planning.params import PlannerConfig
     from jaxplan.timing import parameterize
 
+    from jaxplan.exact import ExactChecker
+
     robot, spec, grid = default_grid(name)
     pp = PickPlanner(robot, grid, params=PickParams())
+    exact = ExactChecker(robot)
     pp.warm_up()
     chart, check = pp.chart, pp.params.check
     resolution = math.radians(check.resolution_deg) / 2  # as `plan_motion`
@@ -42,10 +46,9 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
         calls[0] += 1
         return pp._states(chart_to_joints(robot, chart, U))
 
-    def duration(U: np.ndarray) -> float:
-        q = realize(robot, chart, chart_to_joints(robot, chart, U)[None].astype(np.float64),
-                    math.radians(check.resolution_deg))[0]
-        return parameterize(np.asarray(q, np.float64), vmax, amax, robot.joint_names, **TIMING).duration
+    def joints(U: np.ndarray) -> np.ndarray:
+        return np.asarray(realize(robot, chart, chart_to_joints(robot, chart, U)[None].astype(np.float64),
+                                  math.radians(check.resolution_deg))[0], np.float64)
 
     rng = np.random.default_rng(seed)
     rows, drawn = [], 0
@@ -77,7 +80,9 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
             row[key] = {"ms": ms[key], "calls": c, "vertices": None if P is None else len(P),
                         "length": math.nan if P is None else path_length(P),
                         "valid": P is not None and path_valid(P, is_valid, resolution),
-                        "duration_s": math.nan if P is None else duration(P)}
+                        "duration_s": math.nan if P is None else parameterize(
+                            joints(P), vmax, amax, robot.joint_names, **TIMING).duration,
+                        "collides_exact": P is not None and exact.path_collides(joints(P), scene, resolution_deg=1.0)}
         rows.append(row)
         print(f"{name} path {len(rows)}/{n}: {len(raw)} vertices; ompl {ms['ompl']:.1f} ms, "
               f"shortcut {ms['shortcut']:.1f} ms", flush=True)
@@ -99,6 +104,8 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
         "raw_over_ompl_length_p50": pct([r["raw_length"] / r["ompl"]["length"] for r in both], 50),
         "invalid_ompl": sum(not r["ompl"]["valid"] for r in rows),
         "invalid_shortcut": sum(not r["shortcut"]["valid"] for r in rows),
+        "colliding_exact_ompl": sum(r["ompl"]["collides_exact"] for r in rows),
+        "colliding_exact_shortcut": sum(r["shortcut"]["collides_exact"] for r in rows),
         "rows": rows,
     }
 
