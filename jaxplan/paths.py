@@ -60,8 +60,13 @@ def densify_batch(paths: np.ndarray, lengths: np.ndarray, resolution: float, wei
     are the samples `densify` gives for each path. Order: the C first waypoints, then each path's further
     samples in order along it, path after path (so owner and position are non-decreasing after the first C)."""
     paths = np.asarray(paths, np.float64)
+    return _densify(paths, _segment_counts(paths, lengths, resolution, weights, max_move))
+
+
+def _densify(paths: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`densify_batch` of float64 ``paths (C, T, n)`` with their `_segment_counts` ``(C, T-1)``."""
     C, T, _ = paths.shape
-    cnt = _segment_counts(paths, lengths, resolution, weights, max_move).ravel()
+    cnt = counts.ravel()
     total = int(cnt.sum())
     out = np.empty((C + total, paths.shape[2]), np.float64)
     owner = np.empty(C + total, np.int64)
@@ -88,9 +93,12 @@ def path_groups(paths: np.ndarray, lengths: np.ndarray, resolution: float, weigh
                 max_move: float | None = None, budget: int | None = None) -> list[slice]:
     """Consecutive groups of padded paths whose `densify_batch` samples add up to about ``budget`` each (of equal
     size, so that none is much smaller than the others; one group when all fit)."""
-    C = len(paths)
-    budget = GROUP_SAMPLES if budget is None else budget
-    per_path = 1 + _segment_counts(np.asarray(paths, np.float64), lengths, resolution, weights, max_move).sum(1)
+    counts = _segment_counts(np.asarray(paths, np.float64), lengths, resolution, weights, max_move)
+    return _groups(1 + counts.sum(1), GROUP_SAMPLES if budget is None else budget)
+
+
+def _groups(per_path: np.ndarray, budget: int) -> list[slice]:
+    C = len(per_path)
     total = int(per_path.sum())
     g = max(1, -(-total // budget))
     if g == 1:
@@ -98,6 +106,16 @@ def path_groups(paths: np.ndarray, lengths: np.ndarray, resolution: float, weigh
     edges = np.searchsorted(np.cumsum(per_path), np.arange(1, g) * (total / g))
     bounds = [0] + sorted(set(int(e) + 1 for e in edges if 0 <= e < C - 1)) + [C]
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def densify_groups(paths: np.ndarray, lengths: np.ndarray, resolution: float, weights: np.ndarray | None = None,
+                   max_move: float | None = None, budget: int | None = None):
+    """`densify_batch` in the groups of `path_groups`, the segments counted once: yields
+    ``(group slice, samples (N, n), owner (N,) within the group)``."""
+    paths = np.asarray(paths, np.float64)
+    counts = _segment_counts(paths, lengths, resolution, weights, max_move)
+    for g in _groups(1 + counts.sum(1), GROUP_SAMPLES if budget is None else budget):
+        yield (g,) + _densify(paths[g], counts[g])
 
 
 def sample_positions(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -196,5 +214,5 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
+__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
            "path_lengths", "sample_positions", "segment_points"]

@@ -538,7 +538,7 @@ def _run(
 ) -> list[JointTrajectory]:
     if jmax is None and dt is None:  # straight two-waypoint paths (direct motions) in one vectorized step
         lines = [i for i, W in enumerate(paths) if len(W) == 2 and np.linalg.norm(W[1] - W[0]) >= _DUP_TOL]
-        if len(lines) > 1:
+        if lines:  # (one line too: ~0.26 ms here against ~0.6 through `_prepare` … `_build`, the same figures)
             out: list = [None] * len(paths)
             segs = [np.searchsorted(starts[i], np.arange(2), side="right") - 1 for i in lines]
             for i, traj in zip(lines, _line_trajectories(np.stack([paths[i] for i in lines]), np.stack(segs),

@@ -36,7 +36,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "joint limits and restrictions": [("jnp.all((q >= lo[:, None]) & (q <= hi[:, None]), axis=0)", "True")],
     "restrictions (lower)": [("robot.restrict_lower if", "robot.lower if")],
     "restrictions (upper)": [("robot.restrict_upper if", "robot.upper if")],
-    "dense sampling": [("lengths[g], *samp)", "lengths[g], 20 * samp[0])")],
+    "dense sampling": [("(paths, lengths, *samp)", "(paths, lengths, 20 * samp[0])")],
     "broad phase": [("self._pad)", "self._pad) & False")],
     "coarse-to-fine sweep": [("near, sweep=sweep,", "near, sweep=None,")],
     "stored-path re-check, short and direct motion checks": [("self._check(paths, attached)", "np.ones(len(paths), bool)")],

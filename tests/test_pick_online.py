@@ -148,6 +148,48 @@ def test_batch_answers_equal_single_answers(ur10, small_grid):
             np.testing.assert_allclose(b.path, s.path, atol=1e-6)
 
 
+def test_batch_with_blocked_targets_equals_single_answers(ur10, small_grid):
+    """Picks the grid serves and picks whose every IK branch collides (a box at the gripper), in one batch: the
+    batched fallback (goal sets in one call, their mesh check in one call) answers each as a single query does."""
+    ok = np.nonzero(small_grid.ok)[0]
+    P = small_grid.poses[ok, :3, 3]
+    far = np.argsort(-np.linalg.norm(P[:, :2] - P[0, :2], axis=1))  # the cells farthest from cell 0 first
+    Ts = small_grid.poses[ok[[far[0], far[1], 0]]].astype(float)  # two served, the last one blocked
+    flange = ur10.link_names.index(ur10.tool_link)
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    goals = pp.goal_configs(Ts[2], clear=False)
+    tips = np.asarray(jaxplan.link_poses(ur10, goals.astype(np.float32)))[:, flange, :3, 3]
+    pp.set_scene(Scene.build(boxes=[(p, None, [0.02] * 3) for p in tips]))
+    assert len(pp.goal_configs(Ts[2])) == 0
+    batch = pp.plan_approaches(Ts)
+    assert [b.success for b in batch[:2]] == [True, True] and batch[2].mode in ("failed", "exact_plan"), batch
+    for T, b in zip(Ts, batch):
+        s = pp.plan_approach(T)
+        assert (b.mode, b.cell, b.success, b.reason) == (s.mode, s.cell, s.success, s.reason)
+
+
+def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, monkeypatch):
+    """After the first round, an option whose target configuration collides fails on that one state: its lines and
+    warps are not checked, only a stored approach's own path (a repair needs its verdict)."""
+    pp = PickPlanner(ur10, small_grid, params=dataclasses.replace(FAST, exact=None))
+    c = int(np.nonzero(small_grid.ok)[0][3])
+    T = small_grid.poses[c].astype(float)
+    all_ = pp.goal_configs(T, clear=False)
+    flange = ur10.link_names.index(ur10.tool_link)
+    tips = np.asarray(jaxplan.link_poses(ur10, all_.astype(np.float32)))[:, flange, :3, 3]
+    pp.set_scene(Scene.build(boxes=[(p, None, [0.03] * 3) for p in tips]))
+    checked = []
+    check = pp._check
+    monkeypatch.setattr(pp, "_check", lambda paths, attached=False: checked.append(list(paths)) or check(paths, attached))
+    res = pp.plan_approach(T)
+    assert not res.success and "IK branches of the target collide" in res.reason
+    assert len(checked) >= 2 and len(checked[0]) >= 1
+    stored = [small_grid.approach[k, : small_grid.approach_len[k]] for k in np.nonzero(small_grid.ok)[0]]
+    for paths in checked[1:]:
+        for P in paths:
+            assert any(P.shape == A.shape and np.allclose(P, A) for A in stored)
+
+
 def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, small_grid):
     """The bug this guards: every new obstacle-count bucket (1, 9, 17, 33, 65 boxes; point clouds) compiled anew."""
     pp = PickPlanner(ur10, small_grid, params=GRID_ONLY)
@@ -156,7 +198,7 @@ def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, sma
     far = lambda k: [([3.0 + 0.3 * i, 2.0, 0.2], None, [0.05] * 3) for i in range(k)]  # noqa: E731
     pp.set_scene(Scene.build(boxes=far(1)))
     assert pp.plan_approach(T).mode == "grid"
-    cores = (checker._valid_core, checker._near_valid_core, planner_mod._branches_core)
+    cores = (checker._valid_core, checker._near_valid_core, planner_mod._branches_packed)
     before = [f._cache_size() for f in cores]
     rng = np.random.default_rng(0)
     for k in (9, 17, 33, 64):

@@ -143,7 +143,8 @@ def test_options_are_served_in_rank_order():
         c = _Option(1.5, "grid", np.zeros(6), check=["line"])
         return [a, b, c]
 
-    stub = types.SimpleNamespace(_check=fake_check, _realize_warps=lambda options: None)
+    stub = types.SimpleNamespace(_check=fake_check, _realize_warps=lambda options: None,
+                                 _end_states=lambda options, attached: None)  # every target state clear
     verdict.update(direct=False, warped=True, line=True)
     chosen = PickPlanner._serve(stub, [opts()], False)[0]
     assert chosen.kind == "warp" and rounds == [["direct", "line"], ["warped"]]
@@ -153,6 +154,18 @@ def test_options_are_served_in_rank_order():
     rounds.clear()
     verdict.update(direct=False, warped=False, line=False)
     assert PickPlanner._serve(stub, [opts()], False)[0] is None and len(rounds) == 2
+    # From the second round on an option whose target state is blocked fails unchecked: here the warp, so the
+    # cheap partner that passed in the first round is served.
+    rounds.clear()
+    verdict.update(direct=False, warped=True, line=True)
+
+    def blocked(options, attached):
+        for o in options:
+            o.end_blocked = True
+
+    stub._end_states = blocked
+    chosen = PickPlanner._serve(stub, [opts()], False)[0]
+    assert chosen.kind == "grid" and rounds == [["direct", "line"], []]
 
 
 def test_warp_flag_must_be_a_bool():

@@ -276,3 +276,23 @@ def test_many_equals_one_by_one(limits, monkeypatch):
     with pytest.raises(ValueError, match="segments must have one entry per path"):
         tm.parameterize_many(paths, vmax, amax, names, segments[:2])
     assert tm.parameterize_many([], vmax, amax, names) == []
+
+def test_vectorized_lines_equal_the_per_path_route(limits):
+    """Straight paths (a single one too) go through `_line_trajectories`; each equals the per-path route
+    (`_prepare`, `_initial_s`, `_line_profile`, `_build`) to rounding."""
+    from jaxplan import timing as tm
+
+    vmax, amax, _, names = limits
+    rng = np.random.default_rng(11)
+    for scale in (1e-3, 0.3, 4.0):
+        a = rng.uniform(-2, 2, len(vmax))
+        W = np.stack([a, a + rng.uniform(-1, 1, len(vmax)) * scale])
+        st, lab = tm._segments(None, 2)
+        p = tm._prepare(W, st, math.radians(10.0))
+        g, x = tm._line_profile(p, tm._initial_s(p, 0.05, 32), vmax, amax)
+        ref, _ = tm._build(g, x, names, lab)
+        (fast,) = tm.parameterize_many([W], vmax, amax, names, max_step=0.05, min_pieces=32)
+        np.testing.assert_allclose(fast.time_from_start, ref.time_from_start, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(fast.positions, ref.positions, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast.velocities, ref.velocities, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(fast.segment, ref.segment)

@@ -85,16 +85,27 @@ class ExactFallback:
                                                self.attached_geometry if attached else None)
         return ok
 
-    def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
-             config: PlannerConfig) -> np.ndarray | None:
-        """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
-        meshes, or None."""
+    def _reachable(self, scene: Scene) -> Scene:
         if self._near is None or self._near[0] is not scene:
             self._near = (scene, reachable_part(self.robot, scene, self._reach))
-        scene = self._near[1]
+        return self._near[1]
+
+    def clear_sets(self, sets: list[np.ndarray], scene: Scene, attached: bool = False) -> list[np.ndarray]:
+        """`valid` of several sets of states ``(G_k, dof)`` against ``scene`` in one call (one FK, one coal batch):
+        per set ``(G_k,)``."""
+        flat = np.concatenate([np.reshape(q, (-1, self.robot.dof)) for q in sets])
+        ok = self.valid(flat, self._reachable(scene), attached) if len(flat) else np.zeros(0, bool)
+        return np.split(ok, np.cumsum([len(q) for q in sets])[:-1])
+
+    def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
+             config: PlannerConfig, goals_clear: np.ndarray | None = None) -> np.ndarray | None:
+        """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
+        meshes, or None. ``goals_clear (G,)``: the goals' `valid` against this scene when already known
+        (`clear_sets`)."""
+        scene = self._reachable(scene)
         r, chart = self.robot, self.chart
         goals = np.atleast_2d(np.asarray(goals, np.float64))
-        goals = goals[self.valid(goals, scene, attached)]
+        goals = goals[self.valid(goals, scene, attached) if goals_clear is None else np.asarray(goals_clear, bool)]
         q0 = np.asarray(q_from, np.float64)
         if len(goals) == 0 or not self.valid(q0[None], scene, attached)[0]:
             return None

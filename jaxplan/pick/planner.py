@@ -58,6 +58,15 @@ def _branches_core(robot: Robot, chart, T: jax.Array, q_ref: jax.Array):
     return qa, inside, best, found
 
 
+@jax.jit
+def _branches_packed(robot: Robot, chart, T: jax.Array, q_ref: jax.Array) -> jax.Array:
+    """`_branches_core` in one ``(R, K·dof + K + dof + 1)`` float32 array: one transfer to the host, not four
+    (~50 µs each here)."""
+    qa, inside, best, found = _branches_core(robot, chart, T, q_ref)
+    R = qa.shape[0]
+    return jnp.concatenate([qa.reshape(R, -1), inside.astype(jnp.float32), best, found[:, None].astype(jnp.float32)], 1)
+
+
 TIMING = {"max_step": 0.05, "min_pieces": 32}
 """How returned paths are time-parameterized (`jaxplan.timing.parameterize`): points at most 0.05 rad apart, at
 least 32 intervals on an edge that starts or ends at rest."""
@@ -105,6 +114,17 @@ class _Option:
     passed: list = dataclasses.field(default_factory=list)
     """The dense check's verdict per path of ``check`` (empty until checked)."""
     checked: bool = False
+    end_blocked: bool = False
+    """``q_target`` (a state of the option's last checked path) is invalid: the option fails without its paths
+    checked, except a stored approach's own (`PickPlanner._end_states`)."""
+
+
+def _needed(o: _Option) -> int:
+    """How many of ``o.check`` (a prefix) the dense check runs: all, or for an option whose end is blocked only a
+    stored approach's own path (its verdict decides a repair, `PickPlanner._fallback`), else none."""
+    if not o.end_blocked:
+        return len(o.check)
+    return 1 if o.kind == "grid" and len(o.check) == 2 and o.check[0] is o.stored else 0
 
 
 class _StoredDurations:
@@ -203,9 +223,11 @@ class PickPlanner:
         Qp = np.empty((n, self.robot.dof), np.float32)
         Tp[:R], Tp[R:] = T, T[-1]
         Qp[:R], Qp[R:] = q_ref, q_ref[-1]
-        qa, inside, best, found = _branches_core(self.robot, self.chart, Tp, Qp)
-        return (np.asarray(qa)[:R].astype(np.float64), np.asarray(inside)[:R], np.asarray(best)[:R].astype(np.float64),
-                np.asarray(found)[:R])
+        out = np.asarray(_branches_packed(self.robot, self.chart, Tp, Qp))[:R].astype(np.float64)
+        dof = self.robot.dof
+        K = (out.shape[1] - 1 - dof) // (dof + 1)
+        qa, inside = out[:, : K * dof].reshape(R, K, dof), out[:, K * dof: K * dof + K] > 0.5
+        return qa, inside, out[:, K * dof + K: -1], out[:, -1] > 0.5
 
     def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
         """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
@@ -244,14 +266,21 @@ class PickPlanner:
     def goal_configs(self, T: np.ndarray, attached: bool = False, clear: bool = True) -> np.ndarray:
         """Every configuration that grasps at tool pose ``T (4, 4)``: all IK branches of all its symmetric yaws
         on the chart, inside the restrictions (and, if ``clear``, clear of the live scene): ``(G, dof)``."""
-        TV, _ = self._variant_poses(np.asarray(T, np.float64)[None])
-        ref = np.repeat(np.asarray(self.robot.q_initial, np.float64)[None], self._variants, 0)
-        qa, inside, _, _ = self._ik(TV[0], ref)
-        Q = qa[inside]
-        if len(Q) == 0:
-            return Q
-        Q = np.unique(np.round(Q, 6), axis=0)
-        return Q[self._states(Q, attached)] if clear else Q
+        Q, ok = self._goal_sets(np.asarray(T, np.float64)[None], attached)[0]
+        return Q[ok] if clear else Q
+
+    def _goal_sets(self, T: np.ndarray, attached: bool = False) -> list[tuple[np.ndarray, np.ndarray]]:
+        """`goal_configs` of poses ``T (K, 4, 4)`` in one IK call and one check: per pose ``(branches (G, dof),
+        clear (G,))``."""
+        K, V = len(T), self._variants
+        TV, _ = self._variant_poses(T)
+        ref = np.repeat(np.asarray(self.robot.q_initial, np.float64)[None], K * V, 0)
+        qa, inside, _, _ = self._ik(TV.reshape(-1, 4, 4), ref)
+        qa, inside = qa.reshape(K, -1, self.robot.dof), inside.reshape(K, -1)
+        sets = [np.unique(np.round(qa[k][inside[k]], 6), axis=0) for k in range(K)]
+        flat = np.concatenate(sets) if sets else np.zeros((0, self.robot.dof))
+        ok = self._states(flat, attached) if len(flat) else np.zeros(0, bool)
+        return list(zip(sets, np.split(ok, np.cumsum([len(q) for q in sets])[:-1])))
 
     # -- warm-up -----------------------------------------------------------------------------------
 
@@ -385,8 +414,10 @@ class PickPlanner:
         stored + short option (cheap: a short line, its stored motion only where the broad phase may hit), so a
         failed first choice rarely costs another round; all picks' paths in one call. The number of options
         taken doubles every round (1, 2, 4, …): a pick whose first choices all fail (clutter around the target)
-        costs a few rounds, not one per option, and checks at most twice the options it needed. A pick takes its
-        first option in rank order once every option before it has been checked and failed."""
+        costs a few rounds, not one per option, and checks at most twice the options it needed. From the second
+        round on, the options' target configurations are checked first, as states (`_end_states`): an option that
+        ends in collision fails without its paths checked. A pick takes its first option in rank order once every
+        option before it has been checked and failed."""
         chosen: list[_Option | None] = [None] * len(options)
         pending = [i for i in range(len(options)) if options[i]]
         width = 1
@@ -398,15 +429,18 @@ class PickPlanner:
                 if all(o.kind != "grid" for o in take):
                     take += [o for o in todo[width:] if o.kind == "grid"][:1]
                 batch += [(i, o) for o in take]
-            width *= 2
             self._realize_warps([o for _, o in batch])
             batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
-            paths = [p for _, o in batch for p in o.check]
+            if width > 1:  # a later round: its picks' first choices failed, often at the target itself
+                self._end_states([o for _, o in batch], attached)
+            width *= 2
+            need = [_needed(o) for _, o in batch]
+            paths = [p for (_, o), n in zip(batch, need) for p in o.check[:n]]
             ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
             k = 0
-            for _, o in batch:
-                o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
-                k += len(o.check)
+            for (_, o), n in zip(batch, need):
+                o.passed, o.checked = [bool(v) for v in ok[k: k + n]] + [False] * (len(o.check) - n), True
+                k += n
             for i in pending:
                 for o in options[i]:
                     if not o.checked:  # a later round
@@ -416,6 +450,17 @@ class PickPlanner:
                         break
             pending = [i for i in pending if chosen[i] is None and any(not o.checked for o in options[i])]
         return chosen
+
+    def _end_states(self, options: list[_Option], attached: bool) -> None:
+        """Mark the options whose ``q_target`` is invalid (`_Option.end_blocked`): one check of their distinct end
+        states instead of their whole paths (in clutter around a target most of a pick's options end there)."""
+        if not options:
+            return
+        Q = np.array([o.q_target for o in options])
+        uq, inv = np.unique(Q, axis=0, return_inverse=True)
+        ok = self._states(uq, attached)[np.ravel(inv)]
+        for o, good in zip(options, ok):
+            o.end_blocked = not good
 
     def plan_approach(self, target_pose: np.ndarray, current_q: np.ndarray | None = None) -> PickResult:
         """Motion from ``current_q`` (default: the initial configuration) to the gripper-down
@@ -460,16 +505,18 @@ class PickPlanner:
         t_ik = time.perf_counter() - t
         first_hit = self._stored_first_hit(idx, 0) if len(idx) else np.zeros(0, np.int64)
         options: list[list[_Option]] = [[] for _ in range(N)]
+        # Every straight motion's predicted time in one call: start → target, start → lift, lift → target, cell → target.
+        t_lines = line_durations(np.concatenate([(qd - q_cur).reshape(-1, dof), (ql - q_cur).reshape(-1, dof),
+                                                 (qd - ql).reshape(-1, dof), qg - self._qc[idx]]), self._vmax, self._amax)
+        t_direct, t_up, t_down = (t_lines[k * N * V: (k + 1) * N * V].reshape(N, V) for k in range(3))
         if self.params.shortcut:
-            pred = line_durations(qd - q_cur, self._vmax, self._amax)
             for i, v in zip(*np.nonzero(fd)):
-                options[i].append(_Option(float(pred[i, v]), "direct", qd[i, v], -1, int(v)))
-            pred = (line_durations(ql - q_cur, self._vmax, self._amax)
-                    + line_durations(qd - ql, self._vmax, self._amax))
+                options[i].append(_Option(float(t_direct[i, v]), "direct", qd[i, v], -1, int(v)))
+            pred = t_up + t_down
             for i, v in zip(*np.nonzero(fl)):
                 options[i].append(_Option(float(pred[i, v]), "lift", qd[i, v], -1, int(v), via=ql[i, v]))
         if len(idx):
-            pred = self._approach_s[idx] + line_durations(qg - self._qc[idx], self._vmax, self._amax)
+            pred = self._approach_s[idx] + t_lines[3 * N * V:]
             for r in np.nonzero(fg)[0]:
                 options[qid[r]].append(_Option(float(pred[r]), "grid", qg[r], int(idx[r]), int(var[r])))
             if self.params.warp:
@@ -511,6 +558,15 @@ class PickPlanner:
         t_check = time.perf_counter() - t
         out: list[PickResult | None] = [None] * N
         jobs, served = [], []
+        unserved = [i for i in range(N) if chosen[i] is None]
+        goal_sets = dict(zip(unserved, self._goal_sets(T[unserved]))) if unserved else {}
+        # Targets whose every IK branch collides with the spheres go to the mesh-exact planner: their branches on
+        # the meshes in one call for all of them (most fail here, in clutter at the target).
+        hopeless = [i for i in unserved if len(goal_sets[i][0]) and not goal_sets[i][1].any()]
+        on_meshes = {}
+        if hopeless and self.params.exact is not None:
+            sets = self._exact_fallback().clear_sets([goal_sets[i][0] for i in hopeless], self.live.full)
+            on_meshes = dict(zip(hopeless, sets))
         for i in range(N):
             timings = {"ik_s": t_ik, "check_s": t_check}
             o = chosen[i]
@@ -534,7 +590,7 @@ class PickPlanner:
                 jobs.append(job)
                 served.append(i)
             else:
-                out[i] = self._fallback(T[i], q_cur, options[i], at_start, timings, t0)
+                out[i] = self._fallback(q_cur, options[i], at_start, timings, t0, goal_sets[i], on_meshes.get(i))
         for i, res in zip(served, self._finish_many(jobs, t0)):
             out[i] = res
         return out
@@ -549,18 +605,20 @@ class PickPlanner:
         return (f"{len(grid)} stored approaches within {self.params.radius * 100:.0f} cm: {blocked} collide, the "
                 f"others' short motions are blocked")
 
-    def _fallback(self, T, q_cur, options, at_start, timings, t0) -> PickResult:
+    def _fallback(self, q_cur, options, at_start, timings, t0, goal_set, on_meshes=None) -> PickResult:
         """Repair of a stored approach blocked near its end (plan from its last clear state), else a full plan;
-        both to every valid IK branch of the target's symmetric poses."""
+        both to every valid IK branch of the target's symmetric poses (``goal_set``: `_goal_sets` of the target;
+        ``on_meshes``: which branches clear the real meshes, when known)."""
         reason = self._why(options, at_start)
         t = time.perf_counter()
-        branches = self.goal_configs(T, clear=False)
-        goals = branches[self._states(branches)] if len(branches) else branches
+        branches, clear = goal_set
+        goals = branches[clear]
         if len(goals) == 0:
             why = ("target unreachable: no IK branch on the chart within the restrictions" if len(branches) == 0 else
                    f"all {len(branches)} IK branches of the target collide")
             if len(branches):
-                res = self._exact_plan(q_cur, branches, False, f"{reason}; {why} with the spheres", timings, t0)
+                res = self._exact_plan(q_cur, branches, False, f"{reason}; {why} with the spheres", timings, t0,
+                                       on_meshes)
                 if res is not None:
                     return res
             timings["total_s"] = time.perf_counter() - t0
@@ -593,17 +651,23 @@ class PickPlanner:
             return PickResult(False, None, [], None, "failed", why, -1, timings)
         return self._finish([(path, "online")], "full_plan", reason, -1, timings, t0)
 
-    def _exact_plan(self, q_from, goals, attached: bool, reason: str, timings, t0) -> PickResult | None:
-        """The last fallback (`jaxplan.pick.exact`): plan and check on the real meshes."""
-        if self.params.exact is None:
-            return None
-        t = time.perf_counter()
+    def _exact_fallback(self):
+        """The mesh-exact planner (`jaxplan.pick.exact.ExactFallback`), made on first need (it reads the meshes)."""
         if self._exact is None:
             from jaxplan.exact import object_geometry
             from jaxplan.pick.exact import ExactFallback
 
             self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry))
-        path = self._exact.plan(q_from, goals, self.live.full, attached, self.params.exact)
+        return self._exact
+
+    def _exact_plan(self, q_from, goals, attached: bool, reason: str, timings, t0,
+                    goals_clear: np.ndarray | None = None) -> PickResult | None:
+        """The last fallback (`jaxplan.pick.exact`): plan and check on the real meshes (``goals_clear``: the goals'
+        verdict on the meshes, when known)."""
+        if self.params.exact is None:
+            return None
+        t = time.perf_counter()
+        path = self._exact_fallback().plan(q_from, goals, self.live.full, attached, self.params.exact, goals_clear)
         timings["exact_plan_s"] = time.perf_counter() - t
         if path is None:
             return None

@@ -21,7 +21,7 @@ import numpy as np
 from jaxplan.collision import attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
 from jaxplan.kinematics import frames_soa, link_soa, tool_tilt
 from jaxplan.errors import InvalidInput
-from jaxplan.paths import densify_batch, path_groups, sample_positions
+from jaxplan.paths import densify_groups, sample_positions
 from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -170,7 +170,8 @@ def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached,
 
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
     """The clearance margin a check uses: ``params.margin``, or the robot's own (`Robot.margin`)."""
-    return float(robot.margin) if params.margin is None else float(params.margin)
+    # (np.asarray first: float() of a JAX array costs ~10 µs here, of its cached host copy ~2)
+    return float(np.asarray(robot.margin)) if params.margin is None else float(params.margin)
 
 
 def sampling(robot: Robot, params: CheckParams) -> tuple[float, np.ndarray, float]:
@@ -180,10 +181,11 @@ def sampling(robot: Robot, params: CheckParams) -> tuple[float, np.ndarray, floa
     with ``Σ_j reach_j |Δq_j| ≤ max_move`` between two samples no sphere moves more than ``max_move`` =
     margin − the spheres' coverage bound: a state between two clear samples is clear of the real arm's
     meshes by at least half the margin."""
-    max_move = resolve_margin(robot, params) - float(robot.sphere_bound)
+    bound = float(np.asarray(robot.sphere_bound))
+    max_move = resolve_margin(robot, params) - bound
     if not max_move > 0:
         raise InvalidInput(f"the check margin {resolve_margin(robot, params)} m must exceed the spheres' coverage "
-                           f"bound {float(robot.sphere_bound)} m")
+                           f"bound {bound} m")
     return math.radians(params.resolution_deg), np.asarray(robot.joint_reach, np.float64), max_move
 
 
@@ -272,7 +274,7 @@ def states_valid(
         if near_ok:
             for cap in tiers:
                 v, overflow = _near_valid_core(*args, capacity=cap)
-                if not bool(overflow):
+                if not np.asarray(overflow):  # (bool() of a fresh JAX array costs ~80 µs more here)
                     out[s:e] = np.asarray(v)[: e - s]
                     return
             if overflow_invalid:
@@ -307,8 +309,8 @@ def paths_valid(
     C = len(paths)
     bad = np.zeros(C, bool)
     samp = sampling(robot, params)
-    for g in path_groups(paths, lengths, *samp):  # bounded work arrays, however many paths
-        samples, owner = densify_batch(paths[g], lengths[g], *samp)  # guard: dense sampling
+    # (in groups: bounded work arrays, however many paths)
+    for g, samples, owner in densify_groups(paths, lengths, *samp):  # guard: dense sampling
         vb = None if vboxes is None else np.asarray(vboxes[g], np.float32)
         va = None if vboxes_attached is None else np.asarray(vboxes_attached[g], np.float32)
         bad[g] |= _samples_bad(robot, scene, samples, owner, g.stop - g.start, params, samp[1], vb, attached, va, near)
@@ -388,8 +390,7 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
     """Maximum tool tilt along each densified path [deg], ``(C,)`` (sampled as the dense check samples)."""
     samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
     out = np.zeros(len(paths))
-    for g in path_groups(paths, lengths, *samp):
-        samples, owner = densify_batch(paths[g], lengths[g], *samp)
+    for g, samples, owner in densify_groups(paths, lengths, *samp):
         samples = samples.astype(np.float32)
         tilt = np.empty(len(samples))
         for s, e, idx in _full_chunks(len(samples)):  # the check's sizes: a new path length compiles nothing
@@ -442,8 +443,7 @@ def swept_aabbs(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution
     out[..., :3], out[..., 3:] = np.inf, -np.inf
     att = np.zeros((0, 4), np.float32) if attached is None else np.asarray(attached, np.float32)
     samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
-    for g in path_groups(paths, lengths, *samp) if C else []:
-        samples, owner = densify_batch(paths[g], lengths[g], *samp)
+    for g, samples, owner in densify_groups(paths, lengths, *samp) if C else []:
         pos, n = sample_positions(owner, g.stop - g.start)
         key = owner * segments + segment_of(pos, n[owner], segments)
         flat = out[g].reshape(-1, 6)
