@@ -36,6 +36,22 @@ def test_path_groups_cover_the_batch_in_even_consecutive_groups():
     assert path_groups(P, L, 0.05, budget=10**9) == [slice(0, len(paths))]
 
 
+def test_densify_groups_equal_path_groups_densified_one_by_one():
+    """`densify_groups` counts the segments once; its groups and samples are `path_groups` + `densify_batch`."""
+    from jaxplan.paths import densify_groups
+
+    rng = np.random.default_rng(6)
+    paths = [rng.normal(0, 1, (int(rng.integers(1, 7)), 6)) for _ in range(120)]
+    P, L = pad_paths(paths, 6, np.float64)
+    w = rng.uniform(0.1, 1.0, 6)
+    got = list(densify_groups(P, L, 0.05, w, 0.02, budget=1500))
+    assert [g for g, _, _ in got] == path_groups(P, L, 0.05, w, 0.02, budget=1500) and len(got) > 2
+    for g, samples, owner in got:
+        want, want_owner = densify_batch(P[g], L[g], 0.05, w, 0.02)
+        np.testing.assert_array_equal(samples, want)
+        np.testing.assert_array_equal(owner, want_owner)
+
+
 def test_grouped_checks_equal_one_group(ur10, monkeypatch):
     """paths_valid, swept_aabbs and path_tilt_deg stream large batches in groups: the same answers as in one."""
     import jaxplan
