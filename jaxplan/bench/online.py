@@ -212,7 +212,7 @@ def run(args) -> dict:
         pp.set_scene(scene)
         pp.plan_approach(T)
     ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
-    retract_ok, retract_ms, sizes, why_ours, phases = 0, [], [], [], []
+    retract_ok, retract_ms, sizes, why_ours, phases, retract_modes = 0, [], [], [], [], {}
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
         counter.armed = True  # only the planner's own calls count, not this benchmark's checks
@@ -235,6 +235,7 @@ def run(args) -> dict:
         t = time.perf_counter()
         ret = pp.plan_retract(res.path[-1])
         retract_ms.append((time.perf_counter() - t) * 1e3)
+        retract_modes[ret.mode] = retract_modes.get(ret.mode, 0) + 1
         counter.armed = False
         if ret.success:
             retract_ok += 1
@@ -316,6 +317,7 @@ def run(args) -> dict:
         "peer_p95_ms": pct(peer_ms, 95),
         "retract_success_rate": retract_ok / max(1, int(ours_ok.sum())),
         "retract_p50_ms": pct(retract_ms, 50),
+        "retract_modes": retract_modes,
         "colliding_returned_exact": int(colliding),
         "tilt_max_deg": tilt,
         "batch_n": N,
