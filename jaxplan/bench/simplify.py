@@ -23,15 +23,14 @@ from jaxplan.bench.common import alternating, pct
 
 def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
     from jaxplan.bench.online import default_grid, problem
+    from jaxplan.exact import ExactChecker
+    from jaxplan.paths import path_length
     from jaxplan.pick import PickParams, PickPlanner
     from jaxplan.pick.planner import TIMING
     from jaxplan.planning.chart import chart_bounds, chart_from_joints, chart_to_joints, realize
-    from jaxplan.paths import path_length
     from jaxplan.planning.ompl import path_valid, plan, simplifier
     from jaxplan.planning.params import PlannerConfig
     from jaxplan.timing import parameterize
-
-    from jaxplan.exact import ExactChecker
 
     robot, spec, grid = default_grid(name)
     pp = PickPlanner(robot, grid, params=PickParams())
@@ -77,12 +76,13 @@ def _robot(name: str, n: int, seed: int, repeats: int) -> dict:
         _, ms = alternating({"ompl": lambda: ompl(raw), "shortcut": lambda: ours(raw)}, repeats)
         row = {"raw_vertices": len(raw), "raw_length": path_length(raw)}
         for key, (P, c) in counted.items():
+            q = None if P is None else joints(P)  # the realized joint path, timed and re-checked on the meshes
             row[key] = {"ms": ms[key], "calls": c, "vertices": None if P is None else len(P),
                         "length": math.nan if P is None else path_length(P),
                         "valid": P is not None and path_valid(P, is_valid, resolution),
-                        "duration_s": math.nan if P is None else parameterize(
-                            joints(P), vmax, amax, robot.joint_names, **TIMING).duration,
-                        "collides_exact": P is not None and exact.path_collides(joints(P), scene, resolution_deg=1.0)}
+                        "duration_s": math.nan if q is None else parameterize(
+                            q, vmax, amax, robot.joint_names, **TIMING).duration,
+                        "collides_exact": q is not None and exact.path_collides(q, scene, resolution_deg=1.0)}
         rows.append(row)
         print(f"{name} path {len(rows)}/{n}: {len(raw)} vertices; ompl {ms['ompl']:.1f} ms, "
               f"shortcut {ms['shortcut']:.1f} ms", flush=True)
