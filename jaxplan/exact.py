@@ -137,19 +137,30 @@ def _local_aabb(g) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _world_aabbs(boxes: list[tuple[np.ndarray, np.ndarray]], T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World AABBs ``(lo, hi) (..., G, 3)`` of local boxes ``boxes`` (G,) (`_local_aabb`) at poses
-    ``T (..., G, 4, 4)``: each box's centre moved, its half-extents through ``|R|`` (a box that contains the
-    rotated local box)."""
+def _box_table(boxes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local boxes ``boxes`` (G,) (`_local_aabb`) as centres ``(G, 3)``, half-extents ``(G, 3)`` and whether each is
+    unbounded ``(G,)``."""
     lo, hi = (np.stack(a) for a in zip(*boxes))
     free = ~np.isfinite(lo).all(1)
     lo, hi = np.where(free[:, None], 0.0, lo), np.where(free[:, None], 0.0, hi)
-    c, h = (lo + hi) / 2, (hi - lo) / 2
+    return (lo + hi) / 2, (hi - lo) / 2, free
+
+
+def _world_boxes(table: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World AABBs ``(lo, hi) (..., G, 3)`` of the local boxes of ``table`` (`_box_table`) at poses
+    ``T (..., G, 4, 4)``: each box's centre moved, its half-extents through ``|R|`` (a box that contains the
+    rotated local box)."""
+    c, h, free = table
     R = T[..., :3, :3]
     wc = np.einsum("...ij,...j->...i", R, np.broadcast_to(c, T.shape[:-2] + (3,))) + T[..., :3, 3]
     wh = np.einsum("...ij,...j->...i", np.abs(R), np.broadcast_to(h, T.shape[:-2] + (3,)))
     wh = np.where(free[:, None], np.inf, wh)
     return wc - wh, wc + wh
+
+
+def _world_aabbs(boxes: list[tuple[np.ndarray, np.ndarray]], T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_world_boxes` of local boxes ``boxes`` (G,) at poses ``T (..., G, 4, 4)``."""
+    return _world_boxes(_box_table(boxes), T)
 
 
 _PAIRS_PER_CHUNK = 1 << 20
@@ -160,6 +171,13 @@ def _overlap(lo1, hi1, lo2, hi2, pad: float) -> np.ndarray:
     """Boxes (broadcast) whose gap is at most ``pad`` on every axis."""
     with np.errstate(invalid="ignore"):
         return np.all((lo1 <= hi2 + pad) & (lo2 <= hi1 + pad), axis=-1) | ~np.isfinite(pad)
+
+
+def _place(tf, T: np.ndarray):
+    """Set coal transform ``tf`` to pose ``T (4, 4)`` in place; returns it."""
+    tf.setRotation(T[:3, :3])
+    tf.setTranslation(T[:3, 3])
+    return tf
 
 
 class ExactChecker:
@@ -188,8 +206,25 @@ class ExactChecker:
                  for a, b in zip(ia, ib)}
         known = set(self.geometry) | ({self.end_effector[0]} if self.end_effector is not None else set())
         self.self_pairs = sorted(p for p in pairs if p[0] in known and p[1] in known)
-        shapes = [g for gs in self.geometry.values() for g, _ in gs] + ([self.end_effector[1]] if self.end_effector else [])
-        self._boxes = {id(g): _local_aabb(g) for g in shapes}  # the broad phase's local boxes of the robot's shapes
+        # The robot's shapes as one table (a row per shape): its link (index into ``_shape_links``), coal geometry,
+        # pose on the link and local box; which are checked against obstacles (the links after the first joint:
+        # the base never moves, and a cell's mount surface touches it); the self-collision pairs as shape pairs.
+        geometry = dict(self.geometry)
+        if self.end_effector is not None:
+            geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
+        self._shape_links = [n for n, gs in geometry.items() if gs]
+        rows = [(i, g, T) for i, n in enumerate(self._shape_links) for g, T in geometry[n]]
+        self._shape_link = np.array([i for i, _, _ in rows], np.int64)
+        self._shape_geo = [g for _, g, _ in rows]
+        self._shape_T = np.stack([T for _, _, T in rows]) if rows else np.zeros((0, 4, 4))
+        self._shape_box = _box_table([_local_aabb(g) for g in self._shape_geo]) if rows else None
+        moves = np.array([robot.link_frame[robot.link_names.index(n)] >= 1 for n in self._shape_links], bool)
+        self._body = np.flatnonzero(moves[self._shape_link]) if rows else np.zeros(0, np.int64)
+        of = lambda n: np.flatnonzero(self._shape_link == self._shape_links.index(n))  # noqa: E731
+        pairs = [(u, v) for a, b in self.self_pairs if a in self._shape_links and b in self._shape_links
+                 for u in of(a) for v in of(b)]
+        self._pair_a, self._pair_b = (np.array(x, np.int64).reshape(-1) for x in (zip(*pairs) if pairs else ([], [])))
+        self._obstacle_boxes: tuple | None = None  # (key, obstacles, lo, hi, transforms) of the last obstacle list
         self._last_fk: tuple | None = None
 
     def _fk(self, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -200,9 +235,10 @@ class ExactChecker:
         q = np.ascontiguousarray(q, np.float64)
         key = (q.shape, q.tobytes())
         if self._last_fk is None or self._last_fk[0] != key:
-            with torch.no_grad():
-                fk = self.chain.forward_kinematics(torch.as_tensor(q), end_only=False)
-            self._last_fk = (key, {n: m.get_matrix().double().numpy() for n, m in fk.items()})
+            with torch.no_grad():  # every frame as one tensor (no Transform3d per frame: ~25 % less per call)
+                _, th = self.chain.convert_serial_inputs_to_chain_inputs(torch.as_tensor(q), False)
+                T = self.chain.forward_kinematics_tensor(th).double().numpy()
+            self._last_fk = (key, {self.chain.idx_to_frame[i]: T[i] for i in range(len(T))})
         return self._last_fk[1]
 
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -242,57 +278,66 @@ class ExactChecker:
         N = len(q)
         if N == 0:
             return np.zeros(0, bool)
-        poses = self.link_poses(q)
-        tool = self.tcp_poses(q) if attached is not None else None
         req = coal.CollisionRequest()
         req.security_margin = float(margin)
         pad = float(margin) + 1e-3 if broadphase else math.inf
+        # One result and one transform, reused (set in place) for every coal call: building them per call cost
+        # more than most calls themselves (~11 µs per transform, ~4 µs per result, ~25 µs per call here).
+        res, tf1, tf2 = coal.CollisionResult(), coal.Transform3s(), coal.Transform3s()
 
-        def hit(g1, T1, g2, T2) -> bool:
-            res = coal.CollisionResult()
-            return coal.collide(g1, coal.Transform3s(T1[:3, :3].copy(), T1[:3, 3].copy()),
-                                g2, coal.Transform3s(T2[:3, :3].copy(), T2[:3, 3].copy()), req, res) > 0
+        def hit(g1, T1: np.ndarray, g2, tf) -> bool:
+            res.clear()
+            return coal.collide(g1, _place(tf1, T1), g2, tf, req, res) > 0
 
-        geometry = dict(self.geometry)
-        if self.end_effector is not None:
-            geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
-        moving = {n for n in geometry if self.robot.link_frame[self.robot.link_names.index(n)] >= 1}
-        box = lambda g: self._boxes[id(g)] if id(g) in self._boxes else _local_aabb(g)  # noqa: E731
-        # Every shape's world poses (N, 4, 4) and world boxes (N, S, 3), once for the obstacle and self checks.
-        shapes = {n: [(g, poses[n] @ T) for g, T in gs] for n, gs in geometry.items() if gs}
-        if attached is not None:
-            shapes[None] = [(attached[0], tool @ attached[1])]
-        boxes = {n: _world_aabbs([box(g) for g, _ in ss], np.stack([T for _, T in ss], 1)) for n, ss in shapes.items()}
         out = np.zeros(N, bool)
-        bodies = [n for n in shapes if n in moving or n is None]
-        if bodies and obstacles:
-            body = [sh for n in bodies for sh in shapes[n]]
-            b_lo, b_hi = (np.concatenate([boxes[n][k] for n in bodies], 1) for k in (0, 1))  # (N, B, 3)
-            o_lo, o_hi = (a[0] for a in _world_aabbs([_local_aabb(g) for g, _ in obstacles],
-                                                     np.stack([T for _, T in obstacles])[None]))  # (O, 3)
-            near = _overlap(b_lo.min((0, 1)), b_hi.max((0, 1)), o_lo, o_hi, pad)  # obstacles any body may reach
-            o_idx = np.flatnonzero(near)
+        if not len(self._shape_geo) and attached is None:
+            return out
+        # Every shape's world pose (N, S, 4, 4) and world box (N, S, 3): one product, one box transform.
+        poses = self.link_poses(q)
+        P = np.stack([poses[n] for n in self._shape_links], 1) if self._shape_links else np.zeros((N, 0, 4, 4))
+        W = P[:, self._shape_link] @ self._shape_T
+        lo, hi = _world_boxes(self._shape_box, W) if len(self._shape_geo) else (np.zeros((N, 0, 3)),) * 2
+        geo, body = self._shape_geo, self._body
+        if attached is not None:  # the held object: one more moving shape, on the TCP
+            Ta = (self.tcp_poses(q) @ attached[1])[:, None]
+            a_lo, a_hi = _world_aabbs([_local_aabb(attached[0])], Ta)
+            W, lo, hi = np.concatenate([W, Ta], 1), np.concatenate([lo, a_lo], 1), np.concatenate([hi, a_hi], 1)
+            geo, body = geo + [attached[0]], np.append(body, len(geo))
+        if len(body) and obstacles:
+            o_lo, o_hi, o_tf = self._obstacles(obstacles)
+            b_lo, b_hi = lo[:, body], hi[:, body]  # (N, B, 3)
+            o_idx = np.flatnonzero(_overlap(b_lo.min((0, 1)), b_hi.max((0, 1)), o_lo, o_hi, pad))  # any body may reach
             if len(o_idx):
-                o_lo, o_hi = o_lo[o_idx], o_hi[o_idx]
-                step = max(1, _PAIRS_PER_CHUNK // (b_lo.shape[1] * len(o_idx)))
+                n_lo, n_hi = o_lo[o_idx], o_hi[o_idx]
+                step = max(1, _PAIRS_PER_CHUNK // (len(body) * len(o_idx)))
                 for s in range(0, N, step):  # candidate pairs (state, body shape, obstacle) of a chunk of states
-                    cand = np.argwhere(_overlap(b_lo[s : s + step, :, None], b_hi[s : s + step, :, None], o_lo, o_hi, pad))
+                    cand = np.argwhere(_overlap(b_lo[s : s + step, :, None], b_hi[s : s + step, :, None], n_lo, n_hi, pad))
                     for k, b, o in cand.tolist():
                         k += s
-                        if not out[k] and hit(body[b][0], body[b][1][k], *obstacles[o_idx[o]]):
+                        if not out[k] and hit(geo[body[b]], W[k, body[b]], obstacles[o_idx[o]][0], o_tf[o_idx[o]]):
                             out[k] = True
-        if self_collision:
-            for a, b in (p for p in self.self_pairs if p[0] in shapes and p[1] in shapes):
-                ks = np.flatnonzero(~out)
-                if not len(ks):
-                    break
-                (a_lo, a_hi), (b_lo, b_hi) = boxes[a], boxes[b]
-                cand = np.argwhere(_overlap(a_lo[ks][:, :, None], a_hi[ks][:, :, None], b_lo[ks][:, None], b_hi[ks][:, None], pad))
-                for r, u, v in cand.tolist():
-                    k = ks[r]
-                    if not out[k] and hit(shapes[a][u][0], shapes[a][u][1][k], shapes[b][v][0], shapes[b][v][1][k]):
-                        out[k] = True
+        if self_collision and len(self._pair_a):
+            ks = np.flatnonzero(~out)
+            pa, pb = self._pair_a, self._pair_b
+            cand = np.argwhere(_overlap(lo[ks][:, pa], hi[ks][:, pa], lo[ks][:, pb], hi[ks][:, pb], pad)) if len(ks) else []
+            for r, p in cand.tolist() if len(cand) else []:
+                k, u, v = ks[r], pa[p], pb[p]
+                if not out[k] and hit(geo[u], W[k, u], geo[v], _place(tf2, W[k, v])):
+                    out[k] = True
         return out
+
+    def _obstacles(self, obstacles: list[tuple[object, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, list]:
+        """World boxes ``(O, 3)`` and coal transforms of obstacles (coal geometry, pose), kept for the same list
+        (a planner checks many batches against one scene)."""
+        import coal
+
+        key = tuple((id(g), id(T)) for g, T in obstacles)
+        if self._obstacle_boxes is None or self._obstacle_boxes[0] != key:
+            lo, hi = (a[0] for a in _world_aabbs([_local_aabb(g) for g, _ in obstacles],
+                                                 np.stack([T for _, T in obstacles])[None]))
+            tfs = [_place(coal.Transform3s(), np.asarray(T, np.float64)) for _, T in obstacles]
+            self._obstacle_boxes = (key, obstacles, lo, hi, tfs)  # (the list kept: its ids stay valid)
+        return self._obstacle_boxes[2:]
 
     def path_collides(self, path: np.ndarray, scene: Scene, *, resolution_deg: float = 0.5, margin: float = 0.0,
                       attached: tuple | None = None, self_collision: bool = True) -> bool:

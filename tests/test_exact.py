@@ -61,3 +61,52 @@ def test_broadphase_skips_far_content(ur10):
     finally:
         coal.collide = real
     assert calls == []
+
+
+def _plain_collides(ex: ExactChecker, q, obstacles, margin, attached):
+    """The reference: coal on every pair, one state at a time, straight from the link poses (no shape tables, no
+    broad phase, nothing reused between calls)."""
+    import coal
+
+    robot = ex.robot
+    req = coal.CollisionRequest()
+    req.security_margin = margin
+    tf = lambda T: coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))  # noqa: E731
+    collide = lambda g1, T1, g2, T2: coal.collide(g1, tf(T1), g2, tf(T2), req, coal.CollisionResult()) > 0  # noqa: E731
+    geometry = dict(ex.geometry)
+    if ex.end_effector is not None:
+        geometry[ex.end_effector[0]] = [(ex.end_effector[1], np.eye(4))]
+    out = []
+    for k in range(len(q)):
+        poses = {n: T[0] for n, T in ex.link_poses(q[k : k + 1]).items()}
+        bodies = [(g, poses[n] @ T) for n, gs in geometry.items() for g, T in gs
+                  if robot.link_frame[robot.link_names.index(n)] >= 1]
+        if attached is not None:
+            bodies.append((attached[0], ex.tcp_poses(q[k : k + 1])[0] @ attached[1]))
+        hit = any(collide(g, T, go, To) for g, T in bodies for go, To in obstacles)
+        hit = hit or any(collide(g1, poses[a] @ T1, g2, poses[b] @ T2) for a, b in ex.self_pairs
+                         for g1, T1 in geometry.get(a, []) for g2, T2 in geometry.get(b, []))
+        out.append(hit)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ["ur10", "fanuc_m20ia20m"])
+def test_collides_with_equals_coal_on_every_pair(name):
+    """The batched check (one shape table, reused coal transforms, per-scene obstacle boxes) answers as coal asked
+    about every robot shape and every obstacle, state by state."""
+    robot = jaxplan.load_robot(name)
+    ex = ExactChecker(robot)
+    rng = np.random.default_rng(11)
+    obj = object_geometry(TaskGeometry())
+    lo, hi = np.asarray(robot.restrict_lower), np.asarray(robot.restrict_upper)
+    obstacles = scene_geometry(_scene(rng, 6))
+    q = rng.uniform(lo, hi, (30, robot.dof))
+    answers = []
+    for margin, att in ((0.0, None), (0.03, obj)):
+        fast = ex.collides_with(q, obstacles, margin, att)
+        fast_again = ex.collides_with(q, obstacles, margin, att)  # the obstacle boxes kept from the first call
+        np.testing.assert_array_equal(fast, _plain_collides(ex, q, obstacles, margin, att))
+        np.testing.assert_array_equal(fast_again, fast)
+        answers.append(fast)
+    both = np.concatenate(answers)
+    assert both.any() and not both.all()
