@@ -249,7 +249,11 @@ def run(args) -> dict:
         ok, dt, why, peer_path = peer_plan(pp, exact, scene, T, 10.0)
         if ok and not ours_ok[i]:  # lost: does the peer's path keep the clearance margin ours are held to?
             keeps = not exact.path_collides(peer_path, scene, resolution_deg=1.0, margin=margin)
-            lost_detail.append({"query": i, "ours": why_ours[i], "peer_path_keeps_margin": keeps})
+            # ... and does any goal branch of the target keep it (else no path with the margin exists)?
+            goals = pp.goal_configs(T, clear=False)
+            clear = int((~exact.collides(goals, scene, margin)).sum()) if len(goals) else 0
+            lost_detail.append({"query": i, "ours": why_ours[i], "peer_path_keeps_margin": keeps,
+                                "goal_branches": len(goals), "goal_branches_keeping_margin": clear})
         print(f"peer {i + 1}/{n}: {why} {dt:.2f} s", flush=True)
         peer_ok[i] = ok
         peer_why[why] = peer_why.get(why, 0) + 1
@@ -304,6 +308,7 @@ def run(args) -> dict:
         "lost_solvable_rate": lost / n,
         "lost_detail": lost_detail,
         "lost_solvable_with_margin": sum(d["peer_path_keeps_margin"] for d in lost_detail),
+        "lost_goal_within_margin": sum(d["goal_branches_keeping_margin"] == 0 for d in lost_detail),
         "peer_outcomes": peer_why,
         "query_p50_ms": float(np.median(served)) if served else math.nan,
         "query_p95_ms": pct(served, 95),
