@@ -316,19 +316,20 @@ class ExactChecker:
                         k += s
                         if not out[k] and hit(geo[body[b]], W[k, body[b]], obstacles[o_idx[o]][0], o_tf[o_idx[o]]):
                             out[k] = True
-        if self_collision and len(self._pair_a):
+        if self_collision and len(self._pair_a) and not out.all():  # every shape pair of the self pairs at once
             ks = np.flatnonzero(~out)
             pa, pb = self._pair_a, self._pair_b
-            cand = np.argwhere(_overlap(lo[ks][:, pa], hi[ks][:, pa], lo[ks][:, pb], hi[ks][:, pb], pad)) if len(ks) else []
-            for r, p in cand.tolist() if len(cand) else []:
+            cand = np.argwhere(_overlap(lo[ks][:, pa], hi[ks][:, pa], lo[ks][:, pb], hi[ks][:, pb], pad))
+            for r, p in cand.tolist():
                 k, u, v = ks[r], pa[p], pb[p]
                 if not out[k] and hit(geo[u], W[k, u], geo[v], _place(tf2, W[k, v])):
                     out[k] = True
         return out
 
     def _obstacles(self, obstacles: list[tuple[object, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, list]:
-        """World boxes ``(O, 3)`` and coal transforms of obstacles (coal geometry, pose), kept for the same list
-        (a planner checks many batches against one scene)."""
+        """World boxes ``(O, 3)`` and coal transforms of obstacles (coal geometry, pose), kept while the same
+        geometries and pose arrays come again (a planner checks many batches against one scene; a pose changed in
+        place is not noticed: scenes are built anew, `scene_geometry`)."""
         import coal
 
         key = tuple((id(g), id(T)) for g, T in obstacles)
