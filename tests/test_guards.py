@@ -529,3 +529,17 @@ def test_a_grid_is_refused_for_the_same_arm_with_another_end_effector(tmp_path, 
     with pytest.raises(jaxplan.JaxplanError):
         jaxplan.CellGrid.load(tmp_path / "g", bare)
     jaxplan.CellGrid.load(tmp_path / "g", ur10)  # the arm it was computed for loads it
+
+
+def test_shortcuts_are_checked_between_their_coarse_samples():
+    """A shortcut blocked only between the states the simplifier's coarse pass checks (a wall one state wide on
+    the straight line under a bump) is not taken: the fine pass checks the rest of its states."""
+    from jaxplan.planning.simplify import shortcut_path
+
+    def valid(X):  # the wall x ≈ 1 below y = 0.5, wider than one step, so any segment through it has a state in it
+        return ~((np.abs(X[:, 0] - 1.0) < 0.006) & (X[:, 1] < 0.5))
+
+    path = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]])  # over the wall
+    out = shortcut_path(path, valid, 0.01)
+    assert valid(densify(out, 0.01)).all()
+    assert np.allclose(out[[0, -1]], path[[0, -1]]) and len(out) >= 3
