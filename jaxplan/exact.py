@@ -3,7 +3,8 @@
 Nothing here uses jaxplan's sphere model or its kinematics: the link frames come from pytorch-kinematics'
 forward kinematics of the URDF, the geometry from the URDF's ``<collision>`` elements (meshes and
 primitives) and the scene's primitives as coal shapes. Benchmarks and tests judge every returned path
-with it (`ExactChecker.path_collides`); it is far too slow for planning (≈ 0.1–1 ms per state).
+with it (`ExactChecker.path_collides`); at ≈ 0.1–1 ms per state it is too slow to be the planner's state check,
+and the online planner uses it only in its last fallback (`jaxplan.pick.exact`).
 """
 
 from __future__ import annotations
