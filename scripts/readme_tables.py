@@ -108,7 +108,7 @@ def online(_: dict) -> str:
         ("of those, the peer's path keeps our clearance margin on the meshes",
          lambda d: str(d["lost_solvable_with_margin"]), "", None),
         ("of those, every IK branch of the target comes within the margin on the meshes (no path keeps it)",
-         lambda d: str(d["lost_goal_within_margin"]) if "lost_goal_within_margin" in d else "not measured", "", None),
+         lambda d: str(d["lost_goal_within_margin"]), "", None),
         ("modes", lambda d: ", ".join(f"{k} {v}" for k, v in d["modes"].items()), "", None),
         ("query_p50_ms / p95 (served by a direct or grid motion, end to end)",
          lambda d: f"{_f(d['query_p50_ms'], '.2f')} / {_f(d['query_p95_ms'], '.1f')}", "≤ 1 / ≤ 5",
