@@ -1,9 +1,10 @@
 """The scaling benchmark's N-worker model (`jaxplan.bench.scaling`): it replays one worker's run exactly, charges
-each worker its start-up once, and never beats the longest task."""
+each worker its start-up once, slows tasks that share a machine by the measured contention, and never beats the
+longest task."""
 
 import pytest
 
-from jaxplan.bench.scaling import extrapolate, startup_s
+from jaxplan.bench.scaling import contention, extrapolate, startup_s
 
 
 def test_one_core_replays_the_one_worker_run():
@@ -25,3 +26,19 @@ def test_the_longest_task_bounds_the_wall_time():
     for cores in (2, 4, 32):
         assert extrapolate(0.0, tasks, cores) >= 20.0
     assert extrapolate(2.0, [], 4) == 2.0
+
+
+def test_contention_is_the_matched_tiles_time_ratio():
+    alone = [{"tile": 0, "task_s": 2.0}, {"tile": 1, "task_s": 6.0}, {"tile": 5, "task_s": 100.0}]
+    beside = [{"tile": 1, "task_s": 9.0}, {"tile": 0, "task_s": 3.0}, {"tile": 7, "task_s": 1.0}]  # other order
+    assert contention(alone, beside) == pytest.approx(12.0 / 8.0)  # tiles 5 and 7 have no partner
+    assert contention(alone, []) == 1.0
+
+
+def test_contention_slows_shared_machines_not_one_worker():
+    tasks = [1.0, 1.0, 1.0, 1.0]  # no start-up
+    assert extrapolate(0.5, tasks, 1, 1.5) == pytest.approx(4.5)  # one worker: alone on its machine
+    assert extrapolate(0.0, tasks, 2, 1.5) == pytest.approx(3.0)  # two tasks per worker, each 1.5 s
+    assert extrapolate(0.0, tasks, 2, 1.5) > extrapolate(0.0, tasks, 2)
+    # The start-up is not slowed: 4 s of it, then one 1-s task per worker at 2x.
+    assert extrapolate(0.0, [5.0, 1.0, 1.0, 1.0], 4, 2.0) == pytest.approx(6.0)

@@ -16,8 +16,11 @@ empty checkpoint directory:
 ``efficiency_2`` = ray_1 / (2 × ray_2): how well the work divides over workers. The N-machine extrapolation
 replays the 1-worker run's task times: the driver's own time (the 1-worker wall minus its task times: dispatch,
 merge, save) plus Ray's schedule of the tasks, in submission order, on N worker cores, each worker paying once the
-start-up its first task paid (that task's time minus the median task's). ``model_error``, the model's error on the
-measured 2-worker run, says whether the extrapolation may be quoted. Untimed runs of the same grid first fill the
+start-up its first task paid (that task's time minus the median task's), and every task slowed by ``contention``:
+how much longer the same tiles took two at a time on one machine (the ``tiles_local`` pool of 2) than one at a
+time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. ``model_error``, the
+model's error on the measured 2-worker Ray run (which the model does not see), says whether the extrapolation may
+be quoted. Untimed runs of the same grid first fill the
 compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs), and the timed runs go in
 a random order (reported).
 """
@@ -59,14 +62,27 @@ def startup_s(task_s: list[float]) -> float:
     return max(0.0, task_s[0] - statistics.median(task_s[1:]))
 
 
-def extrapolate(serial_s: float, task_s: list[float], cores: int) -> float:
+def contention(alone: list[dict], beside: list[dict]) -> float:
+    """How much longer the same tiles take two at a time on one machine than one at a time: the ratio of their
+    summed task times (`compute_tile` stats ``{"tile", "task_s"}`` of a 1-worker and a 2-worker run, matched by
+    tile; 1 when they share none)."""
+    a = {t["tile"]: t["task_s"] for t in alone}
+    b = {t["tile"]: t["task_s"] for t in beside}
+    common = sorted(set(a) & set(b))
+    den = sum(a[k] for k in common)
+    return sum(b[k] for k in common) / den if den > 0 else 1.0
+
+
+def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: float = 1.0) -> float:
     """Wall time on ``cores`` single-threaded workers from one worker's task times ``task_s`` (submission
     order): ``serial_s`` + the makespan of list scheduling (each task to the first free worker), each
-    worker's first task costing `startup_s` more."""
+    worker's first task costing `startup_s` more, every task (not the start-ups) taking ``slowdown`` times as
+    long when it shares its machine (``cores`` > 1 on machines of `CORES_PER_MACHINE`: `contention`)."""
     if not task_s:
         return serial_s
     w = startup_s(task_s)
-    base = [task_s[0] - w] + list(task_s[1:])
+    k = slowdown if cores > 1 else 1.0
+    base = [k * (task_s[0] - w)] + [k * t for t in task_s[1:]]
     free = [(0.0, k) for k in range(cores)]
     started: set[int] = set()
     end = 0.0
@@ -158,13 +174,20 @@ def run(args) -> dict:
     serial = fig["wall_s_ray_1"] - sum(t1)
     fig["serial_s"] = serial
     fig["startup_s"] = startup_s(t1)
+    # Two tasks at a time on this machine, from the pool run (not from the Ray run the model is checked on).
+    c = contention(tasks["ray_1"], tasks["tiles_local"])
+    fig["contention"] = c
+    fig["efficiency_bound_2"] = 1.0 / c  # the 2-worker efficiency perfectly balanced tiles would reach here
     fig["extrapolation"] = {
         "method": "driver time (1-worker wall minus its task times) + list schedule of the 1-worker run's tile tasks "
-                  f"on the cores, one start-up per worker; {CORES_PER_MACHINE} cores per machine",
+                  f"on the cores, one start-up per worker, each task {c:.2f}× as long beside another (contention, from "
+                  f"the pool-of-2 run); {CORES_PER_MACHINE} cores per machine",
         "cores_per_machine": CORES_PER_MACHINE,
-        "check_2_cores_s": extrapolate(serial, t1, 2),
+        "contention": c,
+        "check_2_cores_s": extrapolate(serial, t1, 2, c),
+        "check_2_cores_no_contention_s": extrapolate(serial, t1, 2),
         "measured_2_workers_s": fig["wall_s_ray_2"],
-        "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE) for m in MACHINES},
+        "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE, c) for m in MACHINES},
     }
     fig["model_error"] = abs(fig["extrapolation"]["check_2_cores_s"] - fig["wall_s_ray_2"]) / fig["wall_s_ray_2"]
     print(f"{'run':12s} {'wall s':>8s}")
@@ -175,4 +198,4 @@ def run(args) -> dict:
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "extrapolate", "run", "startup_s"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "extrapolate", "run", "startup_s"]
