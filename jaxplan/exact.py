@@ -214,7 +214,6 @@ class ExactChecker:
         if self.end_effector is not None:
             geometry[self.end_effector[0]] = [(self.end_effector[1], np.eye(4))]
         self._shape_links = [n for n, gs in geometry.items() if gs]
-        self._shape_robot_link = np.array([robot.link_names.index(n) for n in self._shape_links], np.int64)
         rows = [(i, g, T) for i, n in enumerate(self._shape_links) for g, T in geometry[n]]
         self._shape_link = np.array([i for i, _, _ in rows], np.int64)
         self._shape_geo = [g for _, g, _ in rows]
@@ -266,18 +265,14 @@ class ExactChecker:
         return self.collides_with(q, scene_geometry(scene), margin, attached, self_collision)
 
     def collides_with(self, q: np.ndarray, obstacles: list[tuple[object, np.ndarray]], margin: float = 0.0,
-                      attached: tuple | None = None, self_collision: bool = True, broadphase: bool = True,
-                      clear_links: np.ndarray | None = None) -> np.ndarray:
+                      attached: tuple | None = None, self_collision: bool = True, broadphase: bool = True) -> np.ndarray:
         """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh.
 
         As in the planner's check, the links before the first joint (the base) are not checked against obstacles:
         they never move, and a cell's mount surface touches them (self-collision pairs still include them).
         ``broadphase``: coal is asked only about pairs whose world AABBs (coal's local boxes, transformed) come
         within the margin (+ 1 mm) of each other; no other pair can be within the margin, so the answer is the
-        same as with every pair (False: every pair, the reference the broad phase is tested against).
-        ``clear_links (N, L)``: per state, the links of ``robot.link_names`` already known to clear these obstacles
-        by the margin (`jaxplan.planning.checker.links_clear`): their shapes are not asked about obstacles (the
-        held object and self-collision always are)."""
+        same as with every pair (False: every pair, the reference the broad phase is tested against)."""
         import coal
 
         q = np.atleast_2d(np.asarray(q, np.float64))
@@ -312,17 +307,12 @@ class ExactChecker:
         if len(body) and obstacles:
             o_lo, o_hi, o_tf = self._obstacles(obstacles)
             b_lo, b_hi = lo[:, body], hi[:, body]  # (N, B, 3)
-            ask = np.ones((N, len(body)), bool)  # (state, body shape) pairs to ask about obstacles
-            if clear_links is not None:
-                n_robot = len(self._body)  # (the held object, appended last, is always asked)
-                ask[:, :n_robot] = ~np.asarray(clear_links, bool)[:, self._shape_robot_link[self._shape_link[self._body]]]
-            o_idx = np.flatnonzero(_overlap(b_lo[ask].min(0), b_hi[ask].max(0), o_lo, o_hi, pad)) if ask.any() else []
+            o_idx = np.flatnonzero(_overlap(b_lo.min((0, 1)), b_hi.max((0, 1)), o_lo, o_hi, pad))  # any body may reach
             if len(o_idx):
                 n_lo, n_hi = o_lo[o_idx], o_hi[o_idx]
                 step = max(1, _PAIRS_PER_CHUNK // (len(body) * len(o_idx)))
                 for s in range(0, N, step):  # candidate pairs (state, body shape, obstacle) of a chunk of states
-                    cand = np.argwhere(_overlap(b_lo[s : s + step, :, None], b_hi[s : s + step, :, None], n_lo, n_hi, pad)
-                                       & ask[s : s + step, :, None])
+                    cand = np.argwhere(_overlap(b_lo[s : s + step, :, None], b_hi[s : s + step, :, None], n_lo, n_hi, pad))
                     for k, b, o in cand.tolist():
                         k += s
                         if not out[k] and hit(geo[body[b]], W[k, body[b]], obstacles[o_idx[o]][0], o_tf[o_idx[o]]):

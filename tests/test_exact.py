@@ -110,31 +110,3 @@ def test_collides_with_equals_coal_on_every_pair(name):
         answers.append(fast)
     both = np.concatenate(answers)
     assert both.any() and not both.all()
-
-
-@pytest.mark.parametrize("name", ["ur10", "fanuc_m20ia20m"])
-def test_links_the_spheres_prove_clear_keep_the_answer(name):
-    """The mesh-exact fallback's sphere pre-check (`links_clear`) proves many links clear, and skipping coal for
-    them keeps coal's answer on every pair (the held object and self-collision still asked)."""
-    from jaxplan.pick.live import LiveScene
-    from jaxplan.pick.params import QUERY_CAPACITY
-    from jaxplan.planning.checker import links_clear
-
-    robot = jaxplan.load_robot(name)
-    ex = ExactChecker(robot)
-    rng = np.random.default_rng(12)
-    obj = object_geometry(TaskGeometry())
-    lo, hi = np.asarray(robot.restrict_lower), np.asarray(robot.restrict_upper)
-    scene = _scene(rng, 6)
-    full = LiveScene(scene, {"plane": 4, "box": 16, "sphere": 16, "capsule": 8, "cylinder": 8}).full
-    cap = tuple(QUERY_CAPACITY[k] for k in ("plane", "box", "sphere", "capsule", "cylinder"))
-    obstacles = scene_geometry(scene)
-    q = rng.uniform(lo, hi, (40, robot.dof))
-    proved = []
-    for margin, att in ((float(np.asarray(robot.margin)), None), (0.03, obj)):
-        clear = links_clear(robot, full, q, margin, cap)
-        pre = ex.collides_with(q, obstacles, margin, att, clear_links=clear)
-        np.testing.assert_array_equal(pre, _plain_collides(ex, q, obstacles, margin, att))
-        proved.append(clear[:, [robot.link_frame[i] >= 1 and i in robot.sphere_link for i in range(len(clear[0]))]])
-    proved = np.concatenate(proved)
-    assert proved.mean() > 0.3 and not proved.all()  # it spares coal often, and not by proving everything

@@ -9,9 +9,7 @@ meshes (gripper and attached object included) clear the scene *by the same margi
 result is re-checked at the dense check's sampling (`jaxplan.planning.checker.sampling`: no point of the arm
 moves more than the margin between two samples), so what it returns is clear on the real geometry.
 Obstacles out of the arm's reach (horizontal distance from the base axis beyond `Robot.joint_reach`) are left
-out of the coal calls, and so is every link that the spheres, grown by their coverage bound, prove clear of the
-scene by the margin (`jaxplan.planning.checker.links_clear`, one batched call): coal is asked only about the
-links near obstacles, the held object, and self-collision.
+out of the coal calls.
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ import numpy as np
 
 from jaxplan.paths import densify_batch
 from jaxplan.planning.chart import VerticalChart, chart_bounds, chart_from_joints, chart_to_joints, realize
-from jaxplan.planning.checker import links_clear, resolve_margin, sampling
+from jaxplan.planning.checker import resolve_margin, sampling
 from jaxplan.planning.ompl import plan
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
@@ -48,16 +46,12 @@ class ExactFallback:
     """Plans and checks on the real meshes with coal (see the module docstring). Building it reads the meshes
     (pytorch-kinematics + coal): the planner makes one on first need."""
 
-    def __init__(self, robot: Robot, chart: VerticalChart, check: CheckParams, attached_geometry: tuple,
-                 capacity: tuple[int, ...] | None = None):
-        """``capacity``: the obstacles per primitive kind (`jaxplan.scene.KINDS` order) the sphere pre-check gathers
-        near a chunk of states (None: no pre-check, coal on every link)."""
+    def __init__(self, robot: Robot, chart: VerticalChart, check: CheckParams, attached_geometry: tuple):
         from jaxplan.exact import ExactChecker
 
         self.robot, self.chart, self.check = robot, chart, check
         self.exact = ExactChecker(robot)
         self.attached_geometry = attached_geometry
-        self.capacity = None if capacity is None else tuple(capacity)
         self.margin = resolve_margin(robot, check)
         self._sampling = sampling(robot, check)
         self._cos_tol = math.cos(math.radians(check.tilt_tol_deg))
@@ -72,10 +66,9 @@ class ExactFallback:
             self._geometry = (scene, scene_geometry(scene))
         return self._geometry[1]
 
-    def valid(self, q: np.ndarray, scene: Scene, attached: bool = False, full: Scene | None = None) -> np.ndarray:
+    def valid(self, q: np.ndarray, scene: Scene, attached: bool = False) -> np.ndarray:
         """``(N,)``: restrictions, coupled limits, tool tilt, and the real meshes clear of ``scene`` (and each other)
-        by the margin. ``full``: a fixed-capacity scene containing ``scene`` (the live scene) for the sphere
-        pre-check."""
+        by the margin."""
         r = self.robot
         q = np.atleast_2d(np.asarray(q, np.float64))
         lo, hi = ((r.restrict_lower, r.restrict_upper) if self.check.restricted else (r.lower, r.upper))
@@ -88,10 +81,8 @@ class ExactFallback:
             tool = self.exact.tcp_poses(q[ok])
             ok[ok] = -tool[:, 2, 2] >= self._cos_tol
         if ok.any():
-            clear = None if full is None or self.capacity is None else links_clear(r, full, q[ok], self.margin,
-                                                                                  self.capacity)
             ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(scene), self.margin,
-                                               self.attached_geometry if attached else None, clear_links=clear)
+                                               self.attached_geometry if attached else None)
         return ok
 
     def _reachable(self, scene: Scene) -> Scene:
@@ -103,31 +94,31 @@ class ExactFallback:
         """`valid` of several sets of states ``(G_k, dof)`` against ``scene`` in one call (one FK, one coal batch):
         per set ``(G_k,)``."""
         flat = np.concatenate([np.reshape(q, (-1, self.robot.dof)) for q in sets])
-        ok = self.valid(flat, self._reachable(scene), attached, scene) if len(flat) else np.zeros(0, bool)
+        ok = self.valid(flat, self._reachable(scene), attached) if len(flat) else np.zeros(0, bool)
         return np.split(ok, np.cumsum([len(q) for q in sets])[:-1])
 
     def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
              config: PlannerConfig, goals_clear: np.ndarray | None = None) -> np.ndarray | None:
         """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
         meshes, or None. ``goals_clear (G,)``: the goals' `valid` against this scene when already known
-        (`clear_sets`). ``scene``: the live (fixed-capacity) scene."""
-        full, scene = scene, self._reachable(scene)
+        (`clear_sets`)."""
+        scene = self._reachable(scene)
         r, chart = self.robot, self.chart
         goals = np.atleast_2d(np.asarray(goals, np.float64))
-        goals = goals[self.valid(goals, scene, attached, full) if goals_clear is None else np.asarray(goals_clear, bool)]
+        goals = goals[self.valid(goals, scene, attached) if goals_clear is None else np.asarray(goals_clear, bool)]
         q0 = np.asarray(q_from, np.float64)
-        if len(goals) == 0 or not self.valid(q0[None], scene, attached, full)[0]:
+        if len(goals) == 0 or not self.valid(q0[None], scene, attached)[0]:
             return None
         u = chart_from_joints(r, chart, np.concatenate([q0[None], goals])).astype(np.float64)
         blo, bhi = chart_bounds(r, chart, u[0], u[1:])
         res = plan(u[0], u[1:] if len(u) > 2 else u[1], blo, bhi,
-                   lambda U: self.valid(chart_to_joints(r, chart, U), scene, attached, full), config)
+                   lambda U: self.valid(chart_to_joints(r, chart, U), scene, attached), config)
         if not res.success:
             return None
         path = realize(r, chart, chart_to_joints(r, chart, res.path)[None].astype(np.float64),
                        self._sampling[0]).astype(np.float64)[0]
         dense, _ = densify_batch(path[None], np.array([len(path)]), *self._sampling)
-        return path if self.valid(dense, scene, attached, full).all() else None  # guard: exact fallback re-check
+        return path if self.valid(dense, scene, attached).all() else None  # guard: exact fallback re-check
 
 
 __all__ = ["ExactFallback", "reachable_part"]

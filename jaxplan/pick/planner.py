@@ -37,8 +37,7 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import (FULL_SIZES, LINK_SIZES, NEAR_SIZES, links_clear, paths_valid, poses_valid,
-                                      resolve_margin, sampling, states_valid)
+from jaxplan.planning.checker import FULL_SIZES, NEAR_SIZES, paths_valid, poses_valid, resolve_margin, sampling, states_valid
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
@@ -307,9 +306,6 @@ class PickPlanner:
                     states_valid(*args, qs, self.params.check, attached=att)
         for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
             poses_valid(robot, np.repeat(q[None], n, 0), self.params.check)
-        if self.params.exact is not None:  # the mesh-exact fallback's sphere pre-check (`jaxplan.pick.exact`)
-            for n in LINK_SIZES:
-                links_clear(robot, self.live.full, np.repeat(q[None], n, 0), 0.0, self._near[-1])
         n = 64
         while n <= 16384:  # chart maps (realized paths, OMPL's states and edges)
             qs = np.repeat(q[None], n, 0)
@@ -661,8 +657,7 @@ class PickPlanner:
             from jaxplan.exact import object_geometry
             from jaxplan.pick.exact import ExactFallback
 
-            self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry),
-                                        capacity=self._near[-1])
+            self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry))
         return self._exact
 
     def _exact_plan(self, q_from, goals, attached: bool, reason: str, timings, t0,

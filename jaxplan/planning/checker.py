@@ -386,54 +386,6 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
     return bad
 
 
-LINK_SIZES = (64, 256, 1024)
-"""The padded batch sizes of `links_clear` (three shapes to compile: the mesh-exact fallback's edges, goal sets
-and dense re-checks)."""
-
-
-@partial(jax.jit, static_argnames=("capacity",))
-def _links_clear_core(robot, scene, q, pad, capacity):
-    """``q (dof, N)`` → ``(L, N)``: per link of ``robot.link_names``, whether all its spheres clear the obstacles
-    near the states by ``pad`` (False for a link without spheres and for the base, which is not checked), and
-    ``overflow`` (more obstacles near than ``capacity`` holds: the result is not to be used)."""
-    box = _state_aabbs(robot, q, jnp.zeros((0, 4), jnp.float32))
-    sub, overflow = _select(scene, jnp.min(box[:3], axis=1) - pad - 1e-3, jnp.max(box[3:], axis=1) + pad + 1e-3,
-                            capacity)
-    x, y, z = spheres_soa(robot, frames_soa(robot, q))
-    r = robot.sphere_radius[:, None] + pad
-    link, frame = np.asarray(robot.sphere_link), np.asarray(robot.sphere_frame)
-    rows = []
-    for l in range(len(robot.link_names)):
-        idx = np.flatnonzero((link == l) & (frame >= 1))
-        if len(idx) == 0:
-            rows.append(jnp.zeros(q.shape[1:], bool))
-        else:
-            rows.append(~scene_hits_soa(sub, x[idx], y[idx], z[idx], r[idx]))
-    return jnp.stack(rows), overflow
-
-
-def links_clear(robot: Robot, scene: Scene, q: np.ndarray, clearance: float, capacity: tuple[int, ...]) -> np.ndarray:
-    """``(N, L)``: for states ``q (N, dof)``, the links of ``robot.link_names`` whose collision meshes certainly
-    clear ``scene`` by ``clearance`` [m]: every sphere of the link clears it by ``clearance`` + the spheres'
-    coverage bound (each point of a link's mesh surface lies within that bound of its own spheres,
-    `Robot.sphere_bound`) + 0.1 mm for the float32 sphere positions. A pre-check that spares the exact mesh
-    check (`jaxplan.exact.ExactChecker.collides_with`, ``clear_links``) the links it proves clear; False means
-    unknown (a link without spheres, the base, a chunk of states with more obstacles near than ``capacity``).
-    ``scene`` must be a fixed-capacity scene (e.g. a `LiveScene`'s), so that no new scene size compiles."""
-    q = np.asarray(q, np.float32).reshape(-1, robot.dof)
-    n = len(q)
-    out = np.zeros((n, len(robot.link_names)), bool)
-    pad = np.float32(clearance + float(np.asarray(robot.sphere_bound)) + 1e-4)
-    size = next((k for k in LINK_SIZES if k >= n), LINK_SIZES[-1])
-    for s in range(0, n, size):
-        e = min(s + size, n)
-        clear, overflow = _links_clear_core(robot, scene, np.ascontiguousarray(q[_padded(s, e, size)].T), pad,
-                                            capacity=tuple(capacity))
-        if not np.asarray(overflow):
-            out[s:e] = np.asarray(clear).T[: e - s]
-    return out
-
-
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
     """Maximum tool tilt along each densified path [deg], ``(C,)`` (sampled as the dense check samples)."""
     samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
