@@ -81,8 +81,8 @@ def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: floa
     if not task_s:
         return serial_s
     w = startup_s(task_s)
-    k = slowdown if cores > 1 else 1.0
-    base = [k * (task_s[0] - w)] + [k * t for t in task_s[1:]]
+    slow = slowdown if cores > 1 else 1.0
+    base = [slow * (task_s[0] - w)] + [slow * t for t in task_s[1:]]
     free = [(0.0, k) for k in range(cores)]
     started: set[int] = set()
     end = 0.0
