@@ -182,7 +182,7 @@ def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, mo
     check = pp._check
     monkeypatch.setattr(pp, "_check", lambda paths, attached=False: checked.append(list(paths)) or check(paths, attached))
     res = pp.plan_approach(T)
-    assert not res.success and "IK branches of the target collide" in res.reason
+    assert not res.success and "IK branches of the target collide or come within the" in res.reason
     assert len(checked) >= 2 and len(checked[0]) >= 1
     stored = [small_grid.approach[k, : small_grid.approach_len[k]] for k in np.nonzero(small_grid.ok)[0]]
     for paths in checked[1:]:
@@ -224,7 +224,7 @@ def test_goal_set_holds_every_clear_branch(ur10, small_grid):
     pp.set_scene(Scene.build(boxes=[(p, None, [0.02] * 3)]))
     assert len(pp.goal_configs(T)) == 0
     res = pp.plan_approach(T)
-    assert not res.success and f"all {len(all_)} IK branches of the target collide" in res.reason
+    assert not res.success and f"all {len(all_)} IK branches of the target collide or come within" in res.reason
 
 
 def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid, tmp_path, monkeypatch):

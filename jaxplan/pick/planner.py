@@ -614,8 +614,10 @@ class PickPlanner:
         branches, clear = goal_set
         goals = branches[clear]
         if len(goals) == 0:
+            margin_mm = 1e3 * resolve_margin(self.robot, self.params.check)
             why = ("target unreachable: no IK branch on the chart within the restrictions" if len(branches) == 0 else
-                   f"all {len(branches)} IK branches of the target collide")
+                   f"all {len(branches)} IK branches of the target collide or come within the {margin_mm:.0f} mm "
+                   "clearance margin")
             if len(branches):
                 res = self._exact_plan(q_cur, branches, False, f"{reason}; {why} with the spheres", timings, t0,
                                        on_meshes)
