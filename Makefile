@@ -24,8 +24,10 @@ install: $(STAMP)
 grid: $(STAMP)
 	$(BIN)/jaxplan grid --robot ur10 --rrd grids/ur10_default.rrd
 
+# Two worker processes (this machine has 2 cores), each test file whole on one of them (its module fixtures
+# are computed once).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 mutation: $(STAMP)
 	$(BIN)/python scripts/mutation_check.py --json benchmarks/mutation.json
