@@ -187,7 +187,8 @@ class PickPlanner:
         self._variants = 4 if sym == 0 else max(1, sym)  # any yaw (suction): four yaws a quarter turn apart
         self._sampling = sampling(robot, params.check)
         self._exact = None  # `jaxplan.pick.exact.ExactFallback`, made on first need
-        self._pad = resolve_margin(robot, params.check) + 1e-3
+        self._margin = resolve_margin(robot, params.check)  # [m], the clearance every returned state keeps
+        self._pad = self._margin + 1e-3
         self._named: dict[str, np.ndarray] = {}
 
     # -- scene -------------------------------------------------------------------------------------
@@ -614,10 +615,9 @@ class PickPlanner:
         branches, clear = goal_set
         goals = branches[clear]
         if len(goals) == 0:
-            margin_mm = 1e3 * resolve_margin(self.robot, self.params.check)
             why = ("target unreachable: no IK branch on the chart within the restrictions" if len(branches) == 0 else
-                   f"all {len(branches)} IK branches of the target collide or come within the {margin_mm:.0f} mm "
-                   "clearance margin")
+                   f"all {len(branches)} IK branches of the target collide or come within the "
+                   f"{self._margin * 1e3:.0f} mm clearance margin")
             if len(branches):
                 res = self._exact_plan(q_cur, branches, False, f"{reason}; {why} with the spheres", timings, t0,
                                        on_meshes)
