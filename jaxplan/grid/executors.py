@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing as mp
 import os
 from typing import Any, Callable, Iterator, Protocol
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
-                                 same_inputs)
+from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, init_worker_from_file,
+                                 run_chunk, run_task, same_inputs, save_inputs)
 
 EXECUTORS = ("local", "ray")
 
@@ -59,6 +60,7 @@ class LocalExecutor:
         self.workers, self.chunk_jobs = workers, chunk_jobs
         self._pool: cf.ProcessPoolExecutor | None = None
         self._init: tuple | None = None
+        self._inputs_file: str | None = None  # the pool's inputs on disk (`save_inputs`), deleted with the pool
 
     local_files = True
 
@@ -71,9 +73,11 @@ class LocalExecutor:
         env_flags = os.environ.get("XLA_FLAGS", "")
         os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
         try:
+            if init is not None:
+                self._inputs_file = save_inputs(init)
             self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                                initializer=None if init is None else init_worker,
-                                                initargs=() if init is None else init)
+                                                initializer=None if init is None else init_worker_from_file,
+                                                initargs=() if init is None else (self._inputs_file,))
             for _ in range(self.workers):  # each submit spawns a process (on demand) while the flags are set
                 self._pool.submit(int)
         finally:
@@ -136,13 +140,20 @@ class LocalExecutor:
         for p in list(getattr(self._pool, "_processes", {}).values()):  # the pool has no public way to stop them
             p.terminate()
         self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool, self._init = None, None
+        self._forget()
 
     def close(self) -> None:
         """Shut the process pool down (waiting for nothing still queued)."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
-        self._pool, self._init = None, None
+        self._forget()
+
+    def _forget(self) -> None:
+        """Drop the (shut down) pool and delete its inputs file."""
+        if self._inputs_file is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self._inputs_file)
+        self._pool, self._init, self._inputs_file = None, None, None
 
     def __enter__(self) -> "LocalExecutor":
         return self

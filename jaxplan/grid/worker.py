@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -56,6 +58,25 @@ def init_worker(robot: Robot, scene: Scene, params: GridParams, chart: VerticalC
     _STATE.update(robot=robot, scene=scene, params=params, chart=chart, q_cell=q_cell, boxes=boxes, obj=obj)
     with _one_at_a_time():
         warm_up_motion_checks(robot, scene, params.check, chart, boxes["storage"][0], obj, boxes["storage_attached"][0])
+
+
+def save_inputs(init: tuple) -> str:
+    """``init`` (`worker_inputs`) pickled to a new temporary file; returns its path (the caller deletes it).
+
+    A process pool's workers read their inputs from this file (`init_worker_from_file`) instead of receiving
+    them with the process: CPython's spawn writes the pickled process into a pipe whose read end the parent
+    still holds, so a worker that dies while it starts (a script without a main guard) before reading more
+    than the pipe's 64 KB left the parent blocked on that write for good. A path always fits."""
+    fd, path = tempfile.mkstemp(prefix="jaxplan-worker-inputs-", suffix=".pkl")
+    with os.fdopen(fd, "wb") as f:
+        pickle.dump(init, f, protocol=pickle.HIGHEST_PROTOCOL)
+    return path
+
+
+def init_worker_from_file(path: str) -> None:
+    """`init_worker` with the inputs `save_inputs` wrote to ``path``."""
+    with open(path, "rb") as f:
+        init_worker(*pickle.load(f))
 
 
 @contextlib.contextmanager
@@ -107,4 +128,5 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
     return out
 
 
-__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "run_chunk", "run_task", "same_inputs", "worker_inputs"]
+__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "init_worker_from_file", "run_chunk",
+           "run_task", "same_inputs", "save_inputs", "worker_inputs"]
