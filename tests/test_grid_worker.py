@@ -37,8 +37,6 @@ def test_workers_sharing_a_cache_warm_up_one_at_a_time(tmp_path):
     assert (tmp_path / "jaxplan-warm-up.lock").exists()
 
 
-
-
 NO_MAIN_GUARD = """
 import numpy as np
 import jaxplan
@@ -70,4 +68,3 @@ def test_a_script_without_a_main_guard_fails_with_the_reason_instead_of_hanging(
     assert r.returncode != 0
     assert "RuntimeError: a fill-in worker process died" in r.stderr and MAIN_GUARD in r.stderr
     assert not list(tmp.glob("jaxplan-worker-inputs-*"))  # the inputs file went with the pool
-
