@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -220,6 +221,40 @@ def test_unsolvable_goal_enclosed():
     assert 0.15 <= res.planning_time < 0.15 + 0.25
 
 
+def _pockets() -> Boxes:
+    """The unit box [-1, 1]^2 filled except for two 0.1 x 0.1 pockets, around the start and around the goal."""
+    def fill_around(cx):
+        return [((-2.0, -2.0), (cx - 0.05, 2.0)), ((cx + 0.05, -2.0), (2.0, 2.0)),
+                ((-2.0, -2.0), (2.0, -0.05)), ((-2.0, 0.05), (2.0, 2.0))]
+    left, right = fill_around(-0.8), fill_around(0.8)
+    # valid = inside either pocket: a state is invalid when it is in some box of *both* fillings
+    class Pockets(Boxes):
+        def __call__(self, x):
+            self.calls.append(x.shape[0])
+            return Boxes(left)(x) | Boxes(right)(x)
+    return Pockets([])
+
+
+def test_trapped_ends_stop_after_one_attempt():
+    """Both ends boxed in: nearly every extension is invalid, so a failed attempt says a new one is hopeless."""
+    start, goal, lo, hi = problem(2)
+    cfg = PlannerConfig(time_limit=0.2, attempts=4)  # the default trapped_ratio
+    res = plan(start, goal, lo, hi, _pockets(), cfg)
+    assert not res.success and res.attempts == 1
+    assert res.message.startswith("no solution in 1 attempt of 0.2 s (trapped: ")
+    assert res.planning_time < 0.2 + 0.15
+    res = plan(start, goal, lo, hi, _pockets(), dataclasses.replace(cfg, trapped_ratio=0.0))  # thesis: every attempt
+    assert not res.success and res.attempts == 4 and "trapped" not in res.message
+
+
+def test_open_space_is_never_trapped():
+    """A wall without a gap: unsolvable, but the trees grow freely on both sides, so every attempt is run."""
+    start, goal, lo, hi = problem(2)
+    wall = Boxes([((-0.1, -2.0), (0.1, 2.0))])
+    res = plan(start, goal, lo, hi, wall, PlannerConfig(time_limit=0.2, attempts=3))
+    assert not res.success and res.attempts == 3 and "trapped" not in res.message
+
+
 def test_start_or_goal_invalid_fails_fast():
     n = 2
     start, goal, lo, hi = problem(n)
@@ -321,6 +356,7 @@ def test_bad_inputs_raise(kwargs, match):
         (dict(resolution=math.nan), r"resolution = nan: must be"),
         (dict(range=-0.1), r"range = -0.1: must be a finite number >= 0"),
         (dict(seed=0), r"seed = 0: must be an integer >= 1"),
+        (dict(trapped_ratio=-0.1), r"trapped_ratio = -0.1: must be a finite number >= 0"),
     ],
 )
 def test_bad_config_raises(kwargs, match):

@@ -73,7 +73,18 @@ class Args:
     iterations: int | None = None
     """Also end an OMPL attempt after this many planner iterations: a budget of work, so the grid does not depend
     on the machine's load (``--time-limit`` is then only a safety cap)."""
+    trapped_ratio: float | None = None
+    """Do not retry an OMPL motion whose failed attempt left at most this many graph vertices per motion check
+    (both ends boxed in); 0 = run every attempt (thesis); default: the planner's."""
     seed: int = 1
+
+
+def _planner(args: Args):
+    import jaxplan
+
+    given = {} if args.trapped_ratio is None else {"trapped_ratio": args.trapped_ratio}
+    return jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts,
+                                 iterations=args.iterations, **given)
 
 
 class Bar:
@@ -108,8 +119,7 @@ def main(args: Args) -> int:
                                                "yaw_samples") if getattr(args, f) is not None}
     if overrides:
         spec = dataclasses.replace(spec, **overrides)  # validated again by WorkspaceSpec
-    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts,
-                                      iterations=args.iterations)
+    planner = _planner(args)
     params = GridParams(planner=planner, seed=args.seed)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or workdir() / "grids" / spec.name
@@ -172,8 +182,7 @@ def _cell_main(args: Args) -> int:
         raise InvalidInput(f"--cell defines the robot and the tasks' regions: drop {['--' + g.replace('_', '-') for g in given]}")
     cell = jaxplan.load_cell(args.cell)
     tasks = [cell.task(args.task).name] if args.task is not None else list(cell.tasks)
-    planner = jaxplan.PlannerConfig(planner=args.planner, time_limit=args.time_limit, attempts=args.attempts,
-                                      iterations=args.iterations)
+    planner = _planner(args)
     params = GridParams(planner=planner, seed=args.seed)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     out = args.out or workdir() / "grids"

@@ -121,6 +121,8 @@ class _Guard:
         self.n = n
         self.error: BaseException | None = None
         self.ptc: ob.PlannerTerminationCondition | None = None
+        self.motions = 0
+        """Motion (edge) checks since the counter was last reset (`_trapped` reads it)."""
 
     def all_valid(self, states: np.ndarray) -> bool:
         if self.error is not None:
@@ -152,6 +154,7 @@ class _BatchMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 - OMPL API name
         n = self._guard.n
+        self._guard.motions += 1
         a = np.array(s1[0:n], dtype=np.float64)
         b = np.array(s2[0:n], dtype=np.float64)
         return self._guard.all_valid(segment_points(a, b, self._resolution))
@@ -249,6 +252,27 @@ def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goals: np.
     path[0] = start
     path[-1] = goals[reached[0]]
     return path
+
+
+def _trapped(prob: _Problem, config: PlannerConfig) -> str | None:
+    """Why a failed attempt shows that more attempts would not help, or None.
+
+    Trapped: the planner's graph holds at most ``config.trapped_ratio`` vertices per motion check of the attempt
+    (and the attempt made at least `_TRAPPED_MIN_CHECKS`), i.e. nearly every extension from the start and from the
+    goals was invalid: both ends sit in pockets, and a new attempt from scratch draws the same odds."""
+    checks = prob.guard.motions
+    if config.trapped_ratio <= 0 or checks < _TRAPPED_MIN_CHECKS:
+        return None
+    data = ob.PlannerData(prob.si)
+    prob.planner.getPlannerData(data)
+    vertices = data.numVertices()
+    if vertices > config.trapped_ratio * checks:
+        return None
+    return f"trapped: {vertices} graph vertices after {checks} motion checks"
+
+
+_TRAPPED_MIN_CHECKS = 200
+"""Fewer motion checks than this say nothing about the odds (an attempt cut short)."""
 
 
 def _simplify(prob: _Problem, path: np.ndarray) -> np.ndarray | None:
@@ -411,13 +435,20 @@ def plan(
 
         first = None
         attempts_run = 0
+        trapped = None
         for _ in range(config.attempts):
             attempts_run += 1
+            prob.guard.motions = 0
             first = _solve_once(prob, config.time_limit, start_a, goals_a, config.iterations)
             if first is not None:
                 break
+            trapped = _trapped(prob, config)
+            if trapped is not None:
+                break
         if first is None:
-            return _failure(t0, attempts_run, f"no solution in {attempts_run} attempts of {config.time_limit:g} s")
+            runs = f"{attempts_run} attempt" + ("s" if attempts_run > 1 else "")
+            return _failure(t0, attempts_run, f"no solution in {runs} of {config.time_limit:g} s"
+                            + (f" ({trapped})" if trapped else ""))
 
         best = first
         for _ in range(config.repeats - 1):

@@ -59,7 +59,8 @@ class CheckParams:
 
 @dataclasses.dataclass(frozen=True)
 class PlannerConfig:
-    """How OMPL is run (`jaxplan.planning.ompl.plan`); thesis procedure by default (§4.2.3.2)."""
+    """How OMPL is run (`jaxplan.planning.ompl.plan`); thesis procedure by default (§4.2.3.2), except that a
+    trapped job is not retried (``trapped_ratio``)."""
 
     planner: PlannerName = "RRTConnect"
     time_limit: float = 2.0
@@ -69,6 +70,11 @@ class PlannerConfig:
     on the seed alone and not on the machine's load while ``time_limit`` is not reached (None: time only)."""
     attempts: int = 5
     """Up to this many attempts until one succeeds (thesis)."""
+    trapped_ratio: float = 0.2
+    """Stop before the next attempt when a failed one left at most this many graph vertices per motion check
+    (both ends boxed in: a new attempt draws the same odds); 0 = never (the thesis runs every attempt). Measured
+    (default grids of the three robots and the dense UR10 grid): no run ever succeeded after a failed attempt;
+    the failed ones ended at 0.10–0.14 vertices per check, open spaces (toy problems) at ~0.3."""
     repeats: int = 2
     """Runs in total after the first success (the successful one included); shortest kept (thesis)."""
     simplify: bool = True
@@ -97,6 +103,7 @@ class PlannerConfig:
         for name in ("time_limit", "resolution"):
             _number("PlannerConfig", name, getattr(self, name))
         _number("PlannerConfig", "range", self.range, positive=False)
+        _number("PlannerConfig", "trapped_ratio", self.trapped_ratio, positive=False)
         for name in ("attempts", "repeats"):
             _integer("PlannerConfig", name, getattr(self, name))
         if self.iterations is not None:
