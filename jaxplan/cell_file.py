@@ -14,13 +14,13 @@ import json
 import math
 import os
 import re
-import tempfile
 import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from jaxplan._files import atomic_write
 from jaxplan.cell import Cell, Task
 from jaxplan.description import available_robots, robots_dir
 from jaxplan.errors import CellError
@@ -182,15 +182,8 @@ def write_cell(spec: Cell | dict, path: str | os.PathLike) -> Path:
     path = Path(path)
     data = cell_to_dict(spec, path.parent) if isinstance(spec, Cell) else spec
     text = dumps_cell(data)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, encoding="utf-8") as f:
+        f.write(text)
     return path
 
 

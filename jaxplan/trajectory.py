@@ -16,11 +16,11 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
+
+from jaxplan._files import atomic_write
 
 __all__ = ["GAP_TOL", "JointTrajectory", "check_waypoints", "concatenate_paths"]
 
@@ -152,21 +152,8 @@ class JointTrajectory:
 
     def to_json(self, path: str | os.PathLike) -> None:
         """Write :meth:`to_dict` as JSON atomically (temporary file in the same directory, then rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(self.to_dict(), f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
+        with atomic_write(path) as f:
+            json.dump(self.to_dict(), f)
 
 
 def check_waypoints(path, name: str = "path") -> np.ndarray:

@@ -5,12 +5,11 @@ converted to Rerun's xyzw here only."""
 from __future__ import annotations
 
 import contextlib
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from jaxplan._files import atomic_path
 from jaxplan.cell import rpy_matrix
 from jaxplan.description import parse_urdf
 from jaxplan.grid.store import STATUS, CellGrid
@@ -120,22 +119,14 @@ def _recording(path: str | Path, name: str):
     """A recording written to a temporary file beside ``path`` and renamed to it when complete (atomic)."""
     import rerun as rr
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".rrd.tmp")
-    os.close(fd)
-    rec = rr.RecordingStream(name)
-    try:
+    with atomic_path(path, suffix=".rrd.tmp") as tmp:
+        rec = rr.RecordingStream(name)
         with rec:
-            rr.save(tmp)
+            rr.save(str(tmp))
             rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             yield
         rec.flush()
         del rec
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _sample_cells(grid: CellGrid, n: int) -> list[int]:

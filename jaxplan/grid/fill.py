@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from jaxplan._files import atomic_write
 from jaxplan.grid.executors import Executor, LocalExecutor
 from jaxplan.grid.params import GridParams
 from jaxplan.grid.worker import Job, JobResult, worker_inputs
@@ -57,10 +57,8 @@ class ResumeStore:
         for i, k in enumerate(keys):
             if results[k][0] is not None:
                 arrays[f"path{i}"] = results[k][0]
-        fd, tmp = tempfile.mkstemp(dir=self.dir, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_write(self.dir / f"chunk-{keys[0][0]:06d}-{keys[0][1]}-{len(keys)}.npz", "wb") as fh:
             np.savez(fh, **arrays)
-        os.replace(tmp, self.dir / f"chunk-{keys[0][0]:06d}-{keys[0][1]}-{len(keys)}.npz")
 
 
 def fill_in(robot: Robot, scene: Scene, params: GridParams, chart: VerticalChart, q_cell: np.ndarray,

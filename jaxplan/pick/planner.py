@@ -18,7 +18,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxplan._files import atomic_write
 from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
 from jaxplan.ik import check_pose_array, select_branch, within_limits
@@ -817,14 +817,10 @@ class PickPlanner:
         self._named[name] = P
         if directory is None:
             return None
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
+        out = Path(directory) / f"{name}.json"
+        with atomic_write(out) as f:
             json.dump({"name": name, "robot_hash": self.robot.model_hash, "joint_names": list(self.robot.joint_names),
                        "waypoints": P.tolist()}, f)
-        out = d / f"{name}.json"
-        os.replace(tmp, out)
         return out
 
     def load_named(self, directory: str | os.PathLike) -> list[str]:
