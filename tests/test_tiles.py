@@ -106,3 +106,34 @@ def test_bad_tile_counts_are_clear_errors(ur10):
         compute_grid(ur10, SPEC, PARAMS, tiles=0)
     with pytest.raises(WorkspaceError, match="workspace 'tiles': 1000 tiles for a grid of 24 positions: at most one tile per position"):
         compute_grid(ur10, SPEC, PARAMS, tiles=1000)
+
+
+def test_tiles_are_submitted_heaviest_first(ur10, monkeypatch):
+    """`tile_order`: the tiles whose probed cells no straight motion serves go first (longest processing time
+    first), tiles of equal estimate in the seeded shuffled order; with a real check it is a permutation."""
+    import jaxplan.grid.compute as compute
+
+    grid = PoseGrid.from_spec(SPEC)
+    index = tile_indices(grid, 3)
+    q_cell, found, _ = compute.reachability(ur10, grid)
+    order = compute.tile_order(ur10, Scene.build(), PARAMS, grid, index, q_cell, found)
+    assert sorted(order.tolist()) == [0, 1, 2]
+    heavy = {1: 2.0, 2: 1.0}  # tile -> blocked straight motions per probed cell (approach and retract)
+    tile_of = np.empty(len(grid), int)
+    for t, ix in enumerate(index):
+        tile_of[ix] = t
+    calls = []
+
+    def probe(robot, scene, params, chart, q_from, q_to, q_lift, lift_ok, cells, boxes, attached=None, *rest):
+        assert not lift_ok.any()  # the straight candidate only
+        calls.append(len(cells))
+        blocked = np.array([heavy.get(tile_of[c], 0.0) > (1.0 if attached is None else 0.0) for c in cells])
+        return np.where(blocked, 0, 1).astype(np.int8), [None] * len(cells)
+
+    monkeypatch.setattr(compute, "batch_candidates", probe)
+    order = compute.tile_order(ur10, Scene.build(), PARAMS, grid, index, q_cell, found)
+    assert order.tolist() == [1, 2, 0] and len(calls) == 2  # one batched check per kind for every tile
+    assert calls[0] == sum(min(compute.TILE_PROBE, int(found[ix].sum())) for ix in index)
+    heavy = {}
+    shuffled = np.random.default_rng(abs(int(PARAMS.seed))).permutation(3)
+    assert compute.tile_order(ur10, Scene.build(), PARAMS, grid, index, q_cell, found).tolist() == shuffled.tolist()

@@ -173,6 +173,42 @@ def compute_tile(robot: Robot, spec: WorkspaceSpec, params: GridParams, scene: S
                     None, None, tile=True)
 
 
+TILE_PROBE = 16
+"""Cells per tile whose straight approach and retract `tile_order` checks to estimate the tile's cost."""
+
+
+def tile_order(robot: Robot, scene: Scene, params: GridParams, grid: PoseGrid, index: list[np.ndarray],
+               q_cell: np.ndarray, found: np.ndarray) -> np.ndarray:
+    """The order the tiles ``index`` are submitted in: the heaviest first (longest-processing-time-first list
+    scheduling), so that no costly tile starts last and bounds the wall time while the other workers idle.
+
+    A tile's cost is mostly its motions that no straight chart line serves (lift points, neighbours, OMPL,
+    shortcuts; dense UR10 grid: 2 s for a tile of straight motions, 20–30 s for one half blocked). It is estimated
+    from the straight approach and retract of `TILE_PROBE` evenly spread reachable cells of each tile (``q_cell
+    (M, dof)``, ``found (M,)`` from `reachability`), one batched check of each kind for all tiles. Equal estimates
+    keep a seeded shuffled order (heavy tiles cluster in space, and the bisection numbers neighbours one after
+    another). Returns tile indices ``(len(index),)``."""
+    shuffled = np.random.default_rng(abs(int(params.seed))).permutation(len(index))
+    rank = np.empty(len(index), np.int64)
+    rank[shuffled] = np.arange(len(index))
+    picks = [ix[found[ix]] for ix in index]
+    picks = [r[np.unique(np.linspace(0, len(r) - 1, TILE_PROBE).astype(int))] if len(r) else r for r in picks]
+    cells = np.concatenate(picks).astype(np.int64)
+    owner = np.repeat(np.arange(len(index)), [len(r) for r in picks])
+    if len(cells) == 0:
+        return shuffled
+    chart = chart_for(robot, robot.q_initial)
+    boxes = params.geometry.virtual_boxes(grid.positions)
+    no_lift = np.zeros(len(grid), bool)  # the straight candidate only
+    src_a, _ = batch_candidates(robot, scene, params, chart, np.asarray(robot.q_initial), q_cell, q_cell, no_lift, cells,
+                                boxes["storage"])
+    src_r, _ = batch_candidates(robot, scene, params, chart, q_cell, np.asarray(robot.q_final), q_cell, no_lift, cells,
+                                boxes["storage"], params.geometry.object_spheres(), boxes["storage_attached"])
+    blocked = (src_a != 1).astype(np.float64) + (src_r != 1)
+    share = np.bincount(owner, blocked, len(index)) / np.maximum(np.bincount(owner, minlength=len(index)), 1)
+    return np.lexsort((rank, -share))
+
+
 def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_dir, progress, executor) -> CellGrid:
     """`compute_grid` in ``tiles`` blocks run as tasks on ``executor``; finished tiles are kept in ``checkpoint_dir``."""
     t0 = time.perf_counter()
@@ -180,16 +216,13 @@ def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_
         index = tile_indices(grid, tiles)
     except ValueError as e:
         raise WorkspaceError(f"workspace {spec.name!r}: {e}") from None
-    _, found, ik_any = reachability(robot, grid)  # here too (a fraction of a second): the clear error comes first
+    q_cell, found, ik_any = reachability(robot, grid)  # here too (a fraction of a second): the clear error comes first
     _log(progress, "ik", len(grid), len(grid), reachable=int(found.sum()), ik_reachable=int(ik_any.sum()))
     if not found.any():
         raise _unreachable(robot, spec, int(ik_any.sum()), len(grid))
     store = TileStore(checkpoint_dir, fingerprint(robot, spec, params, scene), tiles) if checkpoint_dir else None
     parts: list[CellGrid | None] = [store.load(i, robot, len(ix)) if store else None for i, ix in enumerate(index)]
-    # Heavy tiles cluster in space (cells behind the same obstacle) and the bisection numbers neighbours one after
-    # another; a shuffled order (seeded: a rerun submits the same) spreads a heavy cluster over the run.
-    order = np.random.default_rng(abs(int(params.seed))).permutation(tiles)
-    todo = [int(i) for i in order if parts[i] is None]
+    todo = [int(i) for i in tile_order(robot, scene, params, grid, index, q_cell, found) if parts[i] is None]
     if executor is not None and not hasattr(executor, "map_tasks"):
         raise TypeError(f"executor {type(executor).__name__} cannot run grid tiles: it has no map_tasks "
                         "(jaxplan.grid.executors.Executor)")

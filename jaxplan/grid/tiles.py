@@ -6,8 +6,8 @@ worker computes a compact block of the workspace end to end (`jaxplan.grid.compu
 driver only merges. A tile is cut by recursive bisection of the lattice positions along the longest axis
 (all yaws of a position stay together), so neighbour reuse still finds neighbours inside it; motions are
 not shared across tile borders. The tiling depends on the tile count alone, never on the workers, so any
-executor gives the same grid; they are submitted in a seeded shuffled order (costly tiles cluster in space, and
-the bisection numbers neighbours one after another). Finished tiles are kept on disk (`TileStore`): an interrupted
+executor gives the same grid; they are submitted heaviest first by a cheap estimate of their cost
+(`jaxplan.grid.compute.tile_order`), so that no costly tile starts last. Finished tiles are kept on disk (`TileStore`): an interrupted
 run loses at most the tiles in flight.
 """
 
