@@ -75,7 +75,7 @@ class Args:
     on the machine's load (``--time-limit`` is then only a safety cap)."""
     trapped_ratio: float | None = None
     """Do not retry an OMPL motion whose failed attempt left at most this many graph vertices per motion check
-    (both ends boxed in); 0 = run every attempt (thesis); default: the planner's."""
+    (nearly every extension invalid); 0 = run every attempt (thesis); default: the planner's."""
     seed: int = 1
 
 

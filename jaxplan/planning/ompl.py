@@ -258,8 +258,9 @@ def _trapped(prob: _Problem, config: PlannerConfig) -> str | None:
     """Why a failed attempt shows that more attempts would not help, or None.
 
     Trapped: the planner's graph holds at most ``config.trapped_ratio`` vertices per motion check of the attempt
-    (and the attempt made at least `_TRAPPED_MIN_CHECKS`), i.e. nearly every extension from the start and from the
-    goals was invalid: both ends sit in pockets, and a new attempt from scratch draws the same odds."""
+    (and the attempt made at least `_TRAPPED_MIN_CHECKS`), i.e. nearly every extension was invalid (an end boxed
+    in, e.g. a start whose every motion is blocked: its tree never grows past the start), and a new attempt from
+    scratch draws the same odds."""
     checks = prob.guard.motions
     if config.trapped_ratio <= 0 or checks < _TRAPPED_MIN_CHECKS:
         return None

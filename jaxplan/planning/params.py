@@ -72,9 +72,10 @@ class PlannerConfig:
     """Up to this many attempts until one succeeds (thesis)."""
     trapped_ratio: float = 0.2
     """Stop before the next attempt when a failed one left at most this many graph vertices per motion check
-    (both ends boxed in: a new attempt draws the same odds); 0 = never (the thesis runs every attempt). Measured
-    (default grids of the three robots and the dense UR10 grid): no run ever succeeded after a failed attempt;
-    the failed ones ended at 0.09–0.14 vertices per check, open spaces (toy problems) at ~0.3."""
+    (nearly every extension invalid: a new attempt draws the same odds); 0 = never (the thesis runs every
+    attempt). Measured (default grids of the three robots, the middle and dense UR10 grids, every attempt
+    logged): failed jobs' first attempts ended at 0.09–0.19 vertices per check, the one job that succeeded later
+    (at attempt 4) at 0.21, open spaces (toy problems) at ~0.3."""
     repeats: int = 2
     """Runs in total after the first success (the successful one included); shortest kept (thesis)."""
     simplify: bool = True
