@@ -222,7 +222,8 @@ def _compute_tiled(robot, spec, params, scene, grid, tiles, workers, checkpoint_
         raise _unreachable(robot, spec, int(ik_any.sum()), len(grid))
     store = TileStore(checkpoint_dir, fingerprint(robot, spec, params, scene), tiles) if checkpoint_dir else None
     parts: list[CellGrid | None] = [store.load(i, robot, len(ix)) if store else None for i, ix in enumerate(index)]
-    todo = [int(i) for i in tile_order(robot, scene, params, grid, index, q_cell, found) if parts[i] is None]
+    todo = ([int(i) for i in tile_order(robot, scene, params, grid, index, q_cell, found) if parts[i] is None]
+            if any(p is None for p in parts) else [])  # a fully resumed run has nothing to order
     if executor is not None and not hasattr(executor, "map_tasks"):
         raise TypeError(f"executor {type(executor).__name__} cannot run grid tiles: it has no map_tasks "
                         "(jaxplan.grid.executors.Executor)")
