@@ -221,29 +221,26 @@ def test_unsolvable_goal_enclosed():
     assert 0.15 <= res.planning_time < 0.15 + 0.25
 
 
-def _pockets() -> Boxes:
-    """The unit box [-1, 1]^2 filled except for two 0.1 x 0.1 pockets, around the start and around the goal."""
-    def fill_around(cx):
-        return [((-2.0, -2.0), (cx - 0.05, 2.0)), ((cx + 0.05, -2.0), (2.0, 2.0)),
-                ((-2.0, -2.0), (2.0, -0.05)), ((-2.0, 0.05), (2.0, 2.0))]
-    left, right = fill_around(-0.8), fill_around(0.8)
-    # valid = inside either pocket: a state is invalid when it is in some box of *both* fillings
-    class Pockets(Boxes):
-        def __call__(self, x):
-            self.calls.append(x.shape[0])
-            return Boxes(left)(x) | Boxes(right)(x)
-    return Pockets([])
+class _Pockets(Boxes):
+    """Valid only in two 0.1 x 0.1 pockets of [-1, 1]^2, around the start (-0.8, 0) and the goal (0.8, 0)."""
+
+    def __init__(self):
+        super().__init__([])
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        self.calls.append(x.shape[0])
+        return np.any([np.all(np.abs(x - (cx, 0.0)) < 0.05, axis=1) for cx in (-0.8, 0.8)], axis=0)
 
 
 def test_trapped_ends_stop_after_one_attempt():
     """Both ends boxed in: nearly every extension is invalid, so a failed attempt says a new one is hopeless."""
     start, goal, lo, hi = problem(2)
     cfg = PlannerConfig(time_limit=0.2, attempts=4)  # the default trapped_ratio
-    res = plan(start, goal, lo, hi, _pockets(), cfg)
+    res = plan(start, goal, lo, hi, _Pockets(), cfg)
     assert not res.success and res.attempts == 1
     assert res.message.startswith("no solution in 1 attempt of 0.2 s (trapped: ")
     assert res.planning_time < 0.2 + 0.15
-    res = plan(start, goal, lo, hi, _pockets(), dataclasses.replace(cfg, trapped_ratio=0.0))  # thesis: every attempt
+    res = plan(start, goal, lo, hi, _Pockets(), dataclasses.replace(cfg, trapped_ratio=0.0))  # thesis: every attempt
     assert not res.success and res.attempts == 4 and "trapped" not in res.message
 
 
