@@ -130,12 +130,16 @@ def online(_: dict) -> str:
          lambda d: f"{d['warm_up_s']:.0f} s / {_cold(d)['cold_start_s']:.1f} s (median of "
                    + " / ".join(f"{x:.1f}" for x in _cold(d)["cold_start_runs_s"]) + f"; commit {_cold(d)['commit']})",
          "– / ≤ 3 s", lambda d: _cold(d)["cold_start_s"] <= 3),
-        ("batch: queries per s at N = 256 (batched / one by one) → batch_speedup",
+        ("batch: queries per s at N = 256 picks beside the clutter (batched / one by one) → batch_speedup",
          lambda d: f"{d['batch_queries_per_s']:.0f} / {d['sequential_queries_per_s']:.0f} → {d['batch_speedup']:.2f}×",
          "≥ 5×", lambda d: d["batch_speedup"] >= 5),
         ("batch: modes of the 256 / speed-up on the picks grid, direct or repair serve",
          lambda d: ", ".join(f"{k} {v}" for k, v in sorted(d["batch_modes"].items())) +
          f" / {d['batch_speedup_served']:.2f}× ({d['batch_served_n']} picks)", "", None),
+        ("batch of 256 targets anywhere in the pick box, some inside the clutter: queries per s → speed-up; modes",
+         lambda d: f"{d['batch_any_queries_per_s']:.0f} / {d['sequential_any_queries_per_s']:.0f} → "
+                   f"{d['batch_speedup_any_targets']:.2f}×; " +
+                   ", ".join(f"{k} {v}" for k, v in sorted(d["batch_modes_any_targets"].items())), "", None),
     ]
     head = "| figure | " + " | ".join(lab for lab, _ in runs) + " | target | met |"
     out = [head, "|---|" + "---|" * len(runs) + "---|---|"]

@@ -35,15 +35,15 @@ def test_tiers_agree_with_the_whole_scene_check(ur10, monkeypatch, k):
     whole = checker.states_valid(ur10, scene, q, params)
     assert 0 < whole.sum() < len(q)  # some states blocked, some clear: the comparison means something
     used = []
-    core = checker._near_valid_core
+    core = checker._near_groups_core
 
     def spy(*args, capacity):
         out = core(*args, capacity=capacity)
-        used.append((capacity, bool(out[1])))
+        used.append((capacity, bool(np.any(out[1]))))
         return out
 
     np.testing.assert_array_equal(checker.states_valid(ur10, scene, q, params, near=LARGE), whole)
-    monkeypatch.setattr(checker, "_near_valid_core", spy)
+    monkeypatch.setattr(checker, "_near_groups_core", spy)
     tiered = checker.states_valid(ur10, scene, q, params, near=(SMALL, LARGE))
     np.testing.assert_array_equal(tiered, whole)
     tiers_run = {cap for cap, _ in used}

@@ -104,6 +104,24 @@ def problem(robot, spec, rng):
     return T, near.merge(Scene.build(boxes=far_boxes, spheres=spheres))
 
 
+def clear_targets(spec, scene, rng, n: int, avoid_radius: float = 0.3) -> np.ndarray:
+    """``n`` gripper-down targets ``(n, 4, 4)`` in the pick box whose column is as clear as a single query's
+    (`problem`): no box of ``scene`` centred within ``avoid_radius`` (xy) of the target, as objects to pick
+    lie on a surface beside the clutter, not inside it."""
+    from jaxplan.scene import primitive_lists
+    from jaxplan.workspace import gripper_down
+
+    lo, hi = np.asarray(spec.min), np.asarray(spec.max)
+    centres = np.array([np.asarray(b[0], np.float64)[:2] for b in primitive_lists(scene)[1]]).reshape(-1, 2)
+    out = np.zeros((0, 3))
+    while len(out) < n:
+        P = rng.uniform(lo, hi, (4 * n, 3))
+        if len(centres):
+            P = P[np.min(np.linalg.norm(P[:, None, :2] - centres[None], axis=-1), 1) >= avoid_radius]
+        out = np.concatenate([out, P])
+    return gripper_down(out[:n], rng.uniform(-np.pi, np.pi, n))
+
+
 def peer_plan(pp, exact, scene, T, time_limit: float):
     """OMPL RRTConnect on the chart, every IK branch of ``T`` as goals, coal on the real meshes, the path
     simplified (OMPL's simplifier): (solved and clear on the meshes, seconds, why, joint path or None)."""
@@ -260,18 +278,27 @@ def run(args) -> dict:
         if ok:
             peer_ms.append(dt * 1e3)
     lost = int(np.sum(peer_ok & ~ours_ok))
-    # Batches: 256 targets against one scene, batched vs one by one, alternating order, medians.
+    # Batches: 256 targets against one scene, batched vs one by one, alternating order, medians. The targets as
+    # picks are (their columns clear of the clutter, as the single queries'), and anywhere in the pick box (some
+    # inside the clutter: those fall back to full or mesh-exact plans, which plan one by one either way).
     N = 256
-    T0, scene0 = problem(robot, spec, rng)
+    _, scene0 = problem(robot, spec, rng)
     lo, hi = np.asarray(spec.min), np.asarray(spec.max)
     from jaxplan.workspace import gripper_down
 
-    Ts = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
+    Ts = clear_targets(spec, scene0, rng, N)
+    T_any = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
     pp.set_scene(scene0)
+
+    def modes_of(results) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for r in results:
+            out[r.mode] = out.get(r.mode, 0) + 1
+        return out
+
     first = pp.plan_approaches(Ts)  # untimed: warms the batch path; its modes are reported
-    batch_modes: dict[str, int] = {}
-    for r in first:
-        batch_modes[r.mode] = batch_modes.get(r.mode, 0) + 1
+    batch_modes = modes_of(first)
+    batch_modes_any = modes_of(pp.plan_approaches(T_any))
 
     def batch_vs_sequential(targets) -> tuple[float, float]:
         tb, ts = [], []
@@ -288,6 +315,7 @@ def run(args) -> dict:
         return float(np.median(tb)), float(np.median(ts))
 
     tb, ts = batch_vs_sequential(Ts)
+    tb_any, ts_any = batch_vs_sequential(T_any)
     # The same without the picks a full plan serves (or none does): those plan one by one either way.
     served_T = np.asarray([T for T, r in zip(Ts, first) if r.mode in ("grid", "direct", "repair")])
     tb_served, ts_served = batch_vs_sequential(served_T) if len(served_T) else (math.nan, math.nan)
@@ -330,15 +358,20 @@ def run(args) -> dict:
         "sequential_queries_per_s": N / ts,
         "batch_speedup": ts / tb,
         "batch_modes": batch_modes,
+        "batch_targets": "columns clear of the clutter (no box centred within 30 cm, as the single queries)",
+        "batch_speedup_any_targets": ts_any / tb_any,
+        "batch_any_queries_per_s": N / tb_any,
+        "sequential_any_queries_per_s": N / ts_any,
+        "batch_modes_any_targets": batch_modes_any,
         "batch_served_n": len(served_T),
         "batch_speedup_served": ts_served / tb_served,
         "batch_served_queries_per_s": len(served_T) / tb_served,
     }
     for k in ("success_rate", "success_rate_peer", "lost_solvable", "compiles_after_warmup", "query_p50_ms",
               "query_p95_ms", "full_plan_p50_ms", "repair_p50_ms", "peer_p50_ms", "colliding_returned_exact",
-              "batch_speedup", "batch_speedup_served"):
+              "batch_speedup", "batch_speedup_served", "batch_speedup_any_targets"):
         print(f"{k:26s} {fig[k]}")
     return fig
 
 
-__all__ = ["cold_start", "default_grid", "peer_plan", "problem", "run"]
+__all__ = ["clear_targets", "cold_start", "default_grid", "peer_plan", "problem", "run"]

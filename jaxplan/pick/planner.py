@@ -37,7 +37,7 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import FULL_SIZES, NEAR_SIZES, paths_valid, poses_valid, resolve_margin, sampling, states_valid
+from jaxplan.planning.checker import FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling, states_valid
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
@@ -298,12 +298,13 @@ class PickPlanner:
             self._ik(np.repeat(T, n, 0), np.repeat(q[None], n, 0))
             n *= 4
         args = (self.robot, self.live.full)
-        for n in NEAR_SIZES:  # the dense check's sizes near obstacles (`states_valid`)
+        for g in NEAR_GROUPS:  # the dense check's group counts near obstacles (`states_valid`)
+            n = g * GROUP
             qs = np.repeat(q[None], n, 0)
             for att in (None, self._obj):
                 for tier in self._near:  # each tier (an empty scene would only reach the first)
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
-                if n == 64:  # the whole scene, in groups of 64 states, when more obstacles are near
+                if g == 1:  # the whole scene, for a group of states with more obstacles near than a tier holds
                     states_valid(*args, qs, self.params.check, attached=att)
         for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
             poses_valid(robot, np.repeat(q[None], n, 0), self.params.check)

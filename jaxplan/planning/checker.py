@@ -33,9 +33,13 @@ FANUC states in one core take 1.5 µs per state in chunks of 4,096, 1.6–1.7 at
 FULL_SIZES = (64, 256, 1024, CHUNK)
 """The padded batch sizes of the full-scene check: four shapes to compile (a new shape costs ~1.4 s here; padding
 a 65-state batch to 256 costs about 0.3 ms). OMPL's edges (100–200 states) share one shape."""
-NEAR_SIZES = (64, 128, 256, 512, 1024)
-"""The padded batch sizes of the check near obstacles (`states_valid` with ``near``): larger batches leave the CPU
-caches (measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
+GROUP = 64
+"""States per obstacle selection of the check near obstacles (`states_valid` with ``near``): each run of 64
+consecutive states (a stretch of one path, or of a few short ones) is checked against only the obstacles near it,
+so a batch of many picks' paths spread over the whole cell costs what its stretches cost one by one."""
+NEAR_GROUPS = (1, 2, 4, 8, 16)
+"""The padded group counts of one call of the near check (up to 1,024 states; larger batches leave the CPU caches:
+measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -168,6 +172,16 @@ def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached,
     return _valid_core(robot, sub, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep), overflow
 
 
+@partial(jax.jit, static_argnames=("capacity",))
+def _near_groups_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, capacity):
+    """`_near_valid_core` of groups of states, each against its own near obstacles: ``q (G, dof, GROUP)``,
+    ``vboxes (G, V, 6, GROUP)``, ``vboxes_att (G, V', 6, GROUP)``, ``sweep (G, dof, GROUP)`` → ``valid (G, GROUP)``,
+    ``overflow (G,)``."""
+    core = partial(_near_valid_core, capacity=capacity)
+    axes = (None, None, 0, None, None, None, None, 0, None, 0, 0)
+    return jax.vmap(core, in_axes=axes)(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep)
+
+
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
     """The clearance margin a check uses: ``params.margin``, or the robot's own (`Robot.margin`)."""
     # (np.asarray first: float() of a JAX array costs ~10 µs here, of its cached host copy ~2)
@@ -235,17 +249,18 @@ def states_valid(
     """Validity of states ``q (N, dof)``.
 
     ``near``: a capacity per primitive kind (plane, box, sphere, capsule, cylinder), or several such tiers,
-    smallest first: each chunk is checked only against the obstacles near its states, gathered into a scene of
-    the first tier that holds them (the whole scene when none does), so the cost and the compiled shapes do not
-    depend on the size of ``scene``. The check's cost grows with the capacity (per UR10 state at 1,024: 1.9 µs
+    smallest first: each group of `GROUP` consecutive states is checked only against the obstacles near it, gathered
+    into a scene of the first tier that holds them (the whole scene when none does), so the cost and the compiled
+    shapes do not depend on the size of ``scene``, and a batch of paths spread over the cell costs what its
+    stretches cost one by one. The check's cost grows with the capacity (per UR10 state at 1,024: 1.9 µs
     with (4, 4, 4, 1, 1), 10.4 µs with (8, 16, 64, 8, 8), measured), so a small first tier pays off whenever
-    few obstacles are near; a chunk it cannot hold costs one small check more.
+    few obstacles are near; a group it cannot hold costs one small check more.
 
     ``vboxes (N, V, 6)`` / ``vboxes_attached (N, V', 6)``: per-state axis-aligned virtual boxes
     ``[x_lo, y_lo, z_lo, x_hi, y_hi, z_hi]`` the robot / the attached object must clear (storage surface,
     pick object). ``attached (A, 4)``: object spheres ``[x, y, z, r]`` in the tool frame. ``sweep (N, dof)``:
     per state and joint, the farthest that joint's turning moves a sphere in the motions the state stands for
-    [m] (`_valid_core`; default none: the states alone). ``overflow_invalid``: a chunk whose near obstacles
+    [m] (`_valid_core`; default none: the states alone). ``overflow_invalid``: a group whose near obstacles
     overflow every tier is reported invalid instead of checked against the whole scene (for a coarse check,
     whose failures are only checked more finely).
     """
@@ -261,33 +276,48 @@ def states_valid(
     out = np.empty(n, bool)
     use_near = near is not None and not params.scene_only
     tiers = () if near is None else (tuple(tuple(t) for t in near) if np.ndim(near) == 2 else (tuple(near),))
-    if use_near:  # NEAR_SIZES: five shapes to compile at start-up
-        size = next((k for k in NEAR_SIZES if k >= n), NEAR_SIZES[-1])
-    else:  # few shapes → few compiles (padding a small batch costs far less than compiling one more shape)
+
+    def args_of(idx: np.ndarray) -> tuple:
+        """The core's arguments for the states ``idx (..., N)``: each state's arrays with its states last."""
+        k = idx.ndim - 1  # group axis first (the near check), or none
+        T = lambda a, axes: np.ascontiguousarray(np.transpose(a, axes))  # noqa: E731
+        return (robot, scene, T(q[idx], tuple(range(k)) + (k + 1, k)), lo, hi, cos_tol, margin,
+                T(vb[idx], tuple(range(k)) + (k + 1, k + 2, k)), att, T(va[idx], tuple(range(k)) + (k + 1, k + 2, k)),
+                T(sw.T[idx], tuple(range(k)) + (k + 1, k)))
+
+    def whole(s: int, e: int, size: int) -> None:
+        out[s:e] = np.asarray(_valid_core(*args_of(_padded(s, e, size)), scene_only=params.scene_only))[: e - s]
+
+    if not use_near:  # few shapes → few compiles (padding a small batch costs far less than compiling one more shape)
         size = next(k for k in FULL_SIZES if k >= min(n, CHUNK))
-
-    def run(s: int, e: int, size: int, near_ok: bool) -> None:
-        idx = _padded(s, e, size)
-        args = (robot, scene, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol, margin,
-                np.ascontiguousarray(np.transpose(vb[idx], (1, 2, 0))), att,
-                np.ascontiguousarray(np.transpose(va[idx], (1, 2, 0))), np.ascontiguousarray(sw[:, idx]))
-        if near_ok:
-            for cap in tiers:
-                v, overflow = _near_valid_core(*args, capacity=cap)
-                if not np.asarray(overflow):  # (bool() of a fresh JAX array costs ~80 µs more here)
-                    out[s:e] = np.asarray(v)[: e - s]
-                    return
-            if overflow_invalid:
-                out[s:e] = False
-                return
-            if size > 64:  # more obstacles near these states than the query capacity: smaller groups of states
-                for s2 in range(s, e, 64):
-                    run(s2, min(s2 + 64, e), 64, True)
-                return
-        out[s:e] = np.asarray(_valid_core(*args, scene_only=params.scene_only))[: e - s]
-
-    for s in range(0, n, size):
-        run(s, min(s + size, n), size, use_near)
+        for s in range(0, n, size):
+            whole(s, min(s + size, n), size)
+        return out
+    # Near obstacles: groups of GROUP consecutive states, up to NEAR_GROUPS[-1] groups per call (padded to a
+    # NEAR_GROUPS count: five shapes per tier to compile at start-up), each group against the obstacles near it in
+    # the first tier that holds them.
+    pending = list(range(0, n, GROUP))
+    for cap in tiers:
+        left = []
+        for c in range(0, len(pending), NEAR_GROUPS[-1]):
+            starts = pending[c : c + NEAR_GROUPS[-1]]
+            count = next(k for k in NEAR_GROUPS if k >= len(starts))
+            idx = np.stack([_padded(s, min(s + GROUP, n), GROUP) for s in starts + starts[-1:] * (count - len(starts))])
+            v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
+            v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
+            for j, s in enumerate(starts):
+                if overflow[j]:
+                    left.append(s)
+                else:
+                    e = min(s + GROUP, n)
+                    out[s:e] = v[j, : e - s]
+        pending = left
+    for s in pending:  # more obstacles near these states than the largest tier holds
+        e = min(s + GROUP, n)
+        if overflow_invalid:
+            out[s:e] = False
+        else:  # the whole scene, for these states
+            whole(s, e, GROUP)
     return out
 
 
