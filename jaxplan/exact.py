@@ -236,9 +236,17 @@ class ExactChecker:
         q = np.ascontiguousarray(q, np.float64)
         key = (q.shape, q.tobytes())
         if self._last_fk is None or self._last_fk[0] != key:
-            with torch.no_grad():  # every frame as one tensor (no Transform3d per frame: ~25 % less per call)
-                _, th = self.chain.convert_serial_inputs_to_chain_inputs(torch.as_tensor(q), False)
-                T = self.chain.forward_kinematics_tensor(th).double().numpy()
+            # One torch thread: these batches are small (an edge's states, a query's goals), and a second OpenMP
+            # thread spins on the other core after every parallel region, slowing the JAX query that follows
+            # (UR10 online p50 / p95 measured 5.2 / 10.3 ms with a coal re-check after each query, 4.7 / 7.4 ms with this).
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)
+            try:
+                with torch.no_grad():  # every frame as one tensor (no Transform3d per frame: ~25 % less per call)
+                    _, th = self.chain.convert_serial_inputs_to_chain_inputs(torch.as_tensor(q), False)
+                    T = self.chain.forward_kinematics_tensor(th).double().numpy()
+            finally:
+                torch.set_num_threads(threads)
             self._last_fk = (key, {self.chain.idx_to_frame[i]: T[i] for i in range(len(T))})
         return self._last_fk[1]
 

@@ -110,3 +110,27 @@ def test_collides_with_equals_coal_on_every_pair(name):
         answers.append(fast)
     both = np.concatenate(answers)
     assert both.any() and not both.all()
+
+
+def test_fk_runs_on_one_torch_thread_and_restores_the_count(ur10, monkeypatch):
+    """A second OpenMP thread would spin on the other core after each FK and slow the JAX query that follows;
+    the caller's own torch setting is left as it was."""
+    import torch
+
+    ex = ExactChecker(ur10)
+    seen = []
+    fk = ex.chain.forward_kinematics_tensor
+
+    def spy(th):
+        seen.append(torch.get_num_threads())
+        return fk(th)
+
+    monkeypatch.setattr(ex.chain, "forward_kinematics_tensor", spy)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        poses = ex.tcp_poses(np.repeat(np.asarray(ur10.q_initial, np.float64)[None], 3, 0))
+        assert seen == [1] and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+    assert poses.shape == (3, 4, 4)
