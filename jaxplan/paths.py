@@ -130,6 +130,28 @@ def sample_positions(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndar
     return pos, n
 
 
+def path_order(owner: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples of ``count`` paths (``owner (N,)``) sorted path by path, each along its path: ``order (N,)``
+    (indices into the samples), each sorted sample's index along its path ``(N,)`` and the samples per path
+    ``(count,)``. `densify_batch`'s layout (the first waypoints, then the further samples path after path) is
+    sorted in O(N) without a sort (156,000 samples: ~1 ms, the two sorts ~6 ms); any other order by a stable
+    sort."""
+    owner = np.asarray(owner)
+    N = len(owner)
+    if N >= count and np.array_equal(owner[:count], np.arange(count)) and bool(np.all(np.diff(owner[count:]) >= 0)):
+        n = np.bincount(owner, minlength=count)
+        first = np.cumsum(n) - n  # where each path starts in the sorted order
+        order = np.empty(N, np.int64)
+        further = np.ones(N, bool)
+        further[first] = False
+        order[first] = np.arange(count)
+        order[further] = np.arange(count, N)
+        return order, np.arange(N) - np.repeat(first, n), n
+    pos, n = sample_positions(owner, count)
+    order = np.lexsort((pos, owner))
+    return order, pos[order], n
+
+
 def path_length(path: np.ndarray) -> float:
     """Euclidean length of one polyline ``(T, n)``."""
     p = np.asarray(path, dtype=np.float64)
@@ -215,4 +237,4 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
 
 
 __all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
-           "path_lengths", "sample_positions", "segment_points"]
+           "path_lengths", "path_order", "sample_positions", "segment_points"]

@@ -89,3 +89,23 @@ def test_path_durations_of_a_densely_sampled_line_equal_the_line_duration():
     P, v2 = np.array([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]), np.array([2.0, 2.0])
     two = 2 * line_durations(np.array([1.0, 0.0]), v2, amax)
     np.testing.assert_allclose(path_durations(P, np.array([3]), v2, amax), two, rtol=1e-9)
+
+
+def test_path_order_sorts_densify_output_as_a_stable_sort_would():
+    from jaxplan.paths import densify_batch, path_order, sample_positions
+
+    rng = np.random.default_rng(3)
+    P = rng.uniform(-1, 1, (7, 5, 3))
+    L = np.array([1, 2, 5, 3, 1, 4, 5])
+    _, owner = densify_batch(P, L, 0.05)
+
+    def reference(o, count):
+        pos, n = sample_positions(o, count)
+        order = np.lexsort((pos, o))
+        return order, pos[order], n
+
+    for o in (owner, owner[rng.permutation(len(owner))]):  # densify's layout (no sort), and any other order
+        got, want = path_order(o, 7), reference(o, 7)
+        for a, b in zip(got, want):
+            np.testing.assert_array_equal(a, b)
+    assert np.array_equal(np.sort(path_order(owner, 7)[0]), np.arange(len(owner)))

@@ -21,7 +21,7 @@ import numpy as np
 from jaxplan.collision import attached_soa, scene_hits_soa, self_hits_soa, spheres_soa
 from jaxplan.kinematics import frames_soa, link_soa, tool_tilt
 from jaxplan.errors import InvalidInput
-from jaxplan.paths import densify_groups, sample_positions
+from jaxplan.paths import densify_groups, path_order, sample_positions
 from jaxplan.planning.params import CheckParams
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
@@ -372,9 +372,8 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
     interval, so two passing ends make every sample between pass the collision part of the check; such samples
     get only the limit and tilt check (`poses_valid`). A failed interval's samples go to the next stride, and
     at the end to the plain check."""
-    pos, n = sample_positions(owner, count)
-    order = np.lexsort((pos, owner))
-    q, o, p = samples[order], owner[order], pos[order]
+    order, p, n = path_order(owner, count)
+    q, o = samples[order], owner[order]
     last = p == n[o] - 1
     step = np.zeros(q.shape)
     step[1:] = np.abs(np.diff(q, axis=0)) * np.asarray(weights, np.float64)
