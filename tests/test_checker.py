@@ -1,5 +1,6 @@
 """The batched state checker: the near check's capacity tiers agree with the whole-scene check."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -35,15 +36,18 @@ def test_tiers_agree_with_the_whole_scene_check(ur10, monkeypatch, k):
     whole = checker.states_valid(ur10, scene, q, params)
     assert 0 < whole.sum() < len(q)  # some states blocked, some clear: the comparison means something
     used = []
-    core = checker._near_groups_core
 
-    def spy(*args, capacity):
-        out = core(*args, capacity=capacity)
-        used.append((capacity, bool(np.any(out[1]))))
-        return out
+    def spy(core):  # the one-group program and the grouped one
+        def run(*args, capacity):
+            out = core(*args, capacity=capacity)
+            if not isinstance(out[1], jax.core.Tracer):  # (the grouped program traces the one-group one)
+                used.append((capacity, bool(np.any(out[1]))))
+            return out
+        return run
 
     np.testing.assert_array_equal(checker.states_valid(ur10, scene, q, params, near=LARGE), whole)
-    monkeypatch.setattr(checker, "_near_groups_core", spy)
+    for name in ("_near_valid_core", "_near_groups_core"):
+        monkeypatch.setattr(checker, name, spy(getattr(checker, name)))
     tiered = checker.states_valid(ur10, scene, q, params, near=(SMALL, LARGE))
     np.testing.assert_array_equal(tiered, whole)
     tiers_run = {cap for cap, _ in used}

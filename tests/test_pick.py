@@ -140,11 +140,11 @@ def test_second_query_with_other_scene_does_not_recompile(ur10, small_grid):
     c = int(np.nonzero(small_grid.ok)[0][2])
     T = small_grid.poses[c].astype(float)
     pp.plan_approach(T)
-    before = checker._valid_core._cache_size(), checker._near_groups_core._cache_size()
+    before = [f._cache_size() for f in (checker._valid_core, checker._near_valid_core, checker._near_groups_core)]
     pp.set_scene(C.Scene.build(boxes=[([1.4, 1.2, 0.3], None, [0.05] * 3), ([-1.2, 1.0, 0.5], None, [0.1] * 3)]))
     res = pp.plan_approach(T)
     assert res.mode == "grid"
-    assert (checker._valid_core._cache_size(), checker._near_groups_core._cache_size()) == before
+    assert [f._cache_size() for f in (checker._valid_core, checker._near_valid_core, checker._near_groups_core)] == before
 
 
 def test_point_cloud_becomes_spheres(ur10, small_grid):

@@ -198,7 +198,7 @@ def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, sma
     far = lambda k: [([3.0 + 0.3 * i, 2.0, 0.2], None, [0.05] * 3) for i in range(k)]  # noqa: E731
     pp.set_scene(Scene.build(boxes=far(1)))
     assert pp.plan_approach(T).mode == "grid"
-    cores = (checker._valid_core, checker._near_groups_core, planner_mod._branches_packed)
+    cores = (checker._valid_core, checker._near_valid_core, checker._near_groups_core, planner_mod._branches_packed)
     before = [f._cache_size() for f in cores]
     rng = np.random.default_rng(0)
     for k in (9, 17, 33, 64):

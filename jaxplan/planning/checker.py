@@ -303,8 +303,12 @@ def states_valid(
             starts = pending[c : c + NEAR_GROUPS[-1]]
             count = next(k for k in NEAR_GROUPS if k >= len(starts))
             idx = np.stack([_padded(s, min(s + GROUP, n), GROUP) for s in starts + starts[-1:] * (count - len(starts))])
-            v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
-            v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
+            if count == 1:  # one group (most of a single query's calls): the plain program, smaller to load
+                v, overflow = _near_valid_core(*args_of(idx[0]), capacity=cap)
+                v, overflow = np.asarray(v)[None], np.asarray(overflow)[None]
+            else:
+                v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
+                v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
             for j, s in enumerate(starts):
                 if overflow[j]:
                     left.append(s)
