@@ -27,11 +27,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 
 import numpy as np
 
 from jaxplan.bench.common import pct
 from jaxplan.workdir import workdir
+
+CLEAR_RADIUS = 0.3
+"""[m] No clutter box is centred closer (xy) to a target than this: a pick's column is clear (`problem`,
+`clear_targets`)."""
 
 
 def default_grid(robot_name: str, workers: int = 2):
@@ -93,7 +98,7 @@ def problem(robot, spec, rng):
     lo, hi = np.asarray(spec.min), np.asarray(spec.max)
     T = gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0]
     keep = np.stack([np.asarray(robot.q_initial), np.asarray(robot.q_final)]).astype(np.float32)
-    near = random_box_scene(robot, rng, int(rng.integers(3, 9)), T[:2, 3], avoid_radius=0.3,
+    near = random_box_scene(robot, rng, int(rng.integers(3, 9)), T[:2, 3], avoid_radius=CLEAR_RADIUS,
                             low=lo - [0.3, 0.3, 0.0], high=hi + [0.3, 0.3, 0.3], half=(0.025, 0.125), keep_clear=keep)
     far_boxes = [([4.0 + rng.uniform(0, 2), rng.uniform(-3, 3), rng.uniform(0, 2)], None, rng.uniform(0.05, 0.3, 3))
                  for _ in range(int(rng.integers(0, 49)))]
@@ -104,7 +109,7 @@ def problem(robot, spec, rng):
     return T, near.merge(Scene.build(boxes=far_boxes, spheres=spheres))
 
 
-def clear_targets(spec, scene, rng, n: int, avoid_radius: float = 0.3) -> np.ndarray:
+def clear_targets(spec, scene, rng, n: int, avoid_radius: float = CLEAR_RADIUS) -> np.ndarray:
     """``n`` gripper-down targets ``(n, 4, 4)`` in the pick box whose column is as clear as a single query's
     (`problem`): no box of ``scene`` centred within ``avoid_radius`` (xy) of the target, as objects to pick
     lie on a surface beside the clutter, not inside it."""
@@ -290,15 +295,9 @@ def run(args) -> dict:
     T_any = gripper_down(rng.uniform(lo, hi, (N, 3)), rng.uniform(-np.pi, np.pi, N))
     pp.set_scene(scene0)
 
-    def modes_of(results) -> dict[str, int]:
-        out: dict[str, int] = {}
-        for r in results:
-            out[r.mode] = out.get(r.mode, 0) + 1
-        return out
-
     first = pp.plan_approaches(Ts)  # untimed: warms the batch path; its modes are reported
-    batch_modes = modes_of(first)
-    batch_modes_any = modes_of(pp.plan_approaches(T_any))
+    batch_modes = dict(Counter(r.mode for r in first))
+    batch_modes_any = dict(Counter(r.mode for r in pp.plan_approaches(T_any)))
 
     def batch_vs_sequential(targets) -> tuple[float, float]:
         tb, ts = [], []
