@@ -7,7 +7,6 @@ spheres by voxel down-sampling (`voxel_spheres`).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Sequence
 
@@ -203,16 +202,18 @@ class Scene:
 def primitive_lists(s: Scene) -> tuple[list, list, list, list, list]:
     """The real primitives of a scene as the lists `Scene.build` takes: planes, boxes, spheres, capsules,
     cylinders."""
-    g = lambda x: np.asarray(x, np.float64)  # noqa: E731
-    pm, bm, sm, cm, ym = (np.asarray(m) for m in (s.plane_mask, s.box_mask, s.sphere_mask, s.capsule_mask,
-                                                  s.cylinder_mask))
-    s = Scene(**{f.name: np.asarray(getattr(s, f.name)) for f in dataclasses.fields(s)})  # iterate on the host
-    planes = [(g(n), float(d)) for n, d, m in zip(s.plane_n, s.plane_d, pm) if m]
-    boxes = [(g(c), g(R), g(h)) for c, R, h, m in zip(s.box_center, s.box_R, s.box_half, bm) if m]
-    spheres = [(g(c), float(r)) for c, r, m in zip(s.sphere_center, s.sphere_radius, sm) if m]
-    caps = [(g(a), g(b), float(r)) for a, b, r, m in zip(s.capsule_p0, s.capsule_p1, s.capsule_radius, cm) if m]
-    cyls = [(g(a), g(b), float(r)) for a, b, r, m in zip(s.cylinder_p0, s.cylinder_p1, s.cylinder_radius, ym) if m]
-    return planes, boxes, spheres, caps, cyls
+
+    def real(kind: str, *fields: str) -> list[np.ndarray]:  # the masked rows only: a padded kind costs nothing
+        m = np.asarray(getattr(s, f"{kind}_mask"), bool)
+        return [np.asarray(getattr(s, f"{kind}_{f}"), np.float64)[m] for f in fields]
+
+    pn, pd = real("plane", "n", "d")
+    bc, bR, bh = real("box", "center", "R", "half")
+    sc, sr = real("sphere", "center", "radius")
+    c0, c1, cr = real("capsule", "p0", "p1", "radius")
+    y0, y1, yr = real("cylinder", "p0", "p1", "radius")
+    return (list(zip(pn, pd.tolist())), list(zip(bc, bR, bh)), list(zip(sc, sr.tolist())),
+            list(zip(c0, c1, cr.tolist())), list(zip(y0, y1, yr.tolist())))
 
 
 def empty_scene() -> Scene:

@@ -14,6 +14,7 @@ out of the coal calls.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,18 +29,25 @@ from jaxplan.scene import Scene, primitive_lists
 
 
 def reachable_part(robot: Robot, scene: Scene, reach: float) -> Scene:
-    """The primitives of ``scene`` that come within ``reach`` [m] (horizontally) of the robot's base axis."""
+    """The primitives of ``scene`` that come within ``reach`` [m] (horizontally) of the robot's base axis: a
+    primitive's centre's horizontal distance less its bounding radius (a capsule's or a cylinder's: about the middle
+    of its axis, which also bounds its end caps). Every primitive of a kind at once (a point cloud: thousands)."""
     c = np.asarray(robot.T_frame_link, np.float64)[0][:2, 3]
-    planes, boxes, spheres, caps, cyls = primitive_lists(scene)
-    near = lambda p, ext: np.linalg.norm(np.asarray(p, np.float64)[:2] - c) - ext <= reach  # noqa: E731
-    return Scene.build(
-        planes=planes,
-        boxes=[b for b in boxes if near(b[0], float(np.linalg.norm(b[2])))],
-        spheres=[s for s in spheres if near(s[0], s[1])],
-        capsules=[k for k in caps if near(k[0], k[2]) or near(k[1], k[2])
-                  or near((np.asarray(k[0]) + k[1]) / 2, k[2] + np.linalg.norm(np.subtract(k[1], k[0])) / 2)],
-        cylinders=[k for k in cyls if near((np.asarray(k[0]) + k[1]) / 2, k[2] + np.linalg.norm(np.subtract(k[1], k[0])) / 2)],
-    )
+    a = lambda field: np.asarray(getattr(scene, field), np.float64)  # noqa: E731
+
+    def within(kind: str, centre: np.ndarray, extent: np.ndarray) -> np.ndarray:
+        near = np.linalg.norm(centre[:, :2] - c, axis=1) - extent <= reach
+        return np.asarray(getattr(scene, f"{kind}_mask"), bool) & near
+
+    def axial(kind: str) -> np.ndarray:
+        p0, p1 = a(f"{kind}_p0"), a(f"{kind}_p1")
+        return within(kind, (p0 + p1) / 2, a(f"{kind}_radius") + np.linalg.norm(p1 - p0, axis=1) / 2)
+
+    cut = dataclasses.replace(scene, box_mask=within("box", a("box_center"), np.linalg.norm(a("box_half"), axis=1)),
+                              sphere_mask=within("sphere", a("sphere_center"), a("sphere_radius")),
+                              capsule_mask=axial("capsule"), cylinder_mask=axial("cylinder"))
+    planes, boxes, spheres, caps, cyls = primitive_lists(cut)
+    return Scene.build(planes=planes, boxes=boxes, spheres=spheres, capsules=caps, cylinders=cyls)
 
 
 class ExactFallback:

@@ -1,0 +1,55 @@
+"""jaxplan.pick.exact: the mesh-exact fallback's scene cut to the arm's reach."""
+
+import numpy as np
+
+import jaxplan
+from jaxplan.pick.exact import reachable_part
+from jaxplan.scene import primitive_lists
+
+
+def _scene(rng, base) -> jaxplan.Scene:
+    """Every primitive kind, in and far beyond the arm's reach, capsules long enough that only an end cap or only
+    the middle comes near; and a point cloud's worth of spheres."""
+    c = lambda: np.append(base + rng.uniform(-3.0, 3.0, 2), rng.uniform(0.0, 1.5))  # noqa: E731
+    return jaxplan.Scene.build(
+        planes=[([0.0, 0.0, 1.0], -0.05)],
+        boxes=[(c(), None, rng.uniform(0.03, 0.6, 3)) for _ in range(40)],
+        spheres=[(c(), rng.uniform(0.01, 0.3)) for _ in range(900)],
+        capsules=[(p, p + rng.uniform(-2.5, 2.5, 3), rng.uniform(0.02, 0.2)) for p in (c() for _ in range(30))],
+        cylinders=[(p, p + rng.uniform(-2.5, 2.5, 3), rng.uniform(0.02, 0.2)) for p in (c() for _ in range(30))],
+    )
+
+
+def _reference(base, scene, reach):
+    """The cut written primitive by primitive (a capsule also kept when an end cap comes near: implied by its
+    middle's bound)."""
+    d = lambda p, ext: np.linalg.norm(np.asarray(p, np.float64)[:2] - base) - ext <= reach  # noqa: E731
+    mid = lambda a, b, r: d((np.asarray(a) + b) / 2, r + np.linalg.norm(np.subtract(b, a)) / 2)  # noqa: E731
+    planes, boxes, spheres, caps, cyls = primitive_lists(scene)
+    return (len(planes), [b for b in boxes if d(b[0], np.linalg.norm(b[2]))], [s for s in spheres if d(s[0], s[1])],
+            [k for k in caps if d(k[0], k[2]) or d(k[1], k[2]) or mid(*k)], [k for k in cyls if mid(*k)])
+
+
+def test_reachable_part_keeps_exactly_what_comes_within_reach(ur10):
+    base = np.asarray(ur10.T_frame_link, np.float64)[0][:2, 3]
+    rng = np.random.default_rng(3)
+    for reach in (0.8, 1.6):
+        scene = _scene(rng, base)
+        planes, *kinds = _reference(base, scene, reach)
+        got = primitive_lists(reachable_part(ur10, scene, reach))
+        assert len(got[0]) == planes
+        for want, have, every in zip(kinds, got[1:], primitive_lists(scene)[1:]):
+            assert 0 < len(want) < len(every) and len(have) == len(want)  # some kept, some cut, of every kind
+            for a, b in zip(want, have):
+                for x, y in zip(a, b):
+                    np.testing.assert_allclose(x, y, atol=1e-6)
+
+
+def test_primitive_lists_round_trip(ur10):
+    scene = _scene(np.random.default_rng(4), np.zeros(2))
+    lists = primitive_lists(scene)
+    again = jaxplan.Scene.build(*lists)
+    assert again.counts() == scene.counts() == {"plane": 1, "box": 40, "sphere": 900, "capsule": 30, "cylinder": 30}
+    for a, b in zip(lists, primitive_lists(again)):
+        flat = lambda items: np.array([np.concatenate([np.ravel(x) for x in it]) for it in items])  # noqa: E731
+        np.testing.assert_array_equal(flat(a), flat(b))
