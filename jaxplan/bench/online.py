@@ -234,8 +234,8 @@ def run(args) -> dict:
     for T, scene in problems[:3]:  # the query path once more, untimed
         pp.set_scene(scene)
         pp.plan_approach(T)
-    ms, modes, ours_ok, colliding, tilt = {}, {}, np.zeros(n, bool), 0, 0.0
-    retract_ok, retract_ms, sizes, why_ours, phases, retract_modes = 0, [], [], [], [], {}
+    ms, modes, ours_ok, colliding, tilt = {}, Counter(), np.zeros(n, bool), 0, 0.0
+    retract_ok, retract_ms, sizes, why_ours, phases, retract_modes = 0, [], [], [], [], Counter()
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
         counter.armed = True  # only the planner's own calls count, not this benchmark's checks
@@ -244,7 +244,7 @@ def run(args) -> dict:
         res = pp.plan_approach(T)
         dt = (time.perf_counter() - t) * 1e3
         counter.armed = False
-        modes[res.mode] = modes.get(res.mode, 0) + 1
+        modes[res.mode] += 1
         why_ours.append(res.reason)
         ms.setdefault(res.mode, []).append(dt)
         if res.mode in ("grid", "direct"):
@@ -258,7 +258,7 @@ def run(args) -> dict:
         t = time.perf_counter()
         ret = pp.plan_retract(res.path[-1])
         retract_ms.append((time.perf_counter() - t) * 1e3)
-        retract_modes[ret.mode] = retract_modes.get(ret.mode, 0) + 1
+        retract_modes[ret.mode] += 1
         counter.armed = False
         if ret.success:
             retract_ok += 1
@@ -328,7 +328,7 @@ def run(args) -> dict:
         "warm_up_s": warm,
         "compiles_after_warmup": compiles,
         "compiled_after_warmup": counter.names,
-        "modes": modes,
+        "modes": dict(modes),
         "success_rate": float(ours_ok.mean()),
         "success_rate_peer": float(peer_ok.mean()),
         "lost_solvable": lost,
@@ -349,7 +349,7 @@ def run(args) -> dict:
         "peer_p95_ms": pct(peer_ms, 95),
         "retract_success_rate": retract_ok / max(1, int(ours_ok.sum())),
         "retract_p50_ms": pct(retract_ms, 50),
-        "retract_modes": retract_modes,
+        "retract_modes": dict(retract_modes),
         "colliding_returned_exact": int(colliding),
         "tilt_max_deg": tilt,
         "batch_n": N,
