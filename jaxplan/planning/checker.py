@@ -176,8 +176,12 @@ def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached,
 def _near_groups_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, capacity):
     """`_near_valid_core` of groups of states, each against its own near obstacles: ``q (G, dof, GROUP)``,
     ``vboxes (G, V, 6, GROUP)``, ``vboxes_att (G, V', 6, GROUP)``, ``sweep (G, dof, GROUP)`` → ``valid (G, GROUP)``,
-    ``overflow (G,)``."""
+    ``overflow (G,)``. One group (most of a single query's calls) is the plain program with a group axis: smaller
+    than the vmapped one, so a later process loads it faster from the persistent cache."""
     core = partial(_near_valid_core, capacity=capacity)
+    if q.shape[0] == 1:
+        valid, overflow = core(robot, scene, q[0], lo, hi, cos_tol, margin, vboxes[0], attached, vboxes_att[0], sweep[0])
+        return valid[None], overflow[None]
     axes = (None, None, 0, None, None, None, None, 0, None, 0, 0)
     return jax.vmap(core, in_axes=axes)(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep)
 
@@ -303,12 +307,8 @@ def states_valid(
             starts = pending[c : c + NEAR_GROUPS[-1]]
             count = next(k for k in NEAR_GROUPS if k >= len(starts))
             idx = np.stack([_padded(s, min(s + GROUP, n), GROUP) for s in starts + starts[-1:] * (count - len(starts))])
-            if count == 1:  # one group (most of a single query's calls): the plain program, smaller to load
-                v, overflow = _near_valid_core(*args_of(idx[0]), capacity=cap)
-                v, overflow = np.asarray(v)[None], np.asarray(overflow)[None]
-            else:
-                v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
-                v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
+            v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
+            v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
             for j, s in enumerate(starts):
                 if overflow[j]:
                     left.append(s)
