@@ -2,6 +2,7 @@
 state, batches equal to single queries, scenes of changing size without recompiling, goal sets."""
 
 import dataclasses
+import re
 
 import numpy as np
 
@@ -169,8 +170,9 @@ def test_batch_with_blocked_targets_equals_single_answers(ur10, small_grid):
 
 
 def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, monkeypatch):
-    """After the first round, an option whose target configuration collides fails on that one state: its lines and
-    warps are not checked, only a stored approach's own path (a repair needs its verdict)."""
+    """After the first round, an option whose target configuration collides fails on that one state: with every
+    IK branch of the target blocked, nothing but the first round's paths is checked (no line, no warp, and no
+    stored approach: with no clear goal there is no repair to need its verdict)."""
     pp = PickPlanner(ur10, small_grid, params=dataclasses.replace(FAST, exact=None))
     c = int(np.nonzero(small_grid.ok)[0][3])
     T = small_grid.poses[c].astype(float)
@@ -178,16 +180,14 @@ def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, mo
     flange = ur10.link_names.index(ur10.tool_link)
     tips = np.asarray(jaxplan.link_poses(ur10, all_.astype(np.float32)))[:, flange, :3, 3]
     pp.set_scene(Scene.build(boxes=[(p, None, [0.03] * 3) for p in tips]))
-    checked = []
-    check = pp._check
+    checked, ends = [], []
+    check, end_states = pp._check, pp._end_states
     monkeypatch.setattr(pp, "_check", lambda paths, attached=False: checked.append(list(paths)) or check(paths, attached))
+    monkeypatch.setattr(pp, "_end_states", lambda o, attached: ends.append(len(o)) or end_states(o, attached))
     res = pp.plan_approach(T)
     assert not res.success and "IK branches of the target collide or come within the" in res.reason
-    assert len(checked) >= 2 and len(checked[0]) >= 1
-    stored = [small_grid.approach[k, : small_grid.approach_len[k]] for k in np.nonzero(small_grid.ok)[0]]
-    for paths in checked[1:]:
-        for P in paths:
-            assert any(P.shape == A.shape and np.allclose(P, A) for A in stored)
+    assert re.search(r"[1-9][0-9]* end in collision at the target", res.reason), res.reason
+    assert len(checked) == 1 and len(checked[0]) >= 1 and len(ends) == 1 and ends[0] >= 1
 
 
 def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, small_grid):

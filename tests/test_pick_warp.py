@@ -165,7 +165,43 @@ def test_options_are_served_in_rank_order():
 
     stub._end_states = blocked
     chosen = PickPlanner._serve(stub, [opts()], False)[0]
-    assert chosen.kind == "grid" and rounds == [["direct", "line"], []]
+    assert chosen.kind == "grid" and rounds == [["direct", "line"]]
+    # Every option's target blocked after the first round: the pick ends with no path checked there, a stored
+    # approach's own verdict left open for a repair (`_repairable`), the others failed.
+    rounds.clear()
+    verdict.update(direct=False, line=False)
+    stub._end_states = blocked
+    a, c, late = opts()[0], opts()[2], _Option(1.6, "grid", np.zeros(6), stored="stored", check=["stored", "line"])
+    assert PickPlanner._serve(stub, [[a, c, late]], False)[0] is None and rounds == [["direct", "line"]]
+    assert [o.passed for o in (a, c, late)] == [[False], [False], [None, False]]
+
+
+def test_repair_candidates_check_the_stored_approaches_left_open():
+    """`_repairable`: a stored approach left unchecked (its option ended in collision) is checked before it can be
+    repaired; one found clear is not a repair candidate (nothing to repair), one that collides is; known verdicts
+    are not checked again."""
+    import types
+
+    from jaxplan.pick.planner import PickPlanner, _Option
+
+    checked = []
+
+    def fake_check(paths, attached=False):
+        checked.append(list(paths))
+        return np.array([p == "clear" for p in paths], bool)
+
+    def grid(stored, passed):
+        return _Option(1.0, "grid", np.zeros(6), stored=stored, check=[stored, "line"], passed=passed, checked=True,
+                       first_hit=9)
+
+    stub = types.SimpleNamespace(_check=fake_check, grid=types.SimpleNamespace(aabb=np.zeros((1, 2, 10, 6))),
+                                 params=types.SimpleNamespace(repair_prefix=0.5))
+    a, b, c, d = grid("hit", [False, False]), grid("clear", [None, False]), grid("hit", [None, False]), \
+        grid("hit", [True, False])
+    early = grid("hit", [False, False])
+    early.first_hit = 2  # collides before the prefix a repair keeps
+    assert PickPlanner._repairable(stub, [a, b, early, c, d]) == [a, c]
+    assert checked == [["clear", "hit"]] and b.passed == [True, False] and c.passed == [False, False]
 
 
 def test_warp_flag_must_be_a_bool():

@@ -114,17 +114,20 @@ class _Option:
     passed: list = dataclasses.field(default_factory=list)
     """The dense check's verdict per path of ``check`` (empty until checked)."""
     checked: bool = False
+    end_known: bool = False
+    """``end_blocked`` has been decided (`PickPlanner._end_states`)."""
     end_blocked: bool = False
     """``q_target`` (a state of the option's last checked path) is invalid: the option fails without its paths
-    checked, except a stored approach's own (`PickPlanner._end_states`)."""
+    checked (`_fail_at_end`)."""
 
 
-def _needed(o: _Option) -> int:
-    """How many of ``o.check`` (a prefix) the dense check runs: all, or for an option whose end is blocked only a
-    stored approach's own path (its verdict decides a repair, `PickPlanner._fallback`), else none."""
-    if not o.end_blocked:
-        return len(o.check)
-    return 1 if o.kind == "grid" and len(o.check) == 2 and o.check[0] is o.stored else 0
+def _fail_at_end(o: _Option) -> None:
+    """Mark option ``o``, whose ``q_target`` is invalid, checked and failed without its paths checked; a stored
+    approach's own verdict (which decides a repair) is left open, ``None``, until a repair may use it
+    (`PickPlanner._repairable`)."""
+    o.checked = True
+    deferred = o.kind == "grid" and len(o.check) == 2 and o.check[0] is o.stored
+    o.passed = [None, False] if deferred else [False] * max(1, len(o.check))
 
 
 class _StoredDurations:
@@ -416,14 +419,22 @@ class PickPlanner:
         stored + short option (cheap: a short line, its stored motion only where the broad phase may hit), so a
         failed first choice rarely costs another round; all picks' paths in one call. The number of options
         taken doubles every round (1, 2, 4, …): a pick whose first choices all fail (clutter around the target)
-        costs a few rounds, not one per option, and checks at most twice the options it needed. From the second
-        round on, the options' target configurations are checked first, as states (`_end_states`): an option that
-        ends in collision fails without its paths checked. A pick takes its first option in rank order once every
+        costs a few rounds, not one per option, and checks at most twice the options it needed. At the second
+        round the target configurations of every option still open are checked, as states, in one call
+        (`_end_states`): an option that ends in collision fails without its paths checked (`_fail_at_end`), so a
+        pick whose every target collides ends there. A pick takes its first option in rank order once every
         option before it has been checked and failed."""
         chosen: list[_Option | None] = [None] * len(options)
         pending = [i for i in range(len(options)) if options[i]]
         width = 1
         while pending:
+            if width > 1:  # a later round: its picks' first choices failed, often at the target itself
+                fresh = [o for i in pending for o in options[i] if not o.checked and not o.end_known]
+                self._end_states(fresh, attached)
+                for o in fresh:
+                    o.end_known = True
+                    if o.end_blocked:
+                        _fail_at_end(o)
             batch = []
             for i in pending:
                 todo = [o for o in options[i] if not o.checked]
@@ -433,16 +444,14 @@ class PickPlanner:
                 batch += [(i, o) for o in take]
             self._realize_warps([o for _, o in batch])
             batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
-            if width > 1:  # a later round: its picks' first choices failed, often at the target itself
-                self._end_states([o for _, o in batch], attached)
             width *= 2
-            need = [_needed(o) for _, o in batch]
-            paths = [p for (_, o), n in zip(batch, need) for p in o.check[:n]]
-            ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
+            paths = [p for _, o in batch for p in o.check]
+            # guard: stored-path re-check, short and direct motion checks
+            ok = self._check(paths, attached) if paths else np.zeros(0, bool)
             k = 0
-            for (_, o), n in zip(batch, need):
-                o.passed, o.checked = [bool(v) for v in ok[k: k + n]] + [False] * (len(o.check) - n), True
-                k += n
+            for _, o in batch:
+                o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
+                k += len(o.check)
             for i in pending:
                 for o in options[i]:
                     if not o.checked:  # a later round
@@ -603,9 +612,22 @@ class PickPlanner:
             return "current configuration is not the grid's initial configuration"
         if not grid:
             return f"no ok cell within {self.params.radius * 100:.0f} cm with an IK solution on the chart"
-        blocked = sum(1 for o in grid if len(o.passed) == 2 and not o.passed[0])
-        return (f"{len(grid)} stored approaches within {self.params.radius * 100:.0f} cm: {blocked} collide, the "
-                f"others' short motions are blocked")
+        ends = sum(1 for o in grid if o.end_blocked)
+        blocked = sum(1 for o in grid if not o.end_blocked and len(o.passed) == 2 and o.passed[0] is False)
+        return (f"{len(grid)} stored approaches within {self.params.radius * 100:.0f} cm: {ends} end in collision at "
+                f"the target, {blocked} collide, the others' short motions are blocked")
+
+    def _repairable(self, options: list[_Option]) -> list[_Option]:
+        """The stored + short options (rank order) whose stored approach collides at or after the repair prefix
+        (`PickParams.repair_prefix`): the stored approaches of options that ended in collision checked now, in one
+        call (`_fail_at_end` left them open)."""
+        S = self.grid.aabb.shape[2]
+        grid = [o for o in options if o.kind == "grid" and len(o.passed) == 2 and o.passed[0] is not True
+                and o.first_hit / S >= self.params.repair_prefix]
+        open_ = [o for o in grid if o.passed[0] is None]
+        for o, ok in zip(open_, self._check([o.stored for o in open_])):  # guard: stored-path re-check
+            o.passed[0] = bool(ok)
+        return [o for o in grid if not o.passed[0]]
 
     def _fallback(self, q_cur, options, at_start, timings, t0, goal_set, on_meshes=None) -> PickResult:
         """Repair of a stored approach blocked near its end (plan from its last clear state), else a full plan;
@@ -626,10 +648,7 @@ class PickPlanner:
                     return res
             timings["total_s"] = time.perf_counter() - t0
             return PickResult(False, None, [], None, "failed", f"{reason}; {why}", -1, timings)
-        S = self.grid.aabb.shape[2]
-        repairable = [o for o in options if o.kind == "grid" and len(o.passed) == 2 and not o.passed[0]
-                      and o.first_hit / S >= self.params.repair_prefix]
-        for o in repairable[:2]:
+        for o in self._repairable(options)[:2]:
             samples, _ = densify_batch(o.stored[None], np.array([len(o.stored)]), *self._sampling)
             ok = self._states(samples)
             bad = int(np.argmin(ok)) if not ok.all() else len(ok)
