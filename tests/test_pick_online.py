@@ -187,7 +187,7 @@ def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, mo
     res = pp.plan_approach(T)
     assert not res.success and "IK branches of the target collide or come within the" in res.reason
     assert re.search(r"[1-9][0-9]* end in collision at the target", res.reason), res.reason
-    assert len(checked) == 1 and len(checked[0]) >= 1 and len(ends) == 1 and ends[0] >= 1
+    assert len(checked[0]) >= 1 and not any(checked[1:]) and len(ends) == 1 and ends[0] >= 1
 
 
 def test_scenes_of_any_size_up_to_the_capacity_reuse_the_compiled_code(ur10, small_grid):

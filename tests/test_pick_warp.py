@@ -165,14 +165,14 @@ def test_options_are_served_in_rank_order():
 
     stub._end_states = blocked
     chosen = PickPlanner._serve(stub, [opts()], False)[0]
-    assert chosen.kind == "grid" and rounds == [["direct", "line"]]
+    assert chosen.kind == "grid" and rounds == [["direct", "line"], []]
     # Every option's target blocked after the first round: the pick ends with no path checked there, a stored
     # approach's own verdict left open for a repair (`_repairable`), the others failed.
     rounds.clear()
     verdict.update(direct=False, line=False)
     stub._end_states = blocked
     a, c, late = opts()[0], opts()[2], _Option(1.6, "grid", np.zeros(6), stored="stored", check=["stored", "line"])
-    assert PickPlanner._serve(stub, [[a, c, late]], False)[0] is None and rounds == [["direct", "line"]]
+    assert PickPlanner._serve(stub, [[a, c, late]], False)[0] is None and rounds == [["direct", "line"], []]
     assert [o.passed for o in (a, c, late)] == [[False], [False], [None, False]]
 
 

@@ -446,8 +446,7 @@ class PickPlanner:
             batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
             width *= 2
             paths = [p for _, o in batch for p in o.check]
-            # guard: stored-path re-check, short and direct motion checks
-            ok = self._check(paths, attached) if paths else np.zeros(0, bool)
+            ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
             k = 0
             for _, o in batch:
                 o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
@@ -625,7 +624,7 @@ class PickPlanner:
         grid = [o for o in options if o.kind == "grid" and len(o.passed) == 2 and o.passed[0] is not True
                 and o.first_hit / S >= self.params.repair_prefix]
         open_ = [o for o in grid if o.passed[0] is None]
-        for o, ok in zip(open_, self._check([o.stored for o in open_])):  # guard: stored-path re-check
+        for o, ok in zip(open_, self._check([o.stored for o in open_])):  # (a repair re-checks what it keeps)
             o.passed[0] = bool(ok)
         return [o for o in grid if not o.passed[0]]
 
