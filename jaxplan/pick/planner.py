@@ -114,8 +114,6 @@ class _Option:
     passed: list = dataclasses.field(default_factory=list)
     """The dense check's verdict per path of ``check`` (empty until checked)."""
     checked: bool = False
-    end_known: bool = False
-    """``end_blocked`` has been decided (`PickPlanner._end_states`)."""
     end_blocked: bool = False
     """``q_target`` (a state of the option's last checked path) is invalid: the option fails without its paths
     checked (`_fail_at_end`)."""
@@ -428,11 +426,10 @@ class PickPlanner:
         pending = [i for i in range(len(options)) if options[i]]
         width = 1
         while pending:
-            if width > 1:  # a later round: its picks' first choices failed, often at the target itself
-                fresh = [o for i in pending for o in options[i] if not o.checked and not o.end_known]
+            if width == 2:  # the second round: its picks' first choices failed, often at the target itself
+                fresh = [o for i in pending for o in options[i] if not o.checked]
                 self._end_states(fresh, attached)
                 for o in fresh:
-                    o.end_known = True
                     if o.end_blocked:
                         _fail_at_end(o)
             batch = []
