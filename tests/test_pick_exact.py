@@ -1,6 +1,7 @@
 """jaxplan.pick.exact: the mesh-exact fallback's scene cut to the arm's reach."""
 
 import numpy as np
+import pytest
 
 import jaxplan
 from jaxplan.pick.exact import reachable_part
@@ -53,3 +54,51 @@ def test_primitive_lists_round_trip(ur10):
     for a, b in zip(lists, primitive_lists(again)):
         flat = lambda items: np.array([np.concatenate([np.ravel(x) for x in it]) for it in items])  # noqa: E731
         np.testing.assert_array_equal(flat(a), flat(b))
+
+
+@pytest.mark.parametrize("name", ["ur10", "fanuc_m20ia20m"])
+def test_exact_fallback_asks_coal_about_self_pairs_only_where_the_spheres_overlap(name):
+    """`ExactFallback.valid`'s self-collision test: the spheres (one batched call) and coal's mesh pairs only where
+    they overlap. What it accepts is clear on the meshes (coal, every pair, no margin), and it accepts every state
+    whose meshes clear the scene and each other by the margin (coal alone, as before the split)."""
+    from jaxplan.exact import ExactChecker
+    from jaxplan.pick.exact import ExactFallback
+    from jaxplan.planning.chart import chart_for
+    from jaxplan.planning.checker import self_clear
+    from jaxplan.planning.params import CheckParams
+
+    robot = jaxplan.load_robot(name)
+    check = CheckParams(tilt_tol_deg=180.0)  # any orientation: random states, many folded onto themselves
+    fb = ExactFallback(robot, chart_for(robot, robot.q_initial), check, None)
+    ex = ExactChecker(robot)
+    rng = np.random.default_rng(11)
+    lo, hi = np.asarray(robot.restrict_lower), np.asarray(robot.restrict_upper)
+    q = rng.uniform(lo, hi, (400, robot.dof))
+    base = np.asarray(robot.T_frame_link, np.float64)[0][:3, 3]
+    scene = jaxplan.Scene.build(boxes=[(base + [0.7, 0.3, 0.4], None, [0.15, 0.15, 0.15])])
+    asked = []
+    real = fb.exact.collides_with
+
+    def spy(qq, obstacles, margin=0.0, attached=None, self_collision=True, broadphase=True):
+        if not obstacles and self_collision:
+            asked.append(np.array(qq))
+        return real(qq, obstacles, margin, attached, self_collision, broadphase)
+
+    fb.exact.collides_with = spy
+    ok = fb.valid(q, scene)
+    limits = np.all((q >= lo - 1e-6) & (q <= hi + 1e-6), 1)
+    A = np.asarray(robot.coupled_A, np.float64)
+    if len(A):
+        s = q @ A.T
+        limits &= np.all((s >= np.asarray(robot.coupled_lower)) & (s <= np.asarray(robot.coupled_upper)), 1)
+    sound = ~ex.collides(q, scene, 0.0)  # every pair, no margin
+    strict = ~ex.collides(q, scene, fb.margin)  # scene and self by the margin: the old test
+    assert not (ok & ~sound).any()
+    np.testing.assert_array_equal(ok & limits, ok)
+    assert (ok | ~(strict & limits)).all()
+    spheres_apart = self_clear(robot, q)
+    overlapping = limits & ~spheres_apart & ~ex.collides(q, scene, fb.margin, self_collision=False)
+    assert overlapping.sum() > 10 and (limits & spheres_apart).sum() > 10  # both branches occur
+    Q = np.concatenate(asked) if asked else np.zeros((0, robot.dof))
+    assert len(Q) == overlapping.sum()  # coal's self pairs asked about exactly the states whose spheres overlap
+    assert not self_clear(robot, Q).any()

@@ -4,8 +4,12 @@ the state check.
 The sphere model is conservative (its certified cover protrudes beyond the meshes by a few cm, plus the
 clearance margin), so in clutter it can reject every IK branch of a target that the real arm reaches, or close a
 narrow passage. Only then does the planner plan the way a plain OMPL + coal planner does: states are valid when
-they keep the restrictions (and coupled limits), keep the tool vertical within the tolerance, and the real
-meshes (gripper and attached object included) clear the scene *by the same margin* the spheres are held to. The
+they keep the restrictions (and coupled limits), keep the tool vertical within the tolerance, the real
+meshes (gripper and attached object included) clear the scene *by the same margin* the spheres are held to, and
+the arm clears itself: its spheres do not overlap (the planner's own self-collision test, one batched JAX call;
+the spheres cover the meshes), or where they do, its meshes clear each other by the margin (coal). Most of the
+coal calls of a long path had been self pairs whose loose boxes overlap (a UR10 straight motion's dense
+re-check: ~2.9 pairs per state, no scene pair). The
 result is re-checked at the dense check's sampling (`jaxplan.planning.checker.sampling`: no point of the arm
 moves more than the margin between two samples), so what it returns is clear on the real geometry.
 Obstacles out of the arm's reach (horizontal distance from the base axis beyond `Robot.joint_reach`) are left
@@ -21,7 +25,7 @@ import numpy as np
 
 from jaxplan.paths import densify_batch
 from jaxplan.planning.chart import VerticalChart, chart_bounds, chart_from_joints, chart_to_joints, realize
-from jaxplan.planning.checker import resolve_margin, sampling
+from jaxplan.planning.checker import resolve_margin, sampling, self_clear
 from jaxplan.planning.ompl import plan
 from jaxplan.planning.params import CheckParams, PlannerConfig
 from jaxplan.robot import Robot
@@ -75,8 +79,9 @@ class ExactFallback:
         return self._geometry[1]
 
     def valid(self, q: np.ndarray, scene: Scene, attached: bool = False) -> np.ndarray:
-        """``(N,)``: restrictions, coupled limits, tool tilt, and the real meshes clear of ``scene`` (and each other)
-        by the margin."""
+        """``(N,)``: restrictions, coupled limits, tool tilt, the real meshes clear of ``scene`` by the margin, and
+        the arm clear of itself (its spheres apart, as the planner's check has them, or else its meshes apart by
+        the margin)."""
         r = self.robot
         q = np.atleast_2d(np.asarray(q, np.float64))
         lo, hi = ((r.restrict_lower, r.restrict_upper) if self.check.restricted else (r.lower, r.upper))
@@ -90,7 +95,12 @@ class ExactFallback:
             ok[ok] = -tool[:, 2, 2] >= self._cos_tol
         if ok.any():
             ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(scene), self.margin,
-                                               self.attached_geometry if attached else None)
+                                               self.attached_geometry if attached else None, self_collision=False)
+        if ok.any():  # self-collision: the spheres first (one batched call), coal's mesh pairs where they overlap
+            idx = np.flatnonzero(ok)
+            overlap = idx[~self_clear(r, q[idx])]
+            if len(overlap):
+                ok[overlap] = ~self.exact.collides_with(q[overlap], [], self.margin)
         return ok
 
     def _reachable(self, scene: Scene) -> Scene:

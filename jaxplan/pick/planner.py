@@ -37,7 +37,8 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling, states_valid
+from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
+                                      self_clear, states_valid)
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
@@ -307,8 +308,9 @@ class PickPlanner:
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
                 if g == 1:  # the whole scene, for a group of states with more obstacles near than a tier holds
                     states_valid(*args, qs, self.params.check, attached=att)
-        for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
+        for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`);
             poses_valid(robot, np.repeat(q[None], n, 0), self.params.check)
+            self_clear(robot, np.repeat(q[None], n, 0))  # the mesh-exact fallback's self-collision test
         n = 64
         while n <= 16384:  # chart maps (realized paths, OMPL's states and edges)
             qs = np.repeat(q[None], n, 0)

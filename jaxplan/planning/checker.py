@@ -70,6 +70,14 @@ def _pose_core(robot, q, lo, hi, cos_tol):
     return _pose_ok(robot, q, link_soa(robot, frames_soa(robot, q), len(robot.link_names) - 1), lo, hi, cos_tol)
 
 
+@jax.jit
+def _self_core(robot, q):
+    """Whether the spheres of states ``q (dof, N)`` clear each other (the active self-collision pairs, no margin,
+    as in `_valid_core`): ``(N,)``."""
+    x, y, z = spheres_soa(robot, frames_soa(robot, q))
+    return ~self_hits_soa(robot, x, y, z, 0.0)
+
+
 def _pair_sweep(robot, cum):
     """``(P, N)``: per active self-collision pair, the sweep of the joints between its two spheres' frames."""
     ia, ib = (np.asarray(i, dtype=np.int32) for i in robot.self_pairs)
@@ -235,6 +243,16 @@ def poses_valid(robot: Robot, q: np.ndarray, params: CheckParams = CheckParams()
     lo, hi, cos_tol = _bounds(robot, params)
     for s, e, idx in _full_chunks(len(q)):
         out[s:e] = np.asarray(_pose_core(robot, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol))[: e - s]
+    return out
+
+
+def self_clear(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """``(N,)``: the robot's spheres at states ``q (N, dof)`` clear each other (the check's own self-collision test;
+    the spheres cover the meshes, so where they clear each other the meshes do). Compiled for `FULL_SIZES`."""
+    q = np.asarray(q, np.float32).reshape(-1, robot.dof)
+    out = np.empty(len(q), bool)
+    for s, e, idx in _full_chunks(len(q)):
+        out[s:e] = np.asarray(_self_core(robot, np.ascontiguousarray(q[idx].T)))[: e - s]
     return out
 
 
