@@ -72,15 +72,19 @@ def _random_paths(robot, rng, C, T, spread):
     return np.clip(P, lo, hi).astype(np.float32), rng.integers(1, T + 1, C)
 
 
-@pytest.mark.parametrize("name,C", [("ur10", 40), ("fanuc_m20ia20m", 40), ("ur10", 400)])
-def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C, monkeypatch):
-    """`paths_valid` (coarse samples with swept clearance, then finer where they fail) gives exactly the answer of
-    checking every dense sample: random paths through random boxes, with and without virtual boxes, a held
-    object, the near check; 40 paths with one stride of 8 samples, 400 with the large-check strides."""
+@pytest.mark.parametrize("name,C,stride,wave", [("ur10", 40, 8, 1024), ("fanuc_m20ia20m", 40, 8, 1024),
+                                                ("ur10", 400, 8, 1024), ("fanuc_m20ia20m", 40, 32, 16)])
+def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C, stride, wave, monkeypatch):
+    """`paths_valid` (coarse samples with swept clearance, then finer where they fail, the finest in two waves when
+    many) gives exactly the answer of checking every dense sample: random paths through random boxes, with and
+    without virtual boxes, a held object, the near check; 40 paths with one stride of 8 samples, 400 with the
+    large-check strides, and 40 with a stride of 32 (obstacles between an interval's ends) and the last level in
+    waves from 16 samples on."""
     import jaxplan
     from jaxplan.paths import densify_batch
 
-    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (8,))
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (stride,))
+    monkeypatch.setattr(checker, "FINE_WAVE", wave)
 
     robot = jaxplan.load_robot(name)
     rng = np.random.default_rng(3)
@@ -102,3 +106,27 @@ def test_coarse_to_fine_path_check_equals_checking_every_sample(name, C, monkeyp
         np.testing.assert_array_equal(got, want)
         mixed += 0 < want.sum() < C
     assert mixed >= 3  # enough trials with both answers for the comparison to mean something
+
+
+def test_fine_waves_find_an_obstacle_between_valid_interval_ends(ur10, monkeypatch):
+    """The last level's second wave: a small box that only samples inside a failed interval reach (its ends clear)
+    makes the path invalid, also when the last level runs in waves (`FINE_WAVE`)."""
+    from jaxplan.collision import spheres_soa
+    from jaxplan.kinematics import frames_soa
+    from jaxplan.paths import densify_batch
+
+    monkeypatch.setattr(checker, "COARSE_STRIDES_SMALL", (64,))
+    monkeypatch.setattr(checker, "FINE_WAVE", 16)
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, np.pi / 2, 0.0], np.float32)  # stretched out
+    q1 = q0.copy()
+    q1[0] += 0.6  # the base turns: the tool sweeps a long arc
+    P, L = np.stack([q0, q1])[None], np.array([2])
+    params = CheckParams(tilt_tol_deg=180.0, restricted=False)
+    samples, _ = densify_batch(P, L, *checker.sampling(ur10, params))
+    xyz = np.stack([np.asarray(c)[:, 0] for c in spheres_soa(ur10, frames_soa(ur10, samples[24:25].T))], 1)
+    centre = xyz[np.argmax(np.linalg.norm(xyz[:, :2], axis=1))]  # the sphere farthest from the base axis
+    scene = Scene.build(boxes=[(centre, None, [0.005, 0.005, 0.005])])
+    each = checker.states_valid(ur10, scene, samples, params)
+    assert len(samples) > 70 and each[0] and each[64] and each[-1] and not each[24]  # between the ends only
+    assert not checker.paths_valid(ur10, scene, P, L, params)[0]
+    assert checker.paths_valid(ur10, Scene.build(), P, L, params)[0]

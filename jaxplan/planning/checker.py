@@ -381,6 +381,11 @@ of ~0.3 ms whatever its size, so one level. Measured in one process, alternating
 p95 4.5 / 11.7 ms against 5.4 / 14.7 ms checking every sample, FANUC 11.3 / 53.9 against 13.3 / 57.8 ms
 (whole online-benchmark runs on this machine vary more than that between runs)."""
 SMALL_CHECK = 4096
+FINE_WAVE = 1024
+"""A plain (last-level) check of more samples than this runs in two waves: the ends of the intervals that failed
+their swept check first (in clutter most are invalid themselves, which decides their path), then the samples
+between of the paths still undecided. The answer is the same; a batch of many picks whose first options run
+through clutter checked ~30,000 such samples per round, ~70 % of them invalid (FANUC, measured)."""
 
 
 def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, attached, vboxes_att, near) -> np.ndarray:
@@ -406,10 +411,12 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         return None if b is None else b[o[idx]]
 
     need = np.ones(len(q), bool)
+    stride = COARSE_STRIDES_SMALL[-1]  # the last level's stride: its interval ends are the first wave's samples
     for k in COARSE_STRIDES if len(q) > SMALL_CHECK else COARSE_STRIDES_SMALL:
         c = np.flatnonzero(need & ((p % k == 0) | last))
         if len(c) < 2:
             break
+        stride = k
         pair = (o[c[1:]] == o[c[:-1]]) & (p[c[1:]] - p[c[:-1]] <= k)  # both ends of one interval still to check
         half = np.where(pair[:, None], 0.5 * (arc[c[1:]] - arc[c[:-1]]), 0.0)
         sweep = np.zeros((len(c), q.shape[1]))
@@ -426,11 +433,18 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         keep[c[alone & ~ok]] = True
         need &= keep
     bad = np.zeros(count, bool)
-    if need.any():
-        idx = np.flatnonzero(need)
-        ok = states_valid(robot, scene, q[idx], params, per_sample(vboxes, idx), attached,
-                          per_sample(vboxes_att, idx), near)
-        bad[o[idx][~ok]] = True
+    idx = np.flatnonzero(need)
+    waves = [idx]
+    if len(idx) > FINE_WAVE:  # (`FINE_WAVE`) interval ends first, then the rest of the paths they leave open
+        first = (p[idx] % stride == 0) | last[idx]
+        waves = [idx[first], idx[~first]]
+    for w, idx in enumerate(waves):
+        if w:
+            idx = idx[~bad[o[idx]]]
+        if len(idx):
+            ok = states_valid(robot, scene, q[idx], params, per_sample(vboxes, idx), attached,
+                              per_sample(vboxes_att, idx), near)
+            bad[o[idx][~ok]] = True
     if not params.scene_only and not need.all():
         idx = np.flatnonzero(~need)
         bad[o[idx][~poses_valid(robot, q[idx], params)]] = True
