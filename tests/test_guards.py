@@ -473,6 +473,20 @@ def test_exact_fallback_rechecks_what_ompl_returns(ur10, tiny, monkeypatch):
     assert fb.plan(q0, q1[None], box, False, PlannerConfig(time_limit=0.5)) is None
 
 
+def test_exact_fallback_rejects_a_state_whose_meshes_touch_each_other(ur10):
+    """The fallback's self-collision test asks coal about the states whose spheres overlap: random states (any
+    orientation), some folded onto themselves, none of them passed while its meshes touch each other."""
+    from jaxplan.exact import ExactChecker
+    from jaxplan.pick.exact import ExactFallback
+
+    fb = ExactFallback(ur10, chart_for(ur10, ur10.q_initial), CheckParams(tilt_tol_deg=180.0), None)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(np.asarray(ur10.restrict_lower), np.asarray(ur10.restrict_upper), (300, ur10.dof))
+    touching = ExactChecker(ur10).collides(q, jaxplan.Scene.build(), 0.0)  # self pairs alone, every pair
+    assert touching.sum() > 10
+    assert not (fb.valid(q, jaxplan.Scene.build()) & touching).any()
+
+
 def test_live_scene_capacity_is_a_clear_error(ur10, tiny):
     planner = jaxplan.PickPlanner(ur10, tiny, None, _fast())
     planner.set_scene(jaxplan.Scene.build(boxes=[([3.0 + i, 3.0, 0.0], None, [0.01] * 3) for i in range(64)]))

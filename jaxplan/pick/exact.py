@@ -100,7 +100,7 @@ class ExactFallback:
             idx = np.flatnonzero(ok)
             overlap = idx[~self_clear(r, q[idx])]
             if len(overlap):
-                ok[overlap] = ~self.exact.collides_with(q[overlap], [], self.margin)
+                ok[overlap] = ~self.exact.collides_with(q[overlap], [], self.margin)  # guard: exact fallback self-collision
         return ok
 
     def _reachable(self, scene: Scene) -> Scene:
