@@ -185,17 +185,16 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
                    corner: float = np.radians(10.0)) -> np.ndarray:
     """Estimated executed durations ``(C,)`` [s] of padded polylines ``(C, T, dof)``: the stops (corners sharper
     than ``corner``, and the ends) cut a path into runs, taken here as equally long; a run is timed like a straight
-    line (`line_durations`) in units of its time at full speed (each edge at its line speed): trapezoid
-    ``t + r`` or, where it never reaches full speed, triangle ``2 √(t r)``, ``r`` the slowest edge's time to
-    accelerate to full speed."""
+    line (`line_durations`) in units of its time at full speed (each edge at its line speed: its slowest joint's
+    time ``max_j |d_j| / vmax_j``): trapezoid ``t + r`` or, where it never reaches full speed, triangle ``2 √(t r)``,
+    ``r`` the slowest edge's time to accelerate to full speed (``max_j |d_j| / amax_j`` over its full-speed time)."""
     d, L, live = _edges(paths, lengths)
-    u = np.abs(d) / np.maximum(L, 1e-12)[..., None]
-    with np.errstate(divide="ignore"):
-        vs = np.min(np.where(u > 0, vmax / u, np.inf), axis=-1)
-        a_s = np.min(np.where(u > 0, amax / u, np.inf), axis=-1)
-    vs, a_s = np.where(np.isfinite(vs), vs, 1.0), np.where(np.isfinite(a_s), a_s, 1.0)
-    cruise = np.where(live, L / vs, 0.0).sum(1)
-    ramp = np.where(live, vs / a_s, 0.0).max(1, initial=0.0)
+    a = np.abs(d)
+    t_v = np.where(live, np.max(a / np.asarray(vmax, np.float64), -1), 0.0)
+    t_a = np.max(a / np.asarray(amax, np.float64), -1)
+    cruise = t_v.sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ramp = np.where(live, t_a / t_v, 0.0).max(1, initial=0.0)
     runs = 1 + _corners(d, L, live, corner)
     per = cruise / runs
     return runs * np.where(per < ramp, 2.0 * np.sqrt(per * ramp), per + ramp)
@@ -205,15 +204,16 @@ def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """Edge vectors ``(C, T-1, dof)``, their lengths and which of them are real (inside the path, not zero)."""
     P = np.asarray(paths, np.float64)
     d = np.diff(P, axis=1)
-    L = np.linalg.norm(d, axis=-1)
+    L = np.sqrt(np.einsum("ctj,ctj->ct", d, d))
     live = (np.arange(P.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
     return d, L, live
 
 
 def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
-    dirs = d / np.maximum(L, 1e-12)[..., None]
-    cos = np.sum(dirs[:, :-1] * dirs[:, 1:], -1)
-    return np.sum(live[:, 1:] & live[:, :-1] & (cos < np.cos(corner)), axis=1)
+    """Corners sharper than ``corner`` between consecutive live edges, per path: ``cos θ = d_k·d_k+1 / (L_k L_k+1)``
+    compared without dividing."""
+    dot = np.einsum("ctj,ctj->ct", d[:, :-1], d[:, 1:])
+    return np.sum(live[:, 1:] & live[:, :-1] & (dot < np.cos(corner) * (L[:, :-1] * L[:, 1:])), axis=1)
 
 
 def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
