@@ -102,3 +102,41 @@ def test_exact_fallback_asks_coal_about_self_pairs_only_where_the_spheres_overla
     Q = np.concatenate(asked) if asked else np.zeros((0, robot.dof))
     assert len(Q) == overlapping.sum()  # coal's self pairs asked about exactly the states whose spheres overlap
     assert not self_clear(robot, Q).any()
+
+
+def test_exact_fallback_verdicts_are_the_same_with_the_sphere_check_vouching(ur10):
+    """``vouch`` (the planner's own sphere check) only saves coal calls: the verdicts of states in clutter (some clear
+    by the spheres, some only on the meshes, some colliding) are those of coal alone, and coal is asked only about
+    the states the spheres do not pass."""
+    from jaxplan.pick.exact import VOUCH_MIN, ExactFallback
+    from jaxplan.planning.chart import chart_for
+    from jaxplan.planning.checker import states_valid
+    from jaxplan.planning.params import CheckParams
+
+    check = CheckParams(tilt_tol_deg=180.0)
+    spheres = lambda q, scene, attached: states_valid(ur10, scene, q, check)  # noqa: E731
+    with_vouch = ExactFallback(ur10, chart_for(ur10, ur10.q_initial), check, None, vouch=spheres)
+    alone = ExactFallback(ur10, chart_for(ur10, ur10.q_initial), check, None)
+    rng = np.random.default_rng(2)
+    q0 = np.asarray(ur10.q_initial, np.float64)
+    q = q0 + rng.uniform(-0.8, 0.8, (300, ur10.dof)) * [1, 0.5, 0.5, 0.5, 0.5, 1]
+    q = np.clip(q, np.asarray(ur10.restrict_lower), np.asarray(ur10.restrict_upper))
+    tcp = np.asarray(jaxplan.tool_pose(ur10, q0[None]))[0, :3, 3]
+    box = np.random.default_rng(0)
+    scene = jaxplan.Scene.build(boxes=[(tcp + box.uniform(-0.5, 0.5, 3), None, box.uniform(0.02, 0.06, 3))
+                                       for _ in range(3)])
+    asked = []
+    real = with_vouch.exact.collides_with
+
+    def spy(qq, *a, **k):
+        asked.append(len(qq))
+        return real(qq, *a, **k)
+
+    with_vouch.exact.collides_with = spy
+    got, want = with_vouch.valid(q, scene), alone.valid(q, scene)
+    np.testing.assert_array_equal(got, want)
+    by_spheres = states_valid(ur10, scene, q, check)
+    assert len(q) >= VOUCH_MIN and 10 < by_spheres.sum() < len(q) - 10  # some vouched, some not
+    assert (want & ~by_spheres).any() and (~want).any()  # clear on the meshes only, and colliding, both occur
+    assert asked and asked[0] == int((~by_spheres).sum())  # coal's scene pairs: only the states not vouched
+    assert with_vouch.valid(q[:VOUCH_MIN - 1], scene).tolist() == want[:VOUCH_MIN - 1].tolist()  # below: coal only

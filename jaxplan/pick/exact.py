@@ -9,7 +9,9 @@ meshes (gripper and attached object included) clear the scene *by the same margi
 the arm clears itself: its spheres do not overlap (the planner's own self-collision test, one batched JAX call;
 the spheres cover the meshes), or where they do, its meshes clear each other by the margin (coal). Most of the
 coal calls of a long path had been self pairs whose loose boxes overlap (a UR10 straight motion's dense
-re-check: ~2.9 pairs per state, no scene pair). The
+re-check: ~2.9 pairs per state, no scene pair). And where the planner's own sphere check passes a state (the
+spheres clear the scene by the margin and each other), coal is not asked at all (`ExactFallback` ``vouch``: a long
+path's re-check, `VOUCH_MIN`). The
 result is re-checked at the dense check's sampling (`jaxplan.planning.checker.sampling`: no point of the arm
 moves more than the margin between two samples), so what it returns is clear on the real geometry.
 Obstacles out of the arm's reach (horizontal distance from the base axis beyond `Robot.joint_reach`) are left
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -54,13 +57,24 @@ def reachable_part(robot: Robot, scene: Scene, reach: float) -> Scene:
     return Scene.build(planes=planes, boxes=boxes, spheres=spheres, capsules=caps, cylinders=cyls)
 
 
+VOUCH_MIN = 64
+"""`ExactFallback.valid` asks its ``vouch`` check first from this many states on (a path's dense re-check; an OMPL
+edge's few states go to coal directly, where one more batched call would cost more than it saves)."""
+
+
 class ExactFallback:
     """Plans and checks on the real meshes with coal (see the module docstring). Building it reads the meshes
-    (pytorch-kinematics + coal): the planner makes one on first need."""
+    (pytorch-kinematics + coal): the planner makes one on first need.
 
-    def __init__(self, robot: Robot, chart: VerticalChart, check: CheckParams, attached_geometry: tuple):
+    ``vouch(q (N, dof), scene, attached) -> (N,)``: optionally the planner's own sphere check; a state it passes
+    is valid here too (the spheres cover the meshes and clear the scene by the margin), so coal is asked only about
+    the others (`VOUCH_MIN`): a long path's re-check costs one batched call where the spheres clear it."""
+
+    def __init__(self, robot: Robot, chart: VerticalChart, check: CheckParams, attached_geometry: tuple,
+                 vouch: Callable[[np.ndarray, Scene, bool], np.ndarray] | None = None):
         from jaxplan.exact import ExactChecker
 
+        self.vouch = vouch
         self.robot, self.chart, self.check = robot, chart, check
         self.exact = ExactChecker(robot)
         self.attached_geometry = attached_geometry
@@ -79,9 +93,9 @@ class ExactFallback:
         return self._geometry[1]
 
     def valid(self, q: np.ndarray, scene: Scene, attached: bool = False) -> np.ndarray:
-        """``(N,)``: restrictions, coupled limits, tool tilt, the real meshes clear of ``scene`` by the margin, and
-        the arm clear of itself (its spheres apart, as the planner's check has them, or else its meshes apart by
-        the margin)."""
+        """``(N,)``: restrictions, coupled limits, tool tilt, the real meshes clear of ``scene`` (its part within the
+        arm's reach) by the margin, and the arm clear of itself (its spheres apart, as the planner's check has them,
+        or else its meshes apart by the margin); states ``vouch`` passes are valid without coal."""
         r = self.robot
         q = np.atleast_2d(np.asarray(q, np.float64))
         lo, hi = ((r.restrict_lower, r.restrict_upper) if self.check.restricted else (r.lower, r.upper))
@@ -90,18 +104,23 @@ class ExactFallback:
         if len(A):
             s = q @ A.T
             ok &= np.all((s >= np.asarray(r.coupled_lower)) & (s <= np.asarray(r.coupled_upper)), axis=1)
+        sure = np.zeros(len(q), bool)
+        if self.vouch is not None and ok.sum() >= VOUCH_MIN:
+            idx = np.flatnonzero(ok)
+            sure[idx[np.asarray(self.vouch(q[idx], scene, attached), bool)]] = True
+            ok &= ~sure
         if ok.any():
             tool = self.exact.tcp_poses(q[ok])
             ok[ok] = -tool[:, 2, 2] >= self._cos_tol
         if ok.any():
-            ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(scene), self.margin,
+            ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(self._reachable(scene)), self.margin,
                                                self.attached_geometry if attached else None, self_collision=False)
         if ok.any():  # self-collision: the spheres first (one batched call), coal's mesh pairs where they overlap
             idx = np.flatnonzero(ok)
             overlap = idx[~self_clear(r, q[idx])]
             if len(overlap):
                 ok[overlap] = ~self.exact.collides_with(q[overlap], [], self.margin)  # guard: exact fallback self-collision
-        return ok
+        return ok | sure
 
     def _reachable(self, scene: Scene) -> Scene:
         if self._near is None or self._near[0] is not scene:
@@ -112,7 +131,7 @@ class ExactFallback:
         """`valid` of several sets of states ``(G_k, dof)`` against ``scene`` in one call (one FK, one coal batch):
         per set ``(G_k,)``."""
         flat = np.concatenate([np.reshape(q, (-1, self.robot.dof)) for q in sets])
-        ok = self.valid(flat, self._reachable(scene), attached) if len(flat) else np.zeros(0, bool)
+        ok = self.valid(flat, scene, attached) if len(flat) else np.zeros(0, bool)
         return np.split(ok, np.cumsum([len(q) for q in sets])[:-1])
 
     def plan(self, q_from: np.ndarray, goals: np.ndarray, scene: Scene, attached: bool,
@@ -120,7 +139,6 @@ class ExactFallback:
         """A joint path ``(T, dof)`` from ``q_from`` to one of ``goals (G, dof)``, checked densely on the real
         meshes, or None. ``goals_clear (G,)``: the goals' `valid` against this scene when already known
         (`clear_sets`)."""
-        scene = self._reachable(scene)
         r, chart = self.robot, self.chart
         goals = np.atleast_2d(np.asarray(goals, np.float64))
         goals = goals[self.valid(goals, scene, attached) if goals_clear is None else np.asarray(goals_clear, bool)]

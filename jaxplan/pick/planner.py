@@ -677,8 +677,14 @@ class PickPlanner:
             from jaxplan.exact import object_geometry
             from jaxplan.pick.exact import ExactFallback
 
-            self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry))
+            self._exact = ExactFallback(self.robot, self.chart, self.params.check, object_geometry(self.gparams.geometry),
+                                        vouch=self._vouch)
         return self._exact
+
+    def _vouch(self, q: np.ndarray, scene, attached: bool) -> np.ndarray:
+        """The mesh-exact fallback's shortcut (`ExactFallback`): this planner's own state check, for the live scene
+        only (its compiled shapes); a state it passes is clear on the meshes."""
+        return self._states(q, attached) if scene is self.live.full else np.zeros(len(q), bool)
 
     def _exact_plan(self, q_from, goals, attached: bool, reason: str, timings, t0,
                     goals_clear: np.ndarray | None = None) -> PickResult | None:
