@@ -308,7 +308,7 @@ class PickPlanner:
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
                 if g == 1:  # the whole scene, for a group of states with more obstacles near than a tier holds
                     states_valid(*args, qs, self.params.check, attached=att)
-        for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`);
+        for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
             poses_valid(robot, np.repeat(q[None], n, 0), self.params.check)
             self_clear(robot, np.repeat(q[None], n, 0))  # the mesh-exact fallback's self-collision test
         n = 64
