@@ -273,8 +273,10 @@ class ExactChecker:
         return self.collides_with(q, scene_geometry(scene), margin, attached, self_collision)
 
     def collides_with(self, q: np.ndarray, obstacles: list[tuple[object, np.ndarray]], margin: float = 0.0,
-                      attached: tuple | None = None, self_collision: bool = True, broadphase: bool = True) -> np.ndarray:
-        """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh.
+                      attached: tuple | None = None, self_collision: bool | np.ndarray = True,
+                      broadphase: bool = True) -> np.ndarray:
+        """`collides` against obstacles given as (coal geometry, world pose ``(4, 4)``), e.g. one mesh;
+        ``self_collision`` also as ``(N,)``: the states whose self pairs are checked.
 
         As in the planner's check, the links before the first joint (the base) are not checked against obstacles:
         they never move, and a cell's mount surface touches them (self-collision pairs still include them).
@@ -325,8 +327,8 @@ class ExactChecker:
                         k += s
                         if not out[k] and hit(geo[body[b]], W[k, body[b]], obstacles[o_idx[o]][0], o_tf[o_idx[o]]):
                             out[k] = True
-        if self_collision and len(self._pair_a) and not out.all():  # every shape pair of the self pairs at once
-            ks = np.flatnonzero(~out)
+        ks = np.flatnonzero(~out & np.broadcast_to(np.asarray(self_collision, bool), (N,)))
+        if len(self._pair_a) and len(ks):  # every shape pair of the self pairs at once
             pa, pb = self._pair_a, self._pair_b
             cand = np.argwhere(_overlap(lo[ks][:, pa], hi[ks][:, pa], lo[ks][:, pb], hi[ks][:, pb], pad))
             for r, p in cand.tolist():

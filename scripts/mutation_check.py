@@ -43,6 +43,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "planned path re-validation": [("if path_valid(best, is_valid, config.resolution):", "if True:")],
     "verification": [("a_ok & r_ok & ends", "True")],
     "exact fallback re-check": [("self.valid(dense, scene, attached).all()", "True")],
+    "exact fallback self-collision": [("self_collision=overlap)", "self_collision=False)")],
     "blend re-check": [("self._check(flat, attached) if flat else", "np.ones(len(flat), bool) if True else")],
 }
 

@@ -80,8 +80,10 @@ def test_exact_fallback_asks_coal_about_self_pairs_only_where_the_spheres_overla
     real = fb.exact.collides_with
 
     def spy(qq, obstacles, margin=0.0, attached=None, self_collision=True, broadphase=True):
-        if not obstacles and self_collision:
-            asked.append(np.array(qq))
+        # the states whose self pairs coal is asked about: those the mask names, unless the scene already hit them
+        mask = np.broadcast_to(np.asarray(self_collision, bool), (len(qq),))
+        hit = real(qq, obstacles, margin, attached, False, broadphase)
+        asked.append(np.array(qq)[mask & ~hit])
         return real(qq, obstacles, margin, attached, self_collision, broadphase)
 
     fb.exact.collides_with = spy

@@ -112,14 +112,11 @@ class ExactFallback:
         if ok.any():
             tool = self.exact.tcp_poses(q[ok])
             ok[ok] = -tool[:, 2, 2] >= self._cos_tol
-        if ok.any():
-            ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(self._reachable(scene)), self.margin,
-                                               self.attached_geometry if attached else None, self_collision=False)
         if ok.any():  # self-collision: the spheres first (one batched call), coal's mesh pairs where they overlap
-            idx = np.flatnonzero(ok)
-            overlap = idx[~self_clear(r, q[idx])]
-            if len(overlap):
-                ok[overlap] = ~self.exact.collides_with(q[overlap], [], self.margin)  # guard: exact fallback self-collision
+            overlap = ~self_clear(r, q[ok])
+            ok[ok] = ~self.exact.collides_with(q[ok], self._obstacles(self._reachable(scene)), self.margin,
+                                               self.attached_geometry if attached else None,
+                                               self_collision=overlap)  # guard: exact fallback self-collision
         return ok | sure
 
     def _reachable(self, scene: Scene) -> Scene:

@@ -236,24 +236,25 @@ def _full_chunks(n: int):
         yield s, e, _padded(s, e, size)
 
 
+def _per_state(fn, q: np.ndarray, dtype=bool) -> np.ndarray:
+    """``fn`` of the rows of ``q (N, dof)`` (float32) in padded `FULL_SIZES` chunks (`_full_chunks`): ``(N,)``."""
+    out = np.empty(len(q), dtype)
+    for s, e, idx in _full_chunks(len(q)):
+        out[s:e] = np.asarray(fn(q[idx]))[: e - s]
+    return out
+
+
 def poses_valid(robot: Robot, q: np.ndarray, params: CheckParams = CheckParams()) -> np.ndarray:
     """Joint limits (or restrictions), coupled limits and tool tilt of states ``q (N, dof)``, no collision: ``(N,)``."""
-    q = np.asarray(q, np.float32).reshape(-1, robot.dof)
-    out = np.empty(len(q), bool)
     lo, hi, cos_tol = _bounds(robot, params)
-    for s, e, idx in _full_chunks(len(q)):
-        out[s:e] = np.asarray(_pose_core(robot, np.ascontiguousarray(q[idx].T), lo, hi, cos_tol))[: e - s]
-    return out
+    return _per_state(lambda x: _pose_core(robot, np.ascontiguousarray(x.T), lo, hi, cos_tol),
+                      np.asarray(q, np.float32).reshape(-1, robot.dof))
 
 
 def self_clear(robot: Robot, q: np.ndarray) -> np.ndarray:
     """``(N,)``: the robot's spheres at states ``q (N, dof)`` clear each other (the check's own self-collision test;
     the spheres cover the meshes, so where they clear each other the meshes do). Compiled for `FULL_SIZES`."""
-    q = np.asarray(q, np.float32).reshape(-1, robot.dof)
-    out = np.empty(len(q), bool)
-    for s, e, idx in _full_chunks(len(q)):
-        out[s:e] = np.asarray(_self_core(robot, np.ascontiguousarray(q[idx].T)))[: e - s]
-    return out
+    return _per_state(lambda x: _self_core(robot, np.ascontiguousarray(x.T)), np.asarray(q, np.float32).reshape(-1, robot.dof))
 
 
 def states_valid(
@@ -456,10 +457,8 @@ def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resoluti
     samp = sampling(robot, CheckParams(resolution_deg=resolution_deg))
     out = np.zeros(len(paths))
     for g, samples, owner in densify_groups(paths, lengths, *samp):
-        samples = samples.astype(np.float32)
-        tilt = np.empty(len(samples))
-        for s, e, idx in _full_chunks(len(samples)):  # the check's sizes: a new path length compiles nothing
-            tilt[s:e] = np.degrees(np.asarray(tool_tilt(robot, samples[idx])))[: e - s]
+        # (the check's sizes: a new path length compiles nothing)
+        tilt = np.degrees(_per_state(lambda x: tool_tilt(robot, x), samples.astype(np.float32), np.float64))
         np.maximum.at(out[g], owner, tilt)
     return out
 
