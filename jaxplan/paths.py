@@ -189,13 +189,46 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
     time ``max_j |d_j| / vmax_j``): trapezoid ``t + r`` or, where it never reaches full speed, triangle ``2 √(t r)``,
     ``r`` the slowest edge's time to accelerate to full speed (``max_j |d_j| / amax_j`` over its full-speed time)."""
     d, L, live = _edges(paths, lengths)
+    C, E = live.shape
+    return _run_durations(d.reshape(C * E, d.shape[-1]), L.reshape(-1), live.reshape(-1), np.arange(C) * E, vmax, amax,
+                          corner)
+
+
+def polyline_durations(paths: Sequence[np.ndarray], vmax: np.ndarray, amax: np.ndarray,
+                       corner: float = np.radians(10.0)) -> np.ndarray:
+    """`path_durations` of polylines ``paths[c] (T_c, dof)`` of any lengths, from their edges in one flat array:
+    no padding to the longest (a pick's lines: a few long ones from the start, many short ones from nearby
+    cells), the same figures up to the order of summation."""
+    n = np.array([len(p) for p in paths], np.int64)
+    if len(n) == 0:
+        return np.zeros(0)
+    Q = np.concatenate([np.asarray(p, np.float64) for p in paths])
+    d = np.diff(Q, axis=0)
+    L = np.sqrt(np.einsum("ej,ej->e", d, d))
+    first = np.cumsum(n) - n  # each path's first waypoint: its edges start there
+    owner = np.repeat(np.arange(len(n)), n)[:-1]
+    live = (np.arange(len(d)) - first[owner] < n[owner] - 1) & (L > 1e-12)  # (not an edge between two paths)
+    return _run_durations(d, L, live, first, vmax, amax, corner)
+
+
+def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, first: np.ndarray, vmax, amax,
+                   corner: float) -> np.ndarray:
+    """`path_durations` from flat edges ``d (E, dof)``, lengths ``L (E,)``, ``live (E,)``, path ``c`` owning the
+    edges ``first[c]`` up to the next path's first (the non-live ones among them add nothing)."""
     a = np.abs(d)
-    t_v = np.where(live, np.max(a / np.asarray(vmax, np.float64), -1), 0.0)
-    t_a = np.max(a / np.asarray(amax, np.float64), -1)
-    cruise = t_v.sum(1)
+    t_v = np.where(live, np.max(a / np.asarray(vmax, np.float64), -1, initial=0.0), 0.0)
+    t_a = np.max(a / np.asarray(amax, np.float64), -1, initial=0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ramp = np.where(live, t_a / t_v, 0.0).max(1, initial=0.0)
-    runs = 1 + _corners(d, L, live, corner)
+        r = np.where(live, t_a / t_v, 0.0)
+    at = np.minimum(first, len(d))  # (a last path without edges: the appended zero)
+    cruise = np.add.reduceat(np.append(t_v, 0.0), at)
+    ramp = np.maximum.reduceat(np.append(r, 0.0), at)
+    # corners sharper than ``corner`` between consecutive live edges (of one path: the edge between two paths is not
+    # live), ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing
+    dot = np.einsum("ej,ej->e", d[:-1], d[1:])
+    sharp = np.r_[False, live[1:] & live[:-1] & (dot < np.cos(corner) * (L[:-1] * L[1:]))]
+    sharp[at[at < len(sharp)]] = False  # (a path's first edge turns from the previous path's last: no corner)
+    runs = 1 + np.add.reduceat(np.append(sharp, False).astype(np.int64), at)
     per = cruise / runs
     return runs * np.where(per < ramp, 2.0 * np.sqrt(per * ramp), per + ramp)
 
@@ -236,5 +269,5 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
+__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "polyline_durations", "path_length",
            "path_lengths", "path_order", "sample_positions", "segment_points"]

@@ -130,3 +130,47 @@ def test_fine_waves_find_an_obstacle_between_valid_interval_ends(ur10, monkeypat
     assert len(samples) > 70 and each[0] and each[64] and each[-1] and not each[24]  # between the ends only
     assert not checker.paths_valid(ur10, scene, P, L, params)[0]
     assert checker.paths_valid(ur10, Scene.build(), P, L, params)[0]
+
+
+def test_poses_between_coarse_samples_ride_along_and_agree(ur10, monkeypatch):
+    """A single query's dense check (one or two groups of coarse samples near obstacles) gets the limits and tilt
+    of the samples between them from the same call (`RIDER`), no second call, and the answer of checking every
+    sample: short random paths, and paths whose tilt passes the tolerance only between coarse samples, with and
+    without a held object."""
+    from jaxplan.paths import densify_batch
+
+    pose_calls, riders = [], []
+    real_poses, real_core = checker.poses_valid, checker._near_groups_core
+    monkeypatch.setattr(checker, "poses_valid", lambda *a, **k: pose_calls.append(1) or real_poses(*a, **k))
+
+    def core(*args, capacity):
+        riders.append(args[11].shape[1])
+        return real_core(*args, capacity=capacity)
+
+    monkeypatch.setattr(checker, "_near_groups_core", core)
+    rng = np.random.default_rng(5)
+    rode = valid = invalid = 0
+    for trial in range(12):
+        P, L = _random_paths(ur10, rng, 2, 3, 0.25)
+        if trial % 2:  # the shoulder lifts by up to 1.7° and back within a few samples: tilt only between coarse ones
+            a = np.asarray(ur10.q_initial, np.float32)
+            for k in range(2):
+                P[k, :3], L[k] = a, 3
+                P[k, 1, 1] += np.radians(rng.uniform(0.3, 1.7))
+                P[k, 2, 0] += rng.uniform(0.1, 0.4)
+        scene = Scene.build(boxes=[(rng.uniform([-1.0, -1.0, 0.0], [1.0, 1.0, 1.2]), None, rng.uniform(0.05, 0.2, 3))
+                                   for _ in range(3)])
+        params = CheckParams(tilt_tol_deg=(45.0, 1.0)[trial % 2], restricted=False)
+        att = np.array([[0.0, 0.0, 0.1, 0.06]], np.float32) if trial % 3 == 0 else None
+        samples, owner = densify_batch(P, L, *checker.sampling(ur10, params))
+        want = np.bincount(owner, weights=~checker.states_valid(ur10, scene, samples, params, attached=att),
+                           minlength=2) == 0
+        pose_calls.clear()
+        riders.clear()
+        got = checker.paths_valid(ur10, scene, P, L, params, attached=att, near=(SMALL, LARGE))
+        np.testing.assert_array_equal(got, want)
+        if riders and riders[0]:  # the coarse call carried the poses: no call of their own
+            rode += 1
+            assert riders[0] in (checker.RIDER, 2 * checker.RIDER) and not pose_calls
+        valid, invalid = valid + int(want.sum()), invalid + int((~want).sum())
+    assert rode >= 6 and valid >= 4 and invalid >= 4  # both answers, most calls with the poses riding along

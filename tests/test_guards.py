@@ -124,6 +124,29 @@ def test_coarse_samples_cover_the_held_object_between_them(monkeypatch):
     assert not paths_valid(ur10, cube, path, np.array([2]), FREE, attached=obj)[0]
 
 
+def test_dense_check_finds_a_tilt_between_coarse_samples(ur10):
+    """The shoulder lifts 1.2° and back within a few dense samples, off the tool-vertical chart, so only samples
+    between two coarse ones tilt past the 1° tolerance (clear of the scene and itself everywhere, so the coarse
+    check passes): the path is invalid with the near check (those samples' limits and tilt ride along with the
+    coarse call, `RIDER`) and without it."""
+    a = np.asarray(ur10.q_initial, np.float64)
+    m, b = a.copy(), a.copy()
+    m[1] += np.radians(1.2)
+    b[0] += 0.3
+    path, lengths = np.stack([a, m, a, b]).astype(np.float32)[None], np.array([4])
+    params = CheckParams()
+    samples, _ = densify_batch(path, lengths, *checker.sampling(ur10, params))
+    tilt = np.degrees(np.arccos(np.clip(-np.asarray(jaxplan.tool_pose(ur10, samples))[:, 2, 2], -1.0, 1.0)))
+    bad = np.flatnonzero(tilt > params.tilt_tol_deg)
+    assert len(bad) and np.all(bad % checker.COARSE_STRIDES_SMALL[0] != 0) and bad.max() < len(samples) - 1
+    scene = jaxplan.Scene.build(boxes=[([2.0, 2.0, 0.2], None, [0.1, 0.1, 0.1])])
+    near = ((2, 2, 2, 1, 1), (8, 16, 64, 8, 8))
+    assert not paths_valid(ur10, scene, path, lengths, params, near=near)[0]
+    assert not paths_valid(ur10, scene, path, lengths, params)[0]
+    straight = np.stack([a, b]).astype(np.float32)[None]
+    assert paths_valid(ur10, scene, straight, np.array([2]), params, near=near)[0]
+
+
 def test_coarse_samples_cover_self_collision_between_them(ur10, monkeypatch):
     """The elbow folding onto the upper arm and back within one coarse interval: both ends are clear, the
     folded middle is not (sphere pairs' clearance grows with the joints between their links)."""

@@ -91,6 +91,40 @@ def test_path_durations_of_a_densely_sampled_line_equal_the_line_duration():
     np.testing.assert_allclose(path_durations(P, np.array([3]), v2, amax), two, rtol=1e-9)
 
 
+def test_polyline_durations_equal_path_durations_of_the_padded_paths():
+    """The unpadded timing of a list of polylines gives what `path_durations` gives them padded: random walks,
+    straight lines, repeated waypoints (zero edges), one-waypoint paths, and corners at a path's first edge
+    (the previous path's last edge is not its neighbour)."""
+    from jaxplan.paths import line_durations, pad_paths, path_corners, path_durations, polyline_durations
+
+    rng = np.random.default_rng(2)
+    vmax, amax = rng.uniform(1, 3, 6), rng.uniform(2, 8, 6)
+    for _ in range(50):
+        paths = []
+        for _ in range(int(rng.integers(1, 20))):
+            n = int(rng.integers(1, 40))
+            p = np.cumsum(rng.normal(0, 0.1, (n, 6)), 0) if rng.random() < 0.6 else np.linspace(
+                rng.normal(size=6), rng.normal(size=6), n)
+            if rng.random() < 0.3:
+                p[rng.random(n) < 0.3] = p[0]
+            paths.append(p)
+        P, L = pad_paths(paths, 6, np.float64)
+        want = path_durations(P, L, vmax, amax)
+        np.testing.assert_allclose(polyline_durations(paths, vmax, amax), want, rtol=1e-12, atol=0)
+        assert np.all((want == 0) == (L <= 1) | np.all(P == P[:, :1], axis=(1, 2)))
+    # two straight paths meeting at a right angle: each is one run (no corner across the boundary)
+    a, b = np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[5.0, 5.0], [5.0, 6.0]])
+    v2, a2 = np.array([2.0, 2.0]), np.array([1.4, 1.4])
+    P, L = pad_paths([a, b], 2, np.float64)
+    assert path_corners(P, L).tolist() == [0, 0]
+    lines = line_durations(np.array([a[1] - a[0], b[1] - b[0]]), v2, a2)
+    np.testing.assert_allclose(path_durations(P, L, v2, a2), lines, rtol=1e-12)
+    np.testing.assert_allclose(polyline_durations([a, b], v2, a2), lines, rtol=1e-12)
+    np.testing.assert_allclose(path_durations(P.reshape(1, 4, 2), np.array([4]), v2, a2)[0],
+                               polyline_durations([P.reshape(4, 2)], v2, a2)[0], rtol=1e-12)
+    assert polyline_durations([], v2, a2).shape == (0,)
+
+
 def test_path_order_sorts_densify_output_as_a_stable_sort_would():
     from jaxplan.paths import densify_batch, path_order, sample_positions
 

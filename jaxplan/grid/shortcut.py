@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from jaxplan.paths import pad_paths, path_corners, path_durations
+from jaxplan.paths import pad_paths, path_corners, polyline_durations
 from jaxplan.planning.chart import VerticalChart, realize
 from jaxplan.planning.checker import paths_valid
 from jaxplan.planning.params import CheckParams
@@ -50,16 +50,9 @@ def _cornered(robot: Robot, paths: list, cells: list) -> list:
     return [c for c, k in zip(cells, path_corners(P, L)) if k > 0]
 
 
-def _durations(robot: Robot, paths: list, chunk: int = 128) -> np.ndarray:
-    """`path_durations` of a list of paths, padded in chunks of similar length (dense paths vary a lot)."""
-    vmax, amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
-    out = np.zeros(len(paths))
-    order = np.argsort([len(p) for p in paths], kind="stable")
-    for k in range(0, len(order), chunk):
-        idx = order[k : k + chunk]
-        P, L = pad_paths([paths[i] for i in idx], robot.dof, np.float64)
-        out[idx] = path_durations(P, L, vmax, amax)
-    return out
+def _durations(robot: Robot, paths: list) -> np.ndarray:
+    """`path_durations` of a list of paths (dense paths vary a lot in length: `polyline_durations`)."""
+    return polyline_durations(paths, np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64))
 
 
 def shortcut(robot: Robot, scene: Scene, check: CheckParams, chart: VerticalChart, paths: list,

@@ -30,14 +30,14 @@ from jaxplan.errors import InvalidInput
 from jaxplan.grid.store import OK, CellGrid, require_robot
 from jaxplan.ik import check_pose_array, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
-from jaxplan.paths import densify_batch, line_durations, pad_paths, path_corners, path_durations
+from jaxplan.paths import densify_batch, line_durations, pad_paths, path_corners, path_durations, polyline_durations
 from jaxplan.pick.index import CellIndex
 from jaxplan.pick.live import KINDS, LiveScene
 from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams, PickResult
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
+from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, RIDER_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
                                       self_clear, states_valid)
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
@@ -118,6 +118,15 @@ class _Option:
     end_blocked: bool = False
     """``q_target`` (a state of the option's last checked path) is invalid: the option fails without its paths
     checked (`_fail_at_end`)."""
+
+
+def _rank(o: _Option) -> tuple[float, int]:
+    """Options in order of predicted time; times equal to a nanosecond (a warped straight motion is the direct one,
+    its time summed another way) in the order direct, lift, grid, warp, so that rounding does not pick the label."""
+    return round(o.predicted, 9), _KIND_ORDER[o.kind]
+
+
+_KIND_ORDER = {"direct": 0, "lift": 1, "grid": 2, "warp": 3}
 
 
 def _fail_at_end(o: _Option) -> None:
@@ -306,6 +315,8 @@ class PickPlanner:
             for att in (None, self._obj):
                 for tier in self._near:  # each tier (an empty scene would only reach the first)
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
+                    if g in RIDER_GROUPS:  # with the poses a single query's coarse samples cover (`RIDER`)
+                        states_valid(*args, qs, self.params.check, attached=att, near=(tier,), rider=qs[:1])
                 if g == 1:  # the whole scene, for a group of states with more obstacles near than a tier holds
                     states_valid(*args, qs, self.params.check, attached=att)
         for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)
@@ -369,7 +380,8 @@ class PickPlanner:
         cells = self._ok[rows]
         paths, lens = (self.grid.approach, self.grid.approach_len) if approach else (self.grid.retract, self.grid.retract_len)
         L = lens[cells].astype(np.int64)
-        W, ok = warp(self.robot, self.chart, paths[cells], L, q_new, approach, self._vmax, in_joints)
+        T = int(L.max(initial=1))  # (the grid pads every motion to its longest: FANUC 224 waypoints, a median 138)
+        W, ok = warp(self.robot, self.chart, paths[cells, :T], L, q_new, approach, self._vmax, in_joints)
         return W, L, path_durations(W, L, self._vmax, self._amax), ok
 
     def _warp_options(self, rows: np.ndarray, q_new: np.ndarray, approach: bool, q_target: np.ndarray,
@@ -406,8 +418,7 @@ class PickPlanner:
         lines = [o.line for o in options] + [o.first for o in options if o.kind == "lift"]
         if not lines:
             return
-        P, L = pad_paths(lines, self.robot.dof, np.float64)
-        t = path_durations(P, L, self._vmax, self._amax)
+        t = polyline_durations(lines, self._vmax, self._amax)
         firsts = iter(t[len(options):])
         for o, t_line in zip(options, t[: len(options)]):
             o.predicted = float(t_line) + (float(next(firsts)) if o.kind == "lift" else 0.0) + (
@@ -536,7 +547,7 @@ class PickPlanner:
                 for o, i in zip(self._warp_options(idx[rows], qg[rows], True, qg[rows], var[rows]), qid[rows]):
                     options[i].append(o)
         for o in options:
-            o.sort(key=lambda x: x.predicted)
+            o.sort(key=_rank)
         # The paths each option needs checked: straight lines in one call; a stored motion only if its broad
         # phase may hit; a warped motion always (it is new).
         flat = [o for opts in options for o in opts if o.kind != "warp"]
@@ -561,7 +572,7 @@ class PickPlanner:
         if not self.chart.linear:
             self._retime(flat, self._approach_s)
             for opts in options:
-                opts.sort(key=lambda x: x.predicted)
+                opts.sort(key=_rank)
         t = time.perf_counter()
         chosen = self._serve(options, attached=False)
         t_check = time.perf_counter() - t
@@ -778,7 +789,7 @@ class PickPlanner:
                     idx = idx[~self._retract_straight[idx]]
                 options += self._warp_options(idx, np.repeat(q_g[None], len(idx), 0), False,
                                               np.repeat(q_f[None], len(idx), 0))
-        options.sort(key=lambda x: x.predicted)
+        options.sort(key=_rank)
         dof = self.robot.dof
         lined = [o for o in options if o.kind != "warp"]
         starts = np.array([o.via if o.kind == "lift" else q_g for o in lined]).reshape(-1, dof)
@@ -797,7 +808,7 @@ class PickPlanner:
                     o.check = [line, o.stored]
         if not self.chart.linear:
             self._retime(lined, self._retract_s)
-            options.sort(key=lambda x: x.predicted)
+            options.sort(key=_rank)
         o = self._serve([options], attached=True)[0]
         timings: dict[str, float] = {}
         if o is not None and o.kind == "direct":
