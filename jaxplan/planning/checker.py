@@ -44,9 +44,10 @@ RIDER = 7 * GROUP
 """How many pose-only states (limits, tilt) per group ride along in a call of the near check of up to
 `RIDER_GROUPS` groups (`states_valid`'s ``rider``): the samples between a small check's coarse samples (stride 8,
 `COARSE_STRIDES_SMALL`), so a single query's dense check is one call where its coarse samples pass, not two."""
-RIDER_GROUPS = (1, 2)
-"""The group counts of the near check that take a rider (a single query's coarse samples: 60–120 here); each is
-one more program per tier to compile, so not the larger counts of batches (whose poses go in one call anyway)."""
+RIDER_GROUPS = (1, 2, 4)
+"""The group counts of the near check that take a rider (a single query's coarse samples: 60–120 on the UR10,
+100–250 on the FANUC, measured); each is one more program per tier to compile, so not the larger counts of
+batches (whose poses go in one call anyway)."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -459,7 +460,11 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         sweep[:-1] = half
         sweep[1:] = np.maximum(sweep[1:], half)
         ride = small and not params.scene_only and len(c) <= GROUP * RIDER_GROUPS[-1]
-        between = np.setdiff1d(np.arange(len(q)), c, assume_unique=True) if ride else None
+        between = None
+        if ride:
+            rest = np.ones(len(q), bool)
+            rest[c] = False
+            between = np.flatnonzero(rest)
         ok = states_valid(robot, scene, q[c], params, per_sample(vboxes, c), attached, per_sample(vboxes_att, c),
                           near, sweep=sweep, overflow_invalid=True,  # guard: coarse-to-fine sweep
                           rider=None if between is None else q[between])
