@@ -127,8 +127,7 @@ def test_coarse_samples_cover_the_held_object_between_them(monkeypatch):
 def test_dense_check_finds_a_tilt_between_coarse_samples(ur10):
     """The shoulder lifts 1.2° and back within a few dense samples, off the tool-vertical chart, so only samples
     between two coarse ones tilt past the 1° tolerance (clear of the scene and itself everywhere, so the coarse
-    check passes): the path is invalid with the near check (those samples' limits and tilt ride along with the
-    coarse call, `RIDER`) and without it."""
+    check passes): the path is invalid, with the near check and without it."""
     a = np.asarray(ur10.q_initial, np.float64)
     m, b = a.copy(), a.copy()
     m[1] += np.radians(1.2)

@@ -37,7 +37,7 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, RIDER_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
+from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
                                       self_clear, states_valid)
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
@@ -315,8 +315,6 @@ class PickPlanner:
             for att in (None, self._obj):
                 for tier in self._near:  # each tier (an empty scene would only reach the first)
                     states_valid(*args, qs, self.params.check, attached=att, near=(tier,))
-                    if g in RIDER_GROUPS:  # with the poses a single query's coarse samples cover (`RIDER`)
-                        states_valid(*args, qs, self.params.check, attached=att, near=(tier,), rider=qs[:1])
                 if g == 1:  # the whole scene, for a group of states with more obstacles near than a tier holds
                     states_valid(*args, qs, self.params.check, attached=att)
         for n in FULL_SIZES:  # limits and tilt of the samples a coarse sample's swept check covers (`paths_valid`)

@@ -40,14 +40,6 @@ so a batch of many picks' paths spread over the whole cell costs what its stretc
 NEAR_GROUPS = (1, 2, 4, 8, 16)
 """The padded group counts of one call of the near check (up to 1,024 states; larger batches leave the CPU caches:
 measured 21 µs per UR10 state at 1,024, 88 µs at 16,384), so more states go in several calls."""
-RIDER = 7 * GROUP
-"""How many pose-only states (limits, tilt) per group ride along in a call of the near check of up to
-`RIDER_GROUPS` groups (`states_valid`'s ``rider``): the samples between a small check's coarse samples (stride 8,
-`COARSE_STRIDES_SMALL`), so a single query's dense check is one call where its coarse samples pass, not two."""
-RIDER_GROUPS = (1, 2, 4)
-"""The group counts of the near check that take a rider (a single query's coarse samples: 60–120 on the UR10,
-100–250 on the FANUC, measured); each is one more program per tier to compile, so not the larger counts of
-batches (whose poses go in one call anyway)."""
 
 
 def _vbox_hits(x, y, z, r, boxes):
@@ -189,26 +181,17 @@ def _near_valid_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached,
 
 
 @partial(jax.jit, static_argnames=("capacity",))
-def _near_groups_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, rider, capacity):
+def _near_groups_core(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep, capacity):
     """`_near_valid_core` of groups of states, each against its own near obstacles: ``q (G, dof, GROUP)``,
     ``vboxes (G, V, 6, GROUP)``, ``vboxes_att (G, V', 6, GROUP)``, ``sweep (G, dof, GROUP)`` → ``valid (G, GROUP)``,
-    ``overflow (G,)``, and `_pose_ok` of the states ``rider (dof, M)`` (``(M,)``; M = 0 or `RIDER` × G for G in
-    `RIDER_GROUPS`: the samples a single query's coarse states cover, checked in the same call). One group
-    (most of a single query's calls) is the plain program with a group axis: smaller than the vmapped one, so a
-    later process loads it faster from the persistent cache."""
+    ``overflow (G,)``. One group (most of a single query's calls) is the plain program with a group axis: smaller
+    than the vmapped one, so a later process loads it faster from the persistent cache."""
     core = partial(_near_valid_core, capacity=capacity)
-    if rider.shape[1]:
-        tool = link_soa(robot, frames_soa(robot, rider), len(robot.link_names) - 1)
-        rider_ok = _pose_ok(robot, rider, tool, lo, hi, cos_tol)
-    else:
-        rider_ok = jnp.zeros((0,), bool)
     if q.shape[0] == 1:
         valid, overflow = core(robot, scene, q[0], lo, hi, cos_tol, margin, vboxes[0], attached, vboxes_att[0], sweep[0])
-        return valid[None], overflow[None], rider_ok
+        return valid[None], overflow[None]
     axes = (None, None, 0, None, None, None, None, 0, None, 0, 0)
-    valid, overflow = jax.vmap(core, in_axes=axes)(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached,
-                                                   vboxes_att, sweep)
-    return valid, overflow, rider_ok
+    return jax.vmap(core, in_axes=axes)(robot, scene, q, lo, hi, cos_tol, margin, vboxes, attached, vboxes_att, sweep)
 
 
 def resolve_margin(robot: Robot, params: CheckParams) -> float:
@@ -285,8 +268,7 @@ def states_valid(
     near: tuple[int, ...] | None = None,
     sweep: np.ndarray | None = None,
     overflow_invalid: bool = False,
-    rider: np.ndarray | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+) -> np.ndarray:
     """Validity of states ``q (N, dof)``.
 
     ``near``: a capacity per primitive kind (plane, box, sphere, capsule, cylinder), or several such tiers,
@@ -303,9 +285,7 @@ def states_valid(
     per state and joint, the farthest that joint's turning moves a sphere in the motions the state stands for
     [m] (`_valid_core`; default none: the states alone). ``overflow_invalid``: a group whose near obstacles
     overflow every tier is reported invalid instead of checked against the whole scene (for a coarse check,
-    whose failures are only checked more finely). ``rider (M, dof)``: states whose limits and tilt alone are
-    wanted too (`poses_valid`; in the same call where ``q`` is `RIDER_GROUPS` groups and M ≤ `RIDER` per
-    group); then the result is ``(valid (N,), rider_valid (M,))``.
+    whose failures are only checked more finely).
     """
     q = np.asarray(q, np.float32).reshape(-1, robot.dof)
     n = len(q)
@@ -331,20 +311,11 @@ def states_valid(
     def whole(s: int, e: int, size: int) -> None:
         out[s:e] = np.asarray(_valid_core(*args_of(_padded(s, e, size)), scene_only=params.scene_only))[: e - s]
 
-    rq = None if rider is None else np.asarray(rider, np.float32).reshape(-1, robot.dof)
-    rides = rq is not None and use_near and 0 < len(rq) <= RIDER * next((g for g in RIDER_GROUPS if g * GROUP >= n), 0)
-    rider_ok = None if rq is None else np.ones(len(rq), bool) if len(rq) == 0 else None
-
-    def finish():
-        if rq is None:
-            return out
-        return out, (rider_ok if rider_ok is not None else poses_valid(robot, rq, params))
-
     if not use_near:  # few shapes → few compiles (padding a small batch costs far less than compiling one more shape)
         size = next(k for k in FULL_SIZES if k >= min(n, CHUNK))
         for s in range(0, n, size):
             whole(s, min(s + size, n), size)
-        return finish()
+        return out
     # Near obstacles: groups of GROUP consecutive states, up to NEAR_GROUPS[-1] groups per call (padded to a
     # NEAR_GROUPS count: five shapes per tier to compile at start-up), each group against the obstacles near it in
     # the first tier that holds them.
@@ -355,13 +326,8 @@ def states_valid(
             starts = pending[c : c + NEAR_GROUPS[-1]]
             count = next(k for k in NEAR_GROUPS if k >= len(starts))
             idx = np.stack([_padded(s, min(s + GROUP, n), GROUP) for s in starts + starts[-1:] * (count - len(starts))])
-            ride = rides and rider_ok is None
-            rid = (np.ascontiguousarray(rq[_padded(0, len(rq), RIDER * count)].T) if ride
-                   else np.zeros((robot.dof, 0), np.float32))
-            v, overflow, r_ok = _near_groups_core(*args_of(idx), rid, capacity=cap)
+            v, overflow = _near_groups_core(*args_of(idx), capacity=cap)
             v, overflow = np.asarray(v), np.asarray(overflow)  # (bool() of a fresh JAX array costs ~80 µs here)
-            if ride:
-                rider_ok = np.asarray(r_ok)[: len(rq)]
             for j, s in enumerate(starts):
                 if overflow[j]:
                     left.append(s)
@@ -375,7 +341,7 @@ def states_valid(
             out[s:e] = False
         else:  # the whole scene, for these states
             whole(s, e, GROUP)
-    return finish()
+    return out
 
 
 def paths_valid(
@@ -447,9 +413,7 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
 
     need = np.ones(len(q), bool)
     stride = COARSE_STRIDES_SMALL[-1]  # the last level's stride: its interval ends are the first wave's samples
-    small = len(q) <= SMALL_CHECK
-    pose_ok = None  # a small check's limit and tilt verdicts of the samples between its coarse ones (`RIDER`)
-    for k in COARSE_STRIDES if not small else COARSE_STRIDES_SMALL:
+    for k in COARSE_STRIDES if len(q) > SMALL_CHECK else COARSE_STRIDES_SMALL:
         c = np.flatnonzero(need & ((p % k == 0) | last))
         if len(c) < 2:
             break
@@ -459,19 +423,8 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         sweep = np.zeros((len(c), q.shape[1]))
         sweep[:-1] = half
         sweep[1:] = np.maximum(sweep[1:], half)
-        ride = small and not params.scene_only and len(c) <= GROUP * RIDER_GROUPS[-1]
-        between = None
-        if ride:
-            rest = np.ones(len(q), bool)
-            rest[c] = False
-            between = np.flatnonzero(rest)
         ok = states_valid(robot, scene, q[c], params, per_sample(vboxes, c), attached, per_sample(vboxes_att, c),
-                          near, sweep=sweep, overflow_invalid=True,  # guard: coarse-to-fine sweep
-                          rider=None if between is None else q[between])
-        if between is not None:
-            ok, rider_ok = ok
-            pose_ok = np.ones(len(q), bool)  # (a coarse sample's own check included its limits and tilt)
-            pose_ok[between] = rider_ok
+                          near, sweep=sweep, overflow_invalid=True)  # guard: coarse-to-fine sweep
         fail = pair & ~(ok[1:] & ok[:-1])
         mark = np.zeros(len(q) + 1, np.int64)
         mark[c[:-1][fail]] += 1  # fail intervals do not overlap: each coarse index starts and ends at most one
@@ -495,8 +448,7 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
             bad[o[idx][~ok]] = True
     if not params.scene_only and not need.all():
         idx = np.flatnonzero(~need)
-        ok = poses_valid(robot, q[idx], params) if pose_ok is None else pose_ok[idx]
-        bad[o[idx][~ok]] = True  # guard: limits and tilt between coarse samples
+        bad[o[idx][~poses_valid(robot, q[idx], params)]] = True  # guard: limits and tilt between coarse samples
     return bad
 
 
