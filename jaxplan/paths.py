@@ -223,10 +223,7 @@ def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, first: np.nda
     at = np.minimum(first, len(d))  # (a last path without edges: the appended zero)
     cruise = np.add.reduceat(np.append(t_v, 0.0), at)
     ramp = np.maximum.reduceat(np.append(r, 0.0), at)
-    # corners sharper than ``corner`` between consecutive live edges (of one path: the edge between two paths is not
-    # live), ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing
-    dot = np.einsum("ej,ej->e", d[:-1], d[1:])
-    sharp = np.r_[False, live[1:] & live[:-1] & (dot < np.cos(corner) * (L[:-1] * L[1:]))]
+    sharp = np.r_[False, _sharp(d, L, live, corner)]  # (counted at the second edge of the pair)
     sharp[at[at < len(sharp)]] = False  # (a path's first edge turns from the previous path's last: no corner)
     runs = 1 + np.add.reduceat(np.append(sharp, False).astype(np.int64), at)
     per = cruise / runs
@@ -242,11 +239,16 @@ def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return d, L, live
 
 
+def _sharp(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
+    """Whether consecutive live edges ``d (..., E, dof)`` turn by more than ``corner``: ``(..., E-1)``,
+    ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing."""
+    dot = np.einsum("...j,...j->...", d[..., :-1, :], d[..., 1:, :])
+    return live[..., 1:] & live[..., :-1] & (dot < np.cos(corner) * (L[..., :-1] * L[..., 1:]))
+
+
 def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
-    """Corners sharper than ``corner`` between consecutive live edges, per path: ``cos θ = d_k·d_k+1 / (L_k L_k+1)``
-    compared without dividing."""
-    dot = np.einsum("ctj,ctj->ct", d[:, :-1], d[:, 1:])
-    return np.sum(live[:, 1:] & live[:, :-1] & (dot < np.cos(corner) * (L[:, :-1] * L[:, 1:])), axis=1)
+    """Corners sharper than ``corner`` between consecutive live edges, per padded path ``(C,)``."""
+    return np.sum(_sharp(d, L, live, corner), axis=1)
 
 
 def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
@@ -269,5 +271,5 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
     return out, lengths
 
 
-__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "polyline_durations", "path_length",
-           "path_lengths", "path_order", "sample_positions", "segment_points"]
+__all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
+           "path_lengths", "path_order", "polyline_durations", "sample_positions", "segment_points"]
