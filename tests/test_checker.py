@@ -130,3 +130,33 @@ def test_fine_waves_find_an_obstacle_between_valid_interval_ends(ur10, monkeypat
     assert len(samples) > 70 and each[0] and each[64] and each[-1] and not each[24]  # between the ends only
     assert not checker.paths_valid(ur10, scene, P, L, params)[0]
     assert checker.paths_valid(ur10, Scene.build(), P, L, params)[0]
+
+
+def test_ranked_check_decides_each_pick_up_to_its_best_valid_option():
+    """`paths_valid` with ``ranked`` (options of picks, best first; an option may have two paths): every path it
+    decides gets the plain check's verdict, every option up to a pick's best valid one is decided, and options
+    ranked below a clear one are left undecided (checked no further)."""
+    import jaxplan
+
+    robot = jaxplan.load_robot("ur10")
+    rng = np.random.default_rng(8)
+    skipped = 0
+    for trial in range(6):
+        P, L = _random_paths(robot, rng, 48, 5, (0.2, 0.6)[trial % 2])
+        boxes = [(rng.uniform([-1.2, -1.2, 0.0], [1.2, 1.2, 1.5]), None, rng.uniform(0.02, 0.2, 3))
+                 for _ in range(int(rng.integers(1, 8)))]
+        scene = Scene.build(boxes=boxes)
+        params = CheckParams(tilt_tol_deg=60.0, restricted=False)
+        near = (SMALL, LARGE) if trial % 2 else None
+        pick = np.repeat(np.arange(8), 6)  # 8 picks of 4 options: two of one path, two of two paths
+        rank = np.tile([0, 1, 1, 2, 3, 3], 8)
+        want = checker.paths_valid(robot, scene, P, L, params, near=near)
+        ok, decided = checker.paths_valid(robot, scene, P, L, params, near=near, ranked=(pick, rank))
+        np.testing.assert_array_equal(ok[decided], want[decided])
+        for i in range(8):
+            m = pick == i
+            valid_opts = [r for r in range(4) if want[m][rank[m] == r].all()]
+            upto = valid_opts[0] if valid_opts else 3
+            assert decided[m][rank[m] <= upto].all()
+        skipped += int((~decided).sum())
+    assert skipped > 0  # the ranking saved work in some trials

@@ -182,7 +182,8 @@ def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, mo
     pp.set_scene(Scene.build(boxes=[(p, None, [0.03] * 3) for p in tips]))
     checked, ends = [], []
     check, end_states = pp._check, pp._end_states
-    monkeypatch.setattr(pp, "_check", lambda paths, attached=False: checked.append(list(paths)) or check(paths, attached))
+    monkeypatch.setattr(pp, "_check", lambda paths, attached=False, ranked=None: checked.append(list(paths)) or
+                        check(paths, attached, ranked))
     monkeypatch.setattr(pp, "_end_states", lambda o, attached: ends.append(len(o)) or end_states(o, attached))
     res = pp.plan_approach(T)
     assert not res.success and "IK branches of the target collide or come within the" in res.reason

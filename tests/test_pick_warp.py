@@ -133,9 +133,10 @@ def test_options_are_served_in_rank_order():
     verdict = {}
     rounds = []
 
-    def fake_check(paths, attached=False):
+    def fake_check(paths, attached=False, ranked=None):  # (every path decided)
         rounds.append(list(paths))
-        return np.array([verdict[p] for p in paths], bool)
+        ok = np.array([verdict[p] for p in paths], bool)
+        return ok if ranked is None else (ok, np.ones(len(ok), bool))
 
     def opts():
         a = _Option(1.0, "direct", np.zeros(6), check=["direct"])
@@ -186,9 +187,10 @@ def test_repair_candidates_check_the_stored_approaches_left_open():
 
     checked = []
 
-    def fake_check(paths, attached=False):
+    def fake_check(paths, attached=False, ranked=None):  # (every path decided)
         checked.append(list(paths))
-        return np.array([p == "clear" for p in paths], bool)
+        ok = np.array([p == "clear" for p in paths], bool)
+        return ok if ranked is None else (ok, np.ones(len(ok), bool))
 
     def grid(stored, passed):
         return _Option(1.0, "grid", np.zeros(6), stored=stored, check=[stored, "line"], passed=passed, checked=True,

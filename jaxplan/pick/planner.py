@@ -241,13 +241,14 @@ class PickPlanner:
         qa, inside = out[:, : K * dof].reshape(R, K, dof), out[:, K * dof: K * dof + K] > 0.5
         return qa, inside, out[:, K * dof + K: -1], out[:, -1] > 0.5
 
-    def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
-        """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
+    def _check(self, paths: list[np.ndarray], attached: bool = False, ranked=None):
+        """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``; with
+        ``ranked = (pick, rank)`` (`paths_valid`) also which paths it decided, ``(C,)``."""
         if not paths:
-            return np.zeros(0, bool)
+            return np.zeros(0, bool) if ranked is None else (np.zeros(0, bool), np.zeros(0, bool))
         P, L = pad_paths(paths, self.robot.dof)
         return paths_valid(self.robot, self.live.full, P, L, self.params.check,
-                           attached=self._obj if attached else None, near=self._near)
+                           attached=self._obj if attached else None, near=self._near, ranked=ranked)
 
     def _states(self, q: np.ndarray, attached: bool = False) -> np.ndarray:
         return states_valid(self.robot, self.live.full, q, self.params.check,
@@ -454,10 +455,14 @@ class PickPlanner:
             batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
             width *= 2
             paths = [p for _, o in batch for p in o.check]
-            ok = self._check(paths, attached)  # guard: stored-path re-check, short and direct motion checks
+            rank = {id(o): r for i in pending for r, o in enumerate(options[i])}
+            ranked = (np.repeat([i for i, _ in batch], [len(o.check) for _, o in batch]),
+                      np.repeat([rank[id(o)] for _, o in batch], [len(o.check) for _, o in batch]))
+            ok, decided = self._check(paths, attached, ranked)  # guard: stored-path re-check, short and direct motion checks
             k = 0
-            for _, o in batch:
-                o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
+            for _, o in batch:  # (an option ranked below a clear one of its pick is left open: it is not needed)
+                if decided[k: k + len(o.check)].all():
+                    o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
                 k += len(o.check)
             for i in pending:
                 for o in options[i]:

@@ -354,20 +354,30 @@ def paths_valid(
     attached: np.ndarray | None = None,
     vboxes_attached: np.ndarray | None = None,
     near: tuple[int, ...] | None = None,
-) -> np.ndarray:
+    ranked: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Validity of whole padded paths ``(C, T, dof)``, densified at ``params.resolution_deg``: ``(C,)``.
 
     ``vboxes``/``vboxes_attached`` are per path, ``(C, V, 6)``.
+
+    ``ranked = (pick (C,), rank (C,))``: the paths are the options of picks, ranked (an option's paths share its
+    pick and rank; lower is better), and a pick wants only its best option that passes: once all of an option's
+    paths have passed their collision checks, its pick's lower-ranked options are checked no further
+    (`_outranked`). Then the result is ``(valid (C,), decided (C,))``: an undecided path is not known either way.
     """
     C = len(paths)
     bad = np.zeros(C, bool)
+    left = np.zeros(C, bool)
     samp = sampling(robot, params)
     # (in groups: bounded work arrays, however many paths)
     for g, samples, owner in densify_groups(paths, lengths, *samp):  # guard: dense sampling
         vb = None if vboxes is None else np.asarray(vboxes[g], np.float32)
         va = None if vboxes_attached is None else np.asarray(vboxes_attached[g], np.float32)
-        bad[g] |= _samples_bad(robot, scene, samples, owner, g.stop - g.start, params, samp[1], vb, attached, va, near)
-    return ~bad
+        rk = None if ranked is None else (np.asarray(ranked[0])[g], np.asarray(ranked[1])[g])
+        b, u = _samples_bad(robot, scene, samples, owner, g.stop - g.start, params, samp[1], vb, attached, va, near, rk)
+        bad[g] |= b
+        left[g] |= u
+    return ~bad if ranked is None else (~bad, ~left)
 
 
 COARSE_STRIDES = (16, 4)
@@ -389,10 +399,24 @@ between of the paths still undecided. The answer is the same; a batch of many pi
 through clutter checked ~30,000 such samples per round, ~70 % of them invalid (FANUC, measured)."""
 
 
-def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, attached, vboxes_att, near) -> np.ndarray:
+def _outranked(pending: np.ndarray, bad: np.ndarray, o: np.ndarray, count: int, ranked) -> np.ndarray:
+    """``(count,)``: the paths of options ranked below their pick's best option all of whose paths have no sample
+    ``pending`` and none invalid (`paths_valid`'s ``ranked``). (That option's limits and tilt between its coarse
+    samples are checked last, so it may still fail: its pick then asks again about the skipped ones.)"""
+    pick, rank = (np.asarray(a, np.int64) for a in ranked)
+    clear = (np.bincount(o[pending], minlength=count) == 0) & ~bad
+    opt = np.unique(np.stack([pick, rank], 1), axis=0, return_inverse=True)[1].ravel()
+    opt_clear = np.bincount(opt, weights=~clear, minlength=opt.max() + 1) == 0
+    best = np.full(pick.max() + 1, np.iinfo(np.int64).max)
+    np.minimum.at(best, pick[opt_clear[opt]], rank[opt_clear[opt]])
+    return rank > best[pick]
+
+
+def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, attached, vboxes_att, near,
+                 ranked=None) -> tuple[np.ndarray, np.ndarray]:
     """Whether any dense sample of each of ``count`` paths is invalid (`densify_batch` ``samples (N, dof)``,
     ``owner (N,)``; ``vboxes (count, V, 6)`` per path): ``(count,)``, the answer `states_valid` of all the
-    samples gives.
+    samples gives; and ``(count,)`` which paths were left undecided (``ranked``: `_outranked`; none without).
 
     Coarse to fine: at stride k the samples at every k-th position of their path (and each path's last) are
     checked with a ``sweep`` of, per joint, half the weighted joint travel ``weights_j Σ |Δq_j|`` along the path
@@ -412,6 +436,8 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         return None if b is None else b[o[idx]]
 
     need = np.ones(len(q), bool)
+    bad = np.zeros(count, bool)
+    skip = np.zeros(count, bool)
     stride = COARSE_STRIDES_SMALL[-1]  # the last level's stride: its interval ends are the first wave's samples
     for k in COARSE_STRIDES if len(q) > SMALL_CHECK else COARSE_STRIDES_SMALL:
         c = np.flatnonzero(need & ((p % k == 0) | last))
@@ -433,23 +459,29 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         alone = ~(np.r_[pair, False] | np.r_[False, pair])  # e.g. a one-sample path: checked with no sweep
         keep[c[alone & ~ok]] = True
         need &= keep
-    bad = np.zeros(count, bool)
+        if ranked is not None:
+            skip |= _outranked(need, bad, o, count, ranked)
+            need &= ~skip[o]
     idx = np.flatnonzero(need)
     waves = [idx]
     if len(idx) > FINE_WAVE:  # (`FINE_WAVE`) interval ends first, then the rest of the paths they leave open
         first = (p[idx] % stride == 0) | last[idx]
         waves = [idx[first], idx[~first]]
+    pending = need.copy()
     for w, idx in enumerate(waves):
         if w:
-            idx = idx[~bad[o[idx]]]
+            if ranked is not None:
+                skip |= _outranked(pending, bad, o, count, ranked)
+            idx = idx[~bad[o[idx]] & ~skip[o[idx]]]
         if len(idx):
             ok = states_valid(robot, scene, q[idx], params, per_sample(vboxes, idx), attached,
                               per_sample(vboxes_att, idx), near)
             bad[o[idx][~ok]] = True
+        pending[waves[w]] = False
     if not params.scene_only and not need.all():
-        idx = np.flatnonzero(~need)
+        idx = np.flatnonzero(~need & ~skip[o])
         bad[o[idx][~poses_valid(robot, q[idx], params)]] = True  # guard: limits and tilt between coarse samples
-    return bad
+    return bad, skip & ~bad
 
 
 def path_tilt_deg(robot: Robot, paths: np.ndarray, lengths: np.ndarray, resolution_deg: float = 1.0) -> np.ndarray:
