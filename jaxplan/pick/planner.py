@@ -450,17 +450,16 @@ class PickPlanner:
                 take = todo[:width]
                 if all(o.kind != "grid" for o in take):
                     take += [o for o in todo[width:] if o.kind == "grid"][:1]
-                batch += [(i, o) for o in take]
-            self._realize_warps([o for _, o in batch])
-            batch = [(i, o) for i, o in batch if not o.checked]  # (a warp the chart could not map has failed)
+                batch += [(i, o, r) for r, o in enumerate(take)]  # (``take`` is in rank order)
+            self._realize_warps([o for _, o, _ in batch])
+            batch = [b for b in batch if not b[1].checked]  # (a warp the chart could not map has failed)
             width *= 2
-            paths = [p for _, o in batch for p in o.check]
-            rank = {id(o): r for i in pending for r, o in enumerate(options[i])}
-            ranked = (np.repeat([i for i, _ in batch], [len(o.check) for _, o in batch]),
-                      np.repeat([rank[id(o)] for _, o in batch], [len(o.check) for _, o in batch]))
+            paths = [p for _, o, _ in batch for p in o.check]
+            n = [len(o.check) for _, o, _ in batch]
+            ranked = np.repeat([i for i, _, _ in batch], n), np.repeat([r for _, _, r in batch], n)
             ok, decided = self._check(paths, attached, ranked)  # guard: stored-path re-check, short and direct motion checks
             k = 0
-            for _, o in batch:  # (an option ranked below a clear one of its pick is left open: it is not needed)
+            for _, o, _ in batch:  # (an option ranked below a clear one of its pick is left open: it is not needed)
                 if decided[k: k + len(o.check)].all():
                     o.passed, o.checked = [bool(v) for v in ok[k: k + len(o.check)]], True
                 k += len(o.check)

@@ -405,10 +405,11 @@ def _outranked(pending: np.ndarray, bad: np.ndarray, o: np.ndarray, count: int, 
     samples are checked last, so it may still fail: its pick then asks again about the skipped ones.)"""
     pick, rank = (np.asarray(a, np.int64) for a in ranked)
     clear = (np.bincount(o[pending], minlength=count) == 0) & ~bad
-    opt = np.unique(np.stack([pick, rank], 1), axis=0, return_inverse=True)[1].ravel()
-    opt_clear = np.bincount(opt, weights=~clear, minlength=opt.max() + 1) == 0
-    best = np.full(pick.max() + 1, np.iinfo(np.int64).max)
-    np.minimum.at(best, pick[opt_clear[opt]], rank[opt_clear[opt]])
+    R = int(rank.max()) + 1
+    opt = pick * R + rank  # an option's paths share it
+    opt_clear = (np.bincount(opt, weights=~clear) == 0)[opt]
+    best = np.full(int(pick.max()) + 1, R)
+    np.minimum.at(best, pick[opt_clear], rank[opt_clear])
     return rank > best[pick]
 
 
@@ -459,7 +460,7 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
         alone = ~(np.r_[pair, False] | np.r_[False, pair])  # e.g. a one-sample path: checked with no sweep
         keep[c[alone & ~ok]] = True
         need &= keep
-        if ranked is not None:
+        if ranked is not None and need.any():
             skip |= _outranked(need, bad, o, count, ranked)
             need &= ~skip[o]
     idx = np.flatnonzero(need)
@@ -470,7 +471,7 @@ def _samples_bad(robot, scene, samples, owner, count, params, weights, vboxes, a
     pending = need.copy()
     for w, idx in enumerate(waves):
         if w:
-            if ranked is not None:
+            if ranked is not None and len(idx):
                 skip |= _outranked(pending, bad, o, count, ranked)
             idx = idx[~bad[o[idx]] & ~skip[o[idx]]]
         if len(idx):
