@@ -231,11 +231,13 @@ def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, first: np.nda
 
 
 def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Edge vectors ``(C, T-1, dof)``, their lengths and which of them are real (inside the path, not zero)."""
-    P = np.asarray(paths, np.float64)
+    """Edge vectors ``(C, T'-1, dof)``, their lengths and which of them are real (inside the path, not zero), ``T'``
+    the longest path's length (a grid pads its motions to its longest one: those edges would add nothing)."""
+    lengths = np.asarray(lengths)
+    P = np.asarray(paths, np.float64)[:, : max(int(lengths.max(initial=0)), 1)]
     d = np.diff(P, axis=1)
     L = np.sqrt(np.einsum("ctj,ctj->ct", d, d))
-    live = (np.arange(P.shape[1] - 1)[None] < (np.asarray(lengths)[:, None] - 1)) & (L > 1e-12)
+    live = (np.arange(P.shape[1] - 1)[None] < (lengths[:, None] - 1)) & (L > 1e-12)
     return d, L, live
 
 
