@@ -39,7 +39,7 @@ MUTANTS: dict[str, list[tuple[str, str]]] = {
     "dense sampling": [("(paths, lengths, *samp)", "(paths, lengths, 20 * samp[0])")],
     "broad phase": [("self._pad)", "self._pad) & False")],
     "coarse-to-fine sweep": [("near, sweep=sweep,", "near, sweep=None,")],
-    "stored-path re-check, short and direct motion checks": [("self._check(paths, attached, ranked)",
+    "stored-path re-check, short and direct motion checks": [("self._check_ranked(paths, attached, ranked)",
                                                               "(np.ones(len(paths), bool),) * 2")],
     "planned path re-validation": [("if path_valid(best, is_valid, config.resolution):", "if True:")],
     "verification": [("a_ok & r_ok & ends", "True")],

@@ -151,7 +151,7 @@ def test_ranked_check_decides_each_pick_up_to_its_best_valid_option():
         pick = np.repeat(np.arange(8), 6)  # 8 picks of 4 options: two of one path, two of two paths
         rank = np.tile([0, 1, 1, 2, 3, 3], 8)
         want = checker.paths_valid(robot, scene, P, L, params, near=near)
-        ok, decided = checker.paths_valid(robot, scene, P, L, params, near=near, ranked=(pick, rank))
+        ok, decided = checker.ranked_paths_valid(robot, scene, P, L, (pick, rank), params, near=near)
         np.testing.assert_array_equal(ok[decided], want[decided])
         for i in range(8):
             m = pick == i

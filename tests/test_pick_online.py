@@ -181,8 +181,8 @@ def test_options_ending_in_collision_skip_their_path_checks(ur10, small_grid, mo
     tips = np.asarray(jaxplan.link_poses(ur10, all_.astype(np.float32)))[:, flange, :3, 3]
     pp.set_scene(Scene.build(boxes=[(p, None, [0.03] * 3) for p in tips]))
     checked, ends = [], []
-    check, end_states = pp._check, pp._end_states
-    monkeypatch.setattr(pp, "_check", lambda paths, attached=False, ranked=None: checked.append(list(paths)) or
+    check, end_states = pp._check_ranked, pp._end_states
+    monkeypatch.setattr(pp, "_check_ranked", lambda paths, attached, ranked: checked.append(list(paths)) or
                         check(paths, attached, ranked))
     monkeypatch.setattr(pp, "_end_states", lambda o, attached: ends.append(len(o)) or end_states(o, attached))
     res = pp.plan_approach(T)

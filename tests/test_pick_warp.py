@@ -133,10 +133,10 @@ def test_options_are_served_in_rank_order():
     verdict = {}
     rounds = []
 
-    def fake_check(paths, attached=False, ranked=None):  # (every path decided)
+    def fake_check(paths, attached, ranked):  # (every path decided)
         rounds.append(list(paths))
         ok = np.array([verdict[p] for p in paths], bool)
-        return ok if ranked is None else (ok, np.ones(len(ok), bool))
+        return ok, np.ones(len(ok), bool)
 
     def opts():
         a = _Option(1.0, "direct", np.zeros(6), check=["direct"])
@@ -144,7 +144,7 @@ def test_options_are_served_in_rank_order():
         c = _Option(1.5, "grid", np.zeros(6), check=["line"])
         return [a, b, c]
 
-    stub = types.SimpleNamespace(_check=fake_check, _realize_warps=lambda options: None,
+    stub = types.SimpleNamespace(_check_ranked=fake_check, _realize_warps=lambda options: None,
                                  _end_states=lambda options, attached: None)  # every target state clear
     verdict.update(direct=False, warped=True, line=True)
     chosen = PickPlanner._serve(stub, [opts()], False)[0]
@@ -187,10 +187,9 @@ def test_repair_candidates_check_the_stored_approaches_left_open():
 
     checked = []
 
-    def fake_check(paths, attached=False, ranked=None):  # (every path decided)
+    def fake_check(paths, attached=False):
         checked.append(list(paths))
-        ok = np.array([p == "clear" for p in paths], bool)
-        return ok if ranked is None else (ok, np.ones(len(ok), bool))
+        return np.array([p == "clear" for p in paths], bool)
 
     def grid(stored, passed):
         return _Option(1.0, "grid", np.zeros(6), stored=stored, check=[stored, "line"], passed=passed, checked=True,

@@ -236,6 +236,7 @@ def run(args) -> dict:
         pp.plan_approach(T)
     ms, modes, ours_ok, colliding, tilt = {}, Counter(), np.zeros(n, bool), 0, 0.0
     retract_ok, retract_ms, sizes, why_ours, phases, retract_modes = 0, [], [], [], [], Counter()
+    returned = []  # (scene, approach, retract or None) of every successful query
     for i, (T, scene) in enumerate(problems):
         sizes.append(sum(scene.counts().values()))
         counter.armed = True  # only the planner's own calls count, not this benchmark's checks
@@ -252,19 +253,24 @@ def run(args) -> dict:
         if not res.success:
             continue
         ours_ok[i] = True
-        colliding += exact.path_collides(res.path, scene, resolution_deg=1.0)
-        tilt = max(tilt, float(path_tilt_deg(robot, res.path[None], np.array([len(res.path)]))[0]))
         counter.armed = True
         t = time.perf_counter()
         ret = pp.plan_retract(res.path[-1])
         retract_ms.append((time.perf_counter() - t) * 1e3)
         retract_modes[ret.mode] += 1
         counter.armed = False
-        if ret.success:
-            retract_ok += 1
-            colliding += exact.path_collides(ret.path, scene, resolution_deg=1.0, attached=obj)
+        retract_ok += ret.success
+        returned.append((scene, res.path, ret.path if ret.success else None))
         print(f"ours {i + 1}/{n}: {res.mode} {dt:.1f} ms, retract {ret.mode}", flush=True)
     compiles = counter.count
+    # The independent re-check (coal, real meshes) of every returned approach and retract, after the timed loop: it
+    # is this benchmark's instrument, not the planner's work, and run between queries its mesh work left the next
+    # query's caches cold (UR10 p50 2.11 against 1.82 ms, measured alternating in one process at 45d682e).
+    for scene, approach, retract in returned:
+        colliding += exact.path_collides(approach, scene, resolution_deg=1.0)
+        tilt = max(tilt, float(path_tilt_deg(robot, approach[None], np.array([len(approach)]))[0]))
+        if retract is not None:
+            colliding += exact.path_collides(retract, scene, resolution_deg=1.0, attached=obj)
     peer_ok, peer_ms, peer_why, lost_detail = np.zeros(n, bool), [], {}, []
     margin = resolve_margin(robot, pp.params.check)
     for i, (T, scene) in enumerate(problems):

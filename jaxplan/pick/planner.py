@@ -37,8 +37,8 @@ from jaxplan.pick.params import QUERY_CAPACITY, QUERY_CAPACITY_SMALL, PickParams
 from jaxplan.pick.warp import warp
 from jaxplan.planning.chart import (align_to_chart, chart_for, chart_from_joints, chart_solutions, chart_to_joints,
                                     realize_lines)
-from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, resolve_margin, sampling,
-                                      self_clear, states_valid)
+from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_valid, poses_valid, ranked_paths_valid,
+                                      resolve_margin, sampling, self_clear, states_valid)
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
@@ -241,14 +241,22 @@ class PickPlanner:
         qa, inside = out[:, : K * dof].reshape(R, K, dof), out[:, K * dof: K * dof + K] > 0.5
         return qa, inside, out[:, K * dof + K: -1], out[:, -1] > 0.5
 
-    def _check(self, paths: list[np.ndarray], attached: bool = False, ranked=None):
-        """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``; with
-        ``ranked = (pick, rank)`` (`paths_valid`) also which paths it decided, ``(C,)``."""
+    def _check(self, paths: list[np.ndarray], attached: bool = False) -> np.ndarray:
+        """Dense check of joint paths against the live scene (near obstacles only, fixed shapes): ``(C,)``."""
         if not paths:
-            return np.zeros(0, bool) if ranked is None else (np.zeros(0, bool), np.zeros(0, bool))
+            return np.zeros(0, bool)
         P, L = pad_paths(paths, self.robot.dof)
         return paths_valid(self.robot, self.live.full, P, L, self.params.check,
-                           attached=self._obj if attached else None, near=self._near, ranked=ranked)
+                           attached=self._obj if attached else None, near=self._near)
+
+    def _check_ranked(self, paths: list[np.ndarray], attached: bool, ranked) -> tuple[np.ndarray, np.ndarray]:
+        """`_check` of the options of picks, ``ranked = (pick, rank)`` per path: ``(valid, decided)``
+        (`ranked_paths_valid`)."""
+        if not paths:
+            return np.zeros(0, bool), np.zeros(0, bool)
+        P, L = pad_paths(paths, self.robot.dof)
+        return ranked_paths_valid(self.robot, self.live.full, P, L, ranked, self.params.check,
+                                  attached=self._obj if attached else None, near=self._near)
 
     def _states(self, q: np.ndarray, attached: bool = False) -> np.ndarray:
         return states_valid(self.robot, self.live.full, q, self.params.check,
@@ -457,7 +465,7 @@ class PickPlanner:
             paths = [p for _, o, _ in batch for p in o.check]
             n = [len(o.check) for _, o, _ in batch]
             ranked = np.repeat([i for i, _, _ in batch], n), np.repeat([r for _, _, r in batch], n)
-            ok, decided = self._check(paths, attached, ranked)  # guard: stored-path re-check, short and direct motion checks
+            ok, decided = self._check_ranked(paths, attached, ranked)  # guard: stored-path re-check, short and direct motion checks
             k = 0
             for _, o, _ in batch:  # (an option ranked below a clear one of its pick is left open: it is not needed)
                 if decided[k: k + len(o.check)].all():

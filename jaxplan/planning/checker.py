@@ -354,17 +354,37 @@ def paths_valid(
     attached: np.ndarray | None = None,
     vboxes_attached: np.ndarray | None = None,
     near: tuple[int, ...] | None = None,
-    ranked: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+) -> np.ndarray:
     """Validity of whole padded paths ``(C, T, dof)``, densified at ``params.resolution_deg``: ``(C,)``.
 
     ``vboxes``/``vboxes_attached`` are per path, ``(C, V, 6)``.
-
-    ``ranked = (pick (C,), rank (C,))``: the paths are the options of picks, ranked (an option's paths share its
-    pick and rank; lower is better), and a pick wants only its best option that passes: once all of an option's
-    paths have passed their collision checks, its pick's lower-ranked options are checked no further
-    (`_outranked`). Then the result is ``(valid (C,), decided (C,))``: an undecided path is not known either way.
     """
+    bad, _ = _paths_bad(robot, scene, paths, lengths, params, vboxes, attached, vboxes_attached, near, None)
+    return ~bad
+
+
+def ranked_paths_valid(
+    robot: Robot,
+    scene: Scene,
+    paths: np.ndarray,
+    lengths: np.ndarray,
+    ranked: tuple[np.ndarray, np.ndarray],
+    params: CheckParams = CheckParams(),
+    attached: np.ndarray | None = None,
+    near: tuple[int, ...] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`paths_valid` of the options of picks: ``(valid (C,), decided (C,))``; an undecided path is not known either way.
+
+    ``ranked = (pick (C,), rank (C,))``: an option's paths share its pick and rank (lower is better), and a pick
+    wants only its best option that passes: once all of an option's paths have passed their collision checks, its
+    pick's lower-ranked options are checked no further (`_outranked`); a decided path has `paths_valid`'s verdict.
+    """
+    bad, left = _paths_bad(robot, scene, paths, lengths, params, None, attached, None, near, ranked)
+    return ~bad, ~left
+
+
+def _paths_bad(robot, scene, paths, lengths, params, vboxes, attached, vboxes_attached, near, ranked):
+    """``(bad (C,), undecided (C,))`` of `paths_valid` / `ranked_paths_valid` (``ranked`` None: all decided)."""
     C = len(paths)
     bad = np.zeros(C, bool)
     left = np.zeros(C, bool)
@@ -377,7 +397,7 @@ def paths_valid(
         b, u = _samples_bad(robot, scene, samples, owner, g.stop - g.start, params, samp[1], vb, attached, va, near, rk)
         bad[g] |= b
         left[g] |= u
-    return ~bad if ranked is None else (~bad, ~left)
+    return bad, left
 
 
 COARSE_STRIDES = (16, 4)
