@@ -27,7 +27,7 @@ import numpy as np
 
 from jaxplan._files import atomic_write
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.store import OK, CellGrid, require_robot
+from jaxplan.grid.store import OK, SOURCE, CellGrid, require_robot
 from jaxplan.ik import check_pose_array, select_branch, within_limits
 from jaxplan.kinematics import tool_pose
 from jaxplan.paths import densify_batch, line_durations, pad_paths, path_corners, path_durations, polyline_durations
@@ -184,13 +184,17 @@ class PickPlanner:
         if len(ok):
             self._approach_s = _StoredDurations(grid.approach, grid.approach_len, ok, self._vmax, self._amax)
             self._retract_s = _StoredDurations(grid.retract, grid.retract_len, ok, self._vmax, self._amax)
-            # On a linear chart a straight stored motion warped onto a target is the straight motion to it: such
-            # warps duplicate the direct option where it is offered.
+            # A straight stored motion warped onto a target is the straight motion to it: such warps duplicate the
+            # direct option where it is offered. On a linear chart exactly (a joint-space line); on another the
+            # stored straight chart motions (source "direct") warp to within the warp's spacing of the chart line
+            # (its time-share weights against the line's chart parameter): eight near-copies of a pick's direct
+            # motion, checked one after another when it failed (FANUC picks of 20 ms in 5 rounds of checks).
             if self.chart.linear:
                 self._approach_straight = path_corners(grid.approach[ok], grid.approach_len[ok], STRAIGHT) == 0
                 self._retract_straight = path_corners(grid.retract[ok], grid.retract_len[ok], STRAIGHT) == 0
             else:
-                self._approach_straight = self._retract_straight = np.zeros(len(ok), bool)
+                self._approach_straight, self._retract_straight = (grid.source[ok, k] == SOURCE.index("direct")
+                                                                   for k in (0, 1))
         else:
             self._approach_s = self._retract_s = np.zeros(0)
             self._approach_straight = self._retract_straight = np.zeros(0, bool)
