@@ -124,3 +124,44 @@ def test_a_warped_motion_through_an_obstacle_is_not_returned(computed):
     res = planner.plan_approach(T)
     if res.success:
         assert not exact.path_collides(res.path, scene, resolution_deg=1.0), res.reason
+
+
+def test_warps_of_straight_chart_approaches_are_the_direct_motion(computed, monkeypatch):
+    """On a non-linear chart a stored straight chart approach (the grid's source "direct") warped onto a target a few
+    cm away lies on the straight chart line to it, so a pick beside such a cell is offered the direct motion and no
+    copy of it as a warp (each copy was checked in turn when the direct motion was blocked)."""
+    from jaxplan.grid.store import SOURCE
+    from jaxplan.pick.planner import PickPlanner
+    from jaxplan.planning.chart import chart_from_joints
+
+    robot, grid, _, _ = computed
+    planner = jaxplan.PickPlanner(robot, grid)
+    if planner.chart.linear:
+        pytest.skip("linear chart: a straight stored motion is a joint-space line (path_corners)")
+    rows = np.nonzero(grid.source[planner._ok, 0] == SOURCE.index("direct"))[0]
+    assert len(rows), "no straight stored approach in the small grid"
+    offered = []
+    serve = PickPlanner._serve
+    monkeypatch.setattr(planner, "_serve", lambda options, attached: offered.append(options) or
+                        serve(planner, options, attached))
+    tested = 0
+    for r in rows[:4]:
+        P = grid.poses[planner._ok[r]].astype(float)
+        T = gripper_down(P[:3, 3][None] + [0.02, -0.015, 0.0], np.array([np.arctan2(P[1, 0], P[0, 0]) + 0.2]))[0]
+        _, _, qt, found = planner._ik(T[None], planner._qc[r][None])
+        if not found[0]:
+            continue
+        W, L, _, ok = planner._warped(np.array([r]), qt[:1].astype(np.float64), True)
+        assert ok[0]
+        U = np.asarray(chart_from_joints(robot, planner.chart, W[0, : L[0]]), np.float64)
+        t = (U - U[0]) @ (U[-1] - U[0]) / ((U[-1] - U[0]) @ (U[-1] - U[0]))
+        assert np.abs(U - (U[0] + t[:, None] * (U[-1] - U[0]))).max() < 1e-5  # on the chart line to the target
+        offered.clear()
+        planner.plan_approach(T)
+        opts = offered[0][0]
+        direct = [o.q_target for o in opts if o.kind == "direct"]
+        if not any(np.abs(d - qt[0]).max() < 1e-6 for d in direct):
+            continue  # (the direct option is on another branch: the warp stays)
+        assert not [o for o in opts if o.kind == "warp" and o.cell == r], "a copy of the direct motion as a warp"
+        tested += 1
+    assert tested

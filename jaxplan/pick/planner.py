@@ -185,10 +185,10 @@ class PickPlanner:
             self._approach_s = _StoredDurations(grid.approach, grid.approach_len, ok, self._vmax, self._amax)
             self._retract_s = _StoredDurations(grid.retract, grid.retract_len, ok, self._vmax, self._amax)
             # A straight stored motion warped onto a target is the straight motion to it: such warps duplicate the
-            # direct option where it is offered. On a linear chart exactly (a joint-space line); on another the
-            # stored straight chart motions (source "direct") warp to within the warp's spacing of the chart line
-            # (its time-share weights against the line's chart parameter): eight near-copies of a pick's direct
-            # motion, checked one after another when it failed (FANUC picks of 20 ms in 5 rounds of checks).
+            # direct option where it is offered. On a linear chart a joint-space line; on another a stored straight
+            # chart motion (source "direct") warps onto the straight chart line to the target (to float precision;
+            # only its waypoints' spacing differs): up to eight copies of a pick's direct motion, checked one after
+            # another when it was blocked (FANUC picks of 20 ms in five rounds of checks).
             if self.chart.linear:
                 self._approach_straight = path_corners(grid.approach[ok], grid.approach_len[ok], STRAIGHT) == 0
                 self._retract_straight = path_corners(grid.retract[ok], grid.retract_len[ok], STRAIGHT) == 0
