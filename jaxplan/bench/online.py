@@ -306,8 +306,12 @@ def run(args) -> dict:
     batch_modes_any = dict(Counter(r.mode for r in pp.plan_approaches(T_any)))
 
     def batch_vs_sequential(targets) -> tuple[float, float]:
+        """Median seconds of the batch and of the same picks one by one: one untimed batch first (a set of targets
+        the batch path has not served yet ran ~3x slower in its first call, measured), then four runs each,
+        alternating."""
+        pp.plan_approaches(targets)
         tb, ts = [], []
-        for k in range(2):
+        for k in range(4):
             for which in ((0, 1) if k % 2 == 0 else (1, 0)):
                 t = time.perf_counter()
                 if which == 0:
