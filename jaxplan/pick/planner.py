@@ -445,22 +445,29 @@ class PickPlanner:
         round the target configurations of every option still open are checked, as states, in one call
         (`_end_states`): an option that ends in collision fails without its paths checked (`_fail_at_end`), so a
         pick whose every target collides ends there. A pick takes its first option in rank order once every
-        option before it has been checked and failed."""
+        option before it has been checked and failed; options ranked below one that has passed are not checked."""
         chosen: list[_Option | None] = [None] * len(options)
         pending = [i for i in range(len(options)) if options[i]]
         width = 1
+
+        def open_(i: int) -> tuple[list[_Option], bool]:
+            """Pick ``i``'s unchecked options ranked above its best one that has passed (all, if none has), and
+            whether one has."""
+            best = next((k for k, o in enumerate(options[i]) if o.checked and all(o.passed)), None)
+            return [o for o in options[i][:best] if not o.checked], best is not None
+
         while pending:
             if width == 2:  # the second round: its picks' first choices failed, often at the target itself
-                fresh = [o for i in pending for o in options[i] if not o.checked]
+                fresh = [o for i in pending for o in open_(i)[0]]
                 self._end_states(fresh, attached)
                 for o in fresh:
                     if o.end_blocked:
                         _fail_at_end(o)
             batch = []
             for i in pending:
-                todo = [o for o in options[i] if not o.checked]
+                todo, passed = open_(i)
                 take = todo[:width]
-                if all(o.kind != "grid" for o in take):
+                if not passed and all(o.kind != "grid" for o in take):
                     take += [o for o in todo[width:] if o.kind == "grid"][:1]
                 batch += [(i, o, r) for r, o in enumerate(take)]  # (``take`` is in rank order)
             self._realize_warps([o for _, o, _ in batch])
@@ -482,7 +489,7 @@ class PickPlanner:
                     if all(o.passed):
                         chosen[i] = o
                         break
-            pending = [i for i in pending if chosen[i] is None and any(not o.checked for o in options[i])]
+            pending = [i for i in pending if chosen[i] is None and open_(i)[0]]
         return chosen
 
     def _end_states(self, options: list[_Option], attached: bool) -> None:
