@@ -175,6 +175,16 @@ def test_options_are_served_in_rank_order():
     a, c, late = opts()[0], opts()[2], _Option(1.6, "grid", np.zeros(6), stored="stored", check=["stored", "line"])
     assert PickPlanner._serve(stub, [[a, c, late]], False)[0] is None and rounds == [["direct", "line"], []]
     assert [o.passed for o in (a, c, late)] == [[False], [False], [None, False]]
+    # Once an option has passed, only the ones ranked above it are still checked (and their target states): here
+    # the warp, not the lift and the second grid option ranked below the grid option that passed in round one.
+    rounds.clear()
+    verdict.update(direct=False, warped=False, line=True, lift="x", stored=True)
+    ends = []
+    stub._end_states = lambda options, attached: ends.extend(o.kind for o in options)
+    lift = _Option(1.55, "lift", np.zeros(6), check=["lift"])
+    o = opts() + [lift, _Option(1.6, "grid", np.zeros(6), check=["stored"])]
+    chosen = PickPlanner._serve(stub, [o], False)[0]
+    assert chosen is o[2] and rounds == [["direct", "line"], ["warped"]] and ends == ["warp"]
 
 
 def test_repair_candidates_check_the_stored_approaches_left_open():
