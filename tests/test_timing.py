@@ -296,3 +296,35 @@ def test_vectorized_lines_equal_the_per_path_route(limits):
         np.testing.assert_allclose(fast.positions, ref.positions, rtol=0, atol=1e-12)
         np.testing.assert_allclose(fast.velocities, ref.velocities, rtol=1e-12, atol=1e-12)
         np.testing.assert_array_equal(fast.segment, ref.segment)
+
+
+def test_blendable_says_where_blend_has_something_to_round():
+    """`blendable` lets the planner skip `blend` where it would return no window: never False for a path `blend`
+    rounds (corners just above and below its 1° threshold, duplicates, densified straight runs, one-edge paths),
+    and the same for a batch as path by path."""
+    from jaxplan.timing import blendable
+
+    rng = np.random.default_rng(5)
+    paths, rounded = [], []
+    for trial in range(120):
+        k = int(rng.integers(2, 6))
+        P = [rng.uniform(-1, 1, 6)]
+        d = rng.normal(size=6)
+        for _ in range(k - 1):
+            turn = np.radians(rng.choice([0.0, 0.5, 0.999, 1.001, 1.5, 20.0]))
+            e = rng.normal(size=6)
+            e -= (e @ d) / (d @ d) * d
+            d = np.cos(turn) * d / np.linalg.norm(d) + np.sin(turn) * e / np.linalg.norm(e)
+            step = d * rng.uniform(0.05, 0.4)
+            n = int(rng.integers(1, 4))  # a densified edge: collinear waypoints
+            P += [P[-1] + step * (j + 1) / n for j in range(n)]
+            if rng.random() < 0.2:
+                P.append(P[-1].copy())  # a duplicate waypoint
+        P = np.array(P)
+        paths.append(P)
+        rounded.append(bool(blend(P, 0.02).windows))
+    flags = blendable(paths)
+    assert not np.any(np.array(rounded) & ~flags)  # never skips a path blend rounds
+    assert np.array_equal(flags, [blendable([P])[0] for P in paths])
+    assert flags.sum() > sum(rounded) / 2 and (~flags).sum() > 10  # both kinds occur
+    assert not blendable([np.zeros((2, 6)), np.linspace(0, 1, 9)[:, None] * np.ones(6)]).any()

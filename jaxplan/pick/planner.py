@@ -43,7 +43,7 @@ from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
-from jaxplan.timing import blend, parameterize, parameterize_many
+from jaxplan.timing import blend, blendable, parameterize, parameterize_many
 from jaxplan.trajectory import concatenate_paths
 
 
@@ -751,7 +751,11 @@ class PickPlanner:
         cat = [concatenate_paths(job[0]) for job in jobs]
         t = time.perf_counter()
         tried = [self.params.blend > 0 and len(path) > 2 and not exact for path, _ in cat]
-        blends = [blend(path, self.params.blend, sg) if on else None for (path, sg), on in zip(cat, tried)]
+        blends: list = [None] * len(cat)
+        on = [i for i, t in enumerate(tried) if t]
+        for i, corner in zip(on, blendable([cat[i][0] for i in on])):  # (a path with no corner has nothing to round)
+            if corner:
+                blends[i] = blend(cat[i][0], self.params.blend, cat[i][1])
         windows = [[b.path[i : j + 1] for i, j in b.windows] if b is not None else [] for b in blends]
         flat = [w for ws in windows for w in ws]
         ok = self._check(flat, attached) if flat else np.ones(0, bool)  # guard: blend re-check
