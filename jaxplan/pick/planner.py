@@ -752,8 +752,8 @@ class PickPlanner:
         t = time.perf_counter()
         tried = [self.params.blend > 0 and len(path) > 2 and not exact for path, _ in cat]
         blends: list = [None] * len(cat)
-        on = [i for i, t in enumerate(tried) if t]
-        for i, corner in zip(on, blendable([cat[i][0] for i in on])):  # (a path with no corner has nothing to round)
+        blended = [i for i in range(len(cat)) if tried[i]]
+        for i, corner in zip(blended, blendable([cat[i][0] for i in blended])):  # (no corner: nothing to round)
             if corner:
                 blends[i] = blend(cat[i][0], self.params.blend, cat[i][1])
         windows = [[b.path[i : j + 1] for i, j in b.windows] if b is not None else [] for b in blends]
