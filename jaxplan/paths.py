@@ -190,8 +190,8 @@ def path_durations(paths: np.ndarray, lengths: np.ndarray, vmax: np.ndarray, ama
     ``r`` the slowest edge's time to accelerate to full speed (``max_j |d_j| / amax_j`` over its full-speed time)."""
     d, L, live = _edges(paths, lengths)
     C, E = live.shape
-    return _run_durations(d.reshape(C * E, d.shape[-1]), L.reshape(-1), live.reshape(-1), np.arange(C) * E, vmax, amax,
-                          corner)
+    return _run_durations(d.reshape(C * E, d.shape[-1]), L.reshape(-1), live.reshape(-1), np.repeat(np.arange(C), E),
+                          np.arange(C) * E, vmax, amax, corner)
 
 
 def polyline_durations(paths: Sequence[np.ndarray], vmax: np.ndarray, amax: np.ndarray,
@@ -202,19 +202,14 @@ def polyline_durations(paths: Sequence[np.ndarray], vmax: np.ndarray, amax: np.n
     n = np.array([len(p) for p in paths], np.int64)
     if len(n) == 0:
         return np.zeros(0)
-    Q = np.concatenate([np.asarray(p, np.float64) for p in paths])
-    d = np.diff(Q, axis=0)
-    L = np.sqrt(np.einsum("ej,ej->e", d, d))
-    first = np.cumsum(n) - n  # each path's first waypoint: its edges start there
-    owner = np.repeat(np.arange(len(n)), n)[:-1]
-    live = (np.arange(len(d)) - first[owner] < n[owner] - 1) & (L > 1e-12)  # (not an edge between two paths)
-    return _run_durations(d, L, live, first, vmax, amax, corner)
+    d, L, live, owner = _flat_edges(paths, n)
+    return _run_durations(d, L, live, owner, np.cumsum(n) - n, vmax, amax, corner)
 
 
-def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, first: np.ndarray, vmax, amax,
+def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, owner: np.ndarray, first: np.ndarray, vmax, amax,
                    corner: float) -> np.ndarray:
-    """`path_durations` from flat edges ``d (E, dof)``, lengths ``L (E,)``, ``live (E,)``, path ``c`` owning the
-    edges ``first[c]`` up to the next path's first (the non-live ones among them add nothing)."""
+    """`path_durations` from flat edges ``d (E, dof)``, lengths ``L (E,)``, ``live (E,)``, path ``owner (E,)``, path
+    ``c`` owning the edges ``first[c]`` up to the next path's first (the non-live ones among them add nothing)."""
     a = np.abs(d)
     t_v = np.where(live, np.max(a / np.asarray(vmax, np.float64), -1, initial=0.0), 0.0)
     t_a = np.max(a / np.asarray(amax, np.float64), -1, initial=0.0)
@@ -223,11 +218,21 @@ def _run_durations(d: np.ndarray, L: np.ndarray, live: np.ndarray, first: np.nda
     at = np.minimum(first, len(d))  # (a last path without edges: the appended zero)
     cruise = np.add.reduceat(np.append(t_v, 0.0), at)
     ramp = np.maximum.reduceat(np.append(r, 0.0), at)
-    sharp = np.r_[False, _sharp(d, L, live, corner)]  # (counted at the second edge of the pair)
-    sharp[at[at < len(sharp)]] = False  # (a path's first edge turns from the previous path's last: no corner)
-    runs = 1 + np.add.reduceat(np.append(sharp, False).astype(np.int64), at)
+    runs = 1 + _turns(d, L, live, owner, len(first), corner)
     per = cruise / runs
     return runs * np.where(per < ramp, 2.0 * np.sqrt(per * ramp), per + ramp)
+
+
+def _flat_edges(paths: Sequence[np.ndarray], n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The edges of polylines ``paths[c] (n[c], dof)`` in one flat array: ``d (E, dof)``, lengths ``L (E,)``,
+    ``live (E,)`` (inside a path and not zero) and ``owner (E,)``, ``E = Σ n - 1``."""
+    Q = np.concatenate([np.asarray(p, np.float64).reshape(len(p), -1) for p in paths])
+    d = np.diff(Q, axis=0)
+    L = np.sqrt(np.einsum("ej,ej->e", d, d))
+    first = np.cumsum(n) - n  # each path's first waypoint: its edges start there
+    owner = np.repeat(np.arange(len(n)), n)[:-1]
+    live = (np.arange(len(d)) - first[owner] < n[owner] - 1) & (L > 1e-12)  # (not an edge between two paths)
+    return d, L, live, owner
 
 
 def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -241,22 +246,33 @@ def _edges(paths: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return d, L, live
 
 
-def _sharp(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
-    """Whether consecutive live edges ``d (..., E, dof)`` turn by more than ``corner``: ``(..., E-1)``,
-    ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing."""
-    dot = np.einsum("...j,...j->...", d[..., :-1, :], d[..., 1:, :])
-    return live[..., 1:] & live[..., :-1] & (dot < np.cos(corner) * (L[..., :-1] * L[..., 1:]))
-
-
-def _corners(d: np.ndarray, L: np.ndarray, live: np.ndarray, corner: float) -> np.ndarray:
-    """Corners sharper than ``corner`` between consecutive live edges, per padded path ``(C,)``."""
-    return np.sum(_sharp(d, L, live, corner), axis=1)
+def _turns(d: np.ndarray, L: np.ndarray, live: np.ndarray, owner: np.ndarray, count: int, corner: float) -> np.ndarray:
+    """Corners sharper than ``corner`` per path ``(count,)`` of flat edges ``d (E, dof)``, lengths ``L (E,)``, path
+    ``owner (E,)``: between consecutive ``live`` edges of one path (a repeated waypoint's zero edge dropped first, as
+    `jaxplan.timing` drops it), ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing."""
+    k = np.flatnonzero(live)
+    a, b = k[:-1], k[1:]
+    dot = np.einsum("ej,ej->e", d[a], d[b])
+    sharp = (owner[a] == owner[b]) & (dot < np.cos(corner) * (L[a] * L[b]))
+    return np.bincount(owner[b][sharp], minlength=count)
 
 
 def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
     """Number of corners sharper than ``corner`` [rad] of padded polylines ``(C, T, dof)`` → ``(C,)`` (the
     stops `path_durations` counts besides the ends)."""
-    return _corners(*_edges(paths, lengths), corner)
+    d, L, live = _edges(paths, lengths)
+    C, E = live.shape
+    return _turns(d.reshape(C * E, -1), L.reshape(-1), live.reshape(-1), np.repeat(np.arange(C), E), C, corner)
+
+
+def polyline_corners(paths: Sequence[np.ndarray], corner: float = np.radians(10.0)) -> np.ndarray:
+    """`path_corners` of polylines ``paths[c] (T_c, dof)`` of any lengths, all their edges in one flat array:
+    ``(C,)``."""
+    n = np.array([len(p) for p in paths], np.int64)
+    if len(n) == 0:
+        return np.zeros(0, np.int64)
+    d, L, live, owner = _flat_edges(paths, n)
+    return _turns(d, L, live, owner, len(n), corner)
 
 
 def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
@@ -274,4 +290,4 @@ def pad_paths(paths: Sequence[np.ndarray | None], n: int, dtype=np.float32) -> t
 
 
 __all__ = ["GROUP_SAMPLES", "densify", "densify_batch", "densify_groups", "line_durations", "pad_paths", "path_corners", "path_durations", "path_groups", "path_length",
-           "path_lengths", "path_order", "polyline_durations", "sample_positions", "segment_points"]
+           "path_lengths", "path_order", "polyline_corners", "polyline_durations", "sample_positions", "segment_points"]

@@ -106,6 +106,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxplan.paths import polyline_corners
 from jaxplan.trajectory import JointTrajectory, check_waypoints
 
 __all__ = ["Blend", "blend", "blendable", "corners_stop", "parameterize", "parameterize_batch", "parameterize_lines",
@@ -959,23 +960,10 @@ def blendable(paths: Sequence[np.ndarray], min_angle: float = math.radians(1.0))
     ``min_angle``); where not, it returns no window and the path unrounded. All paths' edges in one array
     operation (a blend call costs ~0.2 ms even when there is nothing to round; most of a FANUC batch's paths).
 
-    Conservative: consecutive non-duplicate edges turning by more than ``min_angle`` less 1e-6 rad count (more than
-    the merged nearly-collinear waypoints of a path of up to 10⁵ points can add), so a path `blend` would round is
-    never called unblendable."""
-    B = len(paths)
-    n = np.array([len(P) for P in paths], np.int64)
-    if B == 0 or n.max() < 3:
-        return np.zeros(B, bool)
-    W = np.concatenate([np.asarray(P, np.float64).reshape(len(P), -1) for P in paths])
-    owner = np.repeat(np.arange(B), n)
-    D = np.diff(W, axis=0)
-    L = np.linalg.norm(D, axis=1)
-    live = np.flatnonzero((owner[1:] == owner[:-1]) & (L >= _DUP_TOL))  # the edges inside a path, duplicates dropped
-    U = D[live] / L[live, None]
-    o = owner[live]
-    cosang = np.clip(np.einsum("kj,kj->k", U[:-1], U[1:]), -1.0, 1.0)
-    sharp = (o[1:] == o[:-1]) & (np.arccos(cosang) > min_angle - 1e-6)
-    return np.bincount(o[1:][sharp], minlength=B) > 0
+    Conservative: consecutive non-duplicate edges turning by more than ``min_angle`` less 1e-6 rad count
+    (`jaxplan.paths.polyline_corners`; more than the merged nearly-collinear waypoints of a path of up to 10⁵ points
+    can add), so a path `blend` would round is never called unblendable."""
+    return polyline_corners(paths, min_angle - 1e-6) > 0
 
 
 # ----------------------------------------------------------------------------------------------

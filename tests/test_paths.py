@@ -125,6 +125,34 @@ def test_polyline_durations_equal_path_durations_of_the_padded_paths():
     assert polyline_durations([], v2, a2).shape == (0,)
 
 
+def test_a_repeated_waypoint_does_not_hide_a_corner():
+    """A corner whose waypoint is repeated (a join of two pieces, a stored motion's padding) is still a corner to
+    `path_corners`, `polyline_corners` and the duration estimate, as it is a stop to the time parameterization
+    (which drops repeated waypoints first); random polylines agree padded and unpadded."""
+    from jaxplan.paths import line_durations, pad_paths, path_corners, path_durations, polyline_corners
+    from jaxplan.timing import parameterize
+
+    v2, a2 = np.array([2.0, 2.0]), np.array([1.4, 1.4])
+    plain = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    twice = plain[[0, 1, 1, 2]]
+    P, L = pad_paths([plain, twice], 2, np.float64)
+    assert path_corners(P, L).tolist() == [1, 1]
+    assert polyline_corners([plain, twice]).tolist() == [1, 1]
+    one = line_durations(np.array([1.0, 0.0]), v2, a2)
+    np.testing.assert_allclose(path_durations(P, L, v2, a2), [2 * one, 2 * one], rtol=1e-12)
+    traj = parameterize(twice, v2, a2, ("a", "b"))
+    stops = np.flatnonzero(np.abs(traj.velocities).max(1) < 1e-9)
+    assert len(stops) == 3  # start, the corner, the end
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        paths = [np.cumsum(rng.normal(0, 0.1, (int(rng.integers(1, 30)), 6)), 0) for _ in range(int(rng.integers(1, 9)))]
+        for p in paths:
+            p[rng.random(len(p)) < 0.3] = p[0]
+        P, L = pad_paths(paths, 6, np.float64)
+        assert np.array_equal(polyline_corners(paths), path_corners(P, L))
+    assert polyline_corners([]).shape == (0,)
+
+
 def test_path_order_sorts_densify_output_as_a_stable_sort_would():
     from jaxplan.paths import densify_batch, path_order, sample_positions
 
