@@ -185,16 +185,15 @@ class PickPlanner:
             self._approach_s = _StoredDurations(grid.approach, grid.approach_len, ok, self._vmax, self._amax)
             self._retract_s = _StoredDurations(grid.retract, grid.retract_len, ok, self._vmax, self._amax)
             # A straight stored motion warped onto a target is the straight motion to it: such warps duplicate the
-            # direct option where it is offered. On a linear chart a joint-space line; on another a stored straight
-            # chart motion (source "direct") warps onto the straight chart line to the target (to float precision;
-            # only its waypoints' spacing differs): up to eight copies of a pick's direct motion, checked one after
-            # another when it was blocked (FANUC picks of 20 ms in five rounds of checks).
-            if self.chart.linear:
-                self._approach_straight = path_corners(grid.approach[ok], grid.approach_len[ok], STRAIGHT) == 0
-                self._retract_straight = path_corners(grid.retract[ok], grid.retract_len[ok], STRAIGHT) == 0
-            else:
-                self._approach_straight, self._retract_straight = (grid.source[ok, k] == SOURCE.index("direct")
-                                                                   for k in (0, 1))
+            # direct option where it is offered. Straight: a stored straight chart motion (source "direct"), which
+            # warps onto the straight chart line to the target (to float precision; only its waypoints' spacing
+            # differs), or on a linear chart any stored motion with no corner (a joint-space line is a chart line).
+            # Up to eight copies of a pick's direct motion were checked one after another when it was blocked (FANUC
+            # picks of 20 ms in five rounds of checks).
+            self._approach_straight, self._retract_straight = (
+                (grid.source[ok, k] == SOURCE.index("direct"))
+                | (bool(self.chart.linear) & (path_corners(P[ok], n[ok], STRAIGHT) == 0))
+                for k, (P, n) in enumerate(((grid.approach, grid.approach_len), (grid.retract, grid.retract_len))))
         else:
             self._approach_s = self._retract_s = np.zeros(0)
             self._approach_straight = self._retract_straight = np.zeros(0, bool)
