@@ -455,16 +455,18 @@ class PickPlanner:
             best = next((k for k, o in enumerate(options[i]) if o.checked and all(o.passed)), None)
             return [o for o in options[i][:best] if not o.checked], best is not None
 
+        opened = {i: open_(i) for i in pending}  # (each round's, from the checks of the rounds before)
         while pending:
             if width == 2:  # the second round: its picks' first choices failed, often at the target itself
-                fresh = [o for i in pending for o in open_(i)[0]]
+                fresh = [o for i in pending for o in opened[i][0]]
                 self._end_states(fresh, attached)
                 for o in fresh:
                     if o.end_blocked:
                         _fail_at_end(o)
+                opened = {i: ([o for o in todo if not o.checked], passed) for i, (todo, passed) in opened.items()}
             batch = []
             for i in pending:
-                todo, passed = open_(i)
+                todo, passed = opened[i]
                 take = todo[:width]
                 if not passed and all(o.kind != "grid" for o in take):
                     take += [o for o in todo[width:] if o.kind == "grid"][:1]
@@ -488,7 +490,8 @@ class PickPlanner:
                     if all(o.passed):
                         chosen[i] = o
                         break
-            pending = [i for i in pending if chosen[i] is None and open_(i)[0]]
+            opened = {i: open_(i) for i in pending if chosen[i] is None}
+            pending = [i for i, (todo, _) in opened.items() if todo]
         return chosen
 
     def _end_states(self, options: list[_Option], attached: bool) -> None:
