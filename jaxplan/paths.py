@@ -250,11 +250,18 @@ def _turns(d: np.ndarray, L: np.ndarray, live: np.ndarray, owner: np.ndarray, co
     """Corners sharper than ``corner`` per path ``(count,)`` of flat edges ``d (E, dof)``, lengths ``L (E,)``, path
     ``owner (E,)``: between consecutive ``live`` edges of one path (a repeated waypoint's zero edge dropped first, as
     `jaxplan.timing` drops it), ``cos θ = d_k·d_k+1 / (L_k L_k+1)`` compared without dividing."""
+    c = np.cos(corner)
+    sharp = live[:-1] & live[1:] & (owner[:-1] == owner[1:])  # neighbouring edges (views: no copies)
+    sharp &= np.einsum("ej,ej->e", d[:-1], d[1:]) < c * (L[:-1] * L[1:])
+    turns = np.bincount(owner[1:][sharp], minlength=count)
+    if not (~live[:-1] & (owner[:-1] == owner[1:])).any():  # no zero (or padding) edge inside a path
+        return turns
     k = np.flatnonzero(live)
     a, b = k[:-1], k[1:]
-    dot = np.einsum("ej,ej->e", d[a], d[b])
-    sharp = (owner[a] == owner[b]) & (dot < np.cos(corner) * (L[a] * L[b]))
-    return np.bincount(owner[b][sharp], minlength=count)
+    gap = (b > a + 1) & (owner[a] == owner[b])  # live edges of one path with zero edges between (few)
+    a, b = a[gap], b[gap]
+    across = np.einsum("ej,ej->e", d[a], d[b]) < c * (L[a] * L[b])
+    return turns + np.bincount(owner[b][across], minlength=count)
 
 
 def path_corners(paths: np.ndarray, lengths: np.ndarray, corner: float = np.radians(10.0)) -> np.ndarray:
