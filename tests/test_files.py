@@ -46,3 +46,29 @@ def test_atomic_write_rejects_modes_that_are_not_a_plain_write(tmp_path):
     with pytest.raises(ValueError, match="mode must be 'w' or 'wb', got 'a'"):
         with atomic_write(tmp_path / "x", "a"):
             pass
+
+
+def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
+    """A new file gets 0o666 less the umask (not `tempfile`'s owner-only 0o600); a replaced file keeps its mode."""
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        f = tmp_path / "new.json"
+        with atomic_write(f) as fh:
+            fh.write("{}")
+        assert stat.S_IMODE(f.stat().st_mode) == 0o644
+        os.chmod(f, 0o640)
+        with atomic_write(f) as fh:
+            fh.write("[]")
+        assert stat.S_IMODE(f.stat().st_mode) == 0o640
+        with atomic_path(tmp_path / "rec.rrd") as p:
+            p.write_bytes(b"x")
+        assert stat.S_IMODE((tmp_path / "rec.rrd").stat().st_mode) == 0o644
+        os.umask(0o077)
+        with atomic_write(tmp_path / "private.json") as fh:
+            fh.write("{}")
+        assert stat.S_IMODE((tmp_path / "private.json").stat().st_mode) == 0o600
+    finally:
+        os.umask(old)

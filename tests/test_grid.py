@@ -48,7 +48,15 @@ def test_obstacle_invalidates_stored_paths(ur10, small_grid):
 
 
 def test_save_load_round_trip(tmp_path, ur10, small_grid):
-    out = small_grid.save(tmp_path / "g")
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    try:
+        out = small_grid.save(tmp_path / "g")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755  # a plain mkdir's, not mkdtemp's owner-only 0o700
     back = CellGrid.load(out, ur10)
     for f in ("poses", "q", "status", "approach", "approach_len", "retract", "retract_len"):
         np.testing.assert_array_equal(getattr(back, f), getattr(small_grid, f))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxplan._files import plain_mode
 from jaxplan.errors import GridFileError
 from jaxplan.grid.params import GridParams
 from jaxplan.robot import Robot
@@ -105,6 +106,7 @@ class CellGrid:
             raise GridFileError(f"grid output directory {str(path.parent)!r} is not writable")
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
         try:
+            plain_mode(tmp, directory=True)  # (mkdtemp's is owner-only)
             with ocp.StandardCheckpointer() as ckpt:  # closing it ends its background threads
                 ckpt.save(tmp / "arrays", self._arrays())
                 ckpt.wait_until_finished()
