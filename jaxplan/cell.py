@@ -28,7 +28,7 @@ import numpy as np
 
 from jaxplan._toml import read_toml
 from jaxplan.description import load_robot, mount
-from jaxplan.errors import CellError, JaxplanError, where
+from jaxplan.errors import CellError, JaxplanError, finite_number, finite_numbers, where
 from jaxplan.robot import Robot, replace
 from jaxplan.scene import Scene
 from jaxplan.task import TaskGeometry
@@ -196,24 +196,18 @@ def _jnp(a):
 
 
 def _vec(value: Any, n: int, field: str, path: Path) -> list[float]:
-    try:
-        v = np.asarray(value, np.float64)
-    except (TypeError, ValueError):
-        raise CellError(f"{where(path, field)} = {value!r}: expected {n} numbers") from None
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise CellError(f"{where(path, field)} = {value!r}: expected {n} finite numbers")
-    return v.tolist()
+    """``n`` finite TOML numbers (no booleans, no numeric strings)."""
+    return finite_numbers(CellError, where(path, field), value, n)
 
 
 def _finite(value: Any, field: str, path: Path) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise CellError(f"{where(path, field)} = {value!r}: expected a finite number")
-    return float(value)
+    """A finite TOML number (no boolean, no numeric string)."""
+    return finite_number(CellError, where(path, field), value)
 
 
 def _num(value: Any, field: str, path: Path, positive: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or \
-            (value <= 0 if positive else value < 0):
+    v = _finite(value, field, path)
+    if v <= 0 if positive else v < 0:
         raise CellError(f"{where(path, field)} = {value!r}: expected a number {'> 0' if positive else '>= 0'}")
     return float(value)
 
@@ -334,6 +328,8 @@ def _region(r: Any, k: int, task: str, path: Path) -> Region:
     for key in ("min", "max", "center"):
         if key in d:
             d[key] = tuple(_vec(d[key], 3, f"{at}.{key}", path))
+    if "radius" in d:
+        _finite(d["radius"], f"{at}.radius", path)
     d.setdefault("name", f"region{k}")
     try:
         return Region(**d)
@@ -354,6 +350,9 @@ def _task(t: Any, k: int, robot: Robot, path: Path) -> Task:
         raise CellError(f"{where(path, at + '.region')}: a task needs at least one [[task.region]]")
     regs = tuple(_region(r, i, name, path) for i, r in enumerate(regions))
     ws = {key: t[key] for key in ("step_xy", "step_z", "yaw_samples", "yaw_offset", "symmetry") if key in t}
+    for key in ("step_xy", "step_z", "yaw_offset", "approach_gap", "storage_half"):  # types here, ranges below
+        if key in t:
+            _finite(t[key], f"{at}.{key}", path)
     ws.setdefault("symmetry", robot.grasp_symmetry)  # the end effector's, unless the task says otherwise
     try:
         spec = WorkspaceSpec(name=name, regions=regs, **ws)
@@ -362,6 +361,8 @@ def _task(t: Any, k: int, robot: Robot, path: Path) -> Task:
     obj = t.get("object", {})
     if not isinstance(obj, dict) or set(obj) - {"diameter", "height"}:
         raise CellError(f"{where(path, at + '.object')} = {obj!r}: expected {{diameter = m, height = m}}")
+    for key in obj:
+        _finite(obj[key], f"{at}.object.{key}", path)
     geo_kw = {"object_diameter": obj.get("diameter", TaskGeometry.object_diameter),
               "object_height": obj.get("height", TaskGeometry.object_height)}
     for key in ("approach_gap", "storage_half"):

@@ -18,7 +18,7 @@ import numpy as np
 
 from jaxplan._arrays import device_f32
 from jaxplan._toml import read_toml
-from jaxplan.errors import RobotDescriptionError, where
+from jaxplan.errors import RobotDescriptionError, finite_number, finite_numbers, is_number, where
 from jaxplan.ik import IK_FAMILIES, IK_FRAMES, check_ik_fits, params_from_spec
 from jaxplan.robot import Robot, with_model_hash
 from jaxplan.workspace import WorkspaceSpec
@@ -156,7 +156,7 @@ def load_end_effector(table: dict, toml: Path) -> EndEffector:
     sym, gd = ee.get("symmetry", 1), ee.get("grasp_depth", 0.0)
     if isinstance(sym, bool) or not isinstance(sym, int) or sym < 0:
         raise RobotDescriptionError(f"{where(f, 'symmetry')} = {sym!r}: an integer >= 0 (0: any yaw)")
-    if not (isinstance(gd, (int, float)) and np.isfinite(gd) and gd >= 0):
+    if _number(gd, where(f, "grasp_depth")) < 0:
         raise RobotDescriptionError(f"{where(f, 'grasp_depth')} = {gd!r}: a number >= 0 [m]")
     return EndEffector(str(ee["name"]), str(ee["link"]), pose({k: v for k, v in table.items() if k != "path"},
                        "end_effector", toml), pose(ee.get("tcp"), "tcp", f), mesh, spheres, sym, float(gd))
@@ -183,6 +183,93 @@ def _axis_frame(axis: np.ndarray) -> np.ndarray:
     y = np.cross(a, x)
     A = np.stack([x, y, a], axis=1)
     return np.round(A, 15) if np.allclose(np.abs(A), np.round(np.abs(A)), atol=1e-12) else A
+
+
+def _urdf_xml(urdf: Path) -> Any:
+    """The URDF's XML root element (ElementTree: no torch, a few milliseconds)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        return ET.parse(urdf).getroot()
+    except FileNotFoundError:
+        raise RobotDescriptionError(f"URDF {str(urdf)!r} not found") from None
+    except (ET.ParseError, OSError) as e:
+        raise RobotDescriptionError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
+
+
+def _mesh_file(urdf: Path, filename: str) -> Path:
+    """Where a URDF ``<mesh filename>`` is: relative to the URDF (``package://<pkg>/`` and ``file://`` stripped, as
+    `jaxplan.exact` reads it)."""
+    if filename.startswith("package://"):
+        filename = filename.split("/", 3)[-1]
+    elif filename.startswith("file://"):
+        filename = filename[len("file://"):]
+    return urdf.parent / filename
+
+
+def _collision_links(root: Any) -> dict[str, list[str | None]]:
+    """Per URDF link with collision geometry, the ``filename`` of each ``<collision>`` mesh (None for a box,
+    cylinder or sphere)."""
+    out: dict[str, list[str | None]] = {}
+    for link in root.findall("link"):
+        for col in link.findall("collision"):
+            g = col.find("geometry")
+            if g is None or len(g) == 0:
+                continue
+            out.setdefault(link.get("name"), []).append(g[0].get("filename", "") if g[0].tag == "mesh" else None)
+    return out
+
+
+def _check_urdf(urdf: Path) -> None:
+    """What pytorch-kinematics' parse does not report: a joint naming a link that does not exist (its subtree is
+    silently cut off) and a collision mesh file that does not exist (the exact checker would fail on it mid-query).
+    Only the existence of the meshes is checked; they are read when first needed."""
+    root = _urdf_xml(urdf)
+    links = [ln.get("name") for ln in root.findall("link")]
+    for j in root.findall("joint"):
+        for end in ("parent", "child"):
+            el = j.find(end)
+            ln = None if el is None else el.get("link")
+            if ln not in links:
+                raise RobotDescriptionError(f"{where(urdf)}: joint {j.get('name')!r}: {end} link = {ln!r}: not a link "
+                                            f"of the URDF; links are {sorted(links)}")
+    for link, files in _collision_links(root).items():
+        for fn in files:
+            if fn is not None and not _mesh_file(urdf, fn).is_file():
+                raise RobotDescriptionError(f"{where(urdf)}: link {link!r}: collision mesh = {fn!r}: file not found "
+                                            f"({_mesh_file(urdf, fn)})")
+
+
+def links_without_spheres(robot: Robot) -> list[str]:
+    """The links of ``robot``'s chain that have collision geometry in its URDF but carry no collision sphere: the
+    batched checks (obstacles, self-collision) do not see them. Empty for every shipped robot; all of its arm
+    links for a robot loaded before ``scripts/fit_spheres.py`` has made its ``spheres.toml``."""
+    geometry = _collision_links(_urdf_xml(Path(robot.urdf_path)))
+    covered = {robot.link_names[i] for i in robot.sphere_link}
+    return [ln for ln in robot.link_names if ln in geometry and ln not in covered]
+
+
+def require_collision_spheres(robot: Robot, what: str) -> None:
+    """Raise `RobotDescriptionError` if ``robot`` has links without collision spheres (`links_without_spheres`):
+    ``what`` (computing a grid, planning picks) would not check them against obstacles or the rest of the arm.
+    Loading such a robot stays possible (to fit its spheres, to look at it)."""
+    missing = links_without_spheres(robot)
+    if not missing:
+        return
+    urdf = Path(robot.urdf_path)
+    toml = urdf.parent / "robot.toml"  # the description beside its URDF (as `jaxplan.cell_file` names a robot)
+    fit = f"`python scripts/fit_spheres.py --robot {urdf.parent}`"
+    named = read_toml(toml, "robot", RobotDescriptionError).get("spheres") if toml.is_file() else None
+    if named:
+        advice = (f"robot.toml names spheres = {named!r}: load the robot by its robot.toml, not by its bare URDF, or "
+                  f"fit the spheres again with {fit}")
+    else:
+        advice = (f"fit them with {fit}, which writes spheres.toml, and name it in robot.toml: "
+                  'spheres = "spheres.toml"')
+    raise RobotDescriptionError(
+        f"{where(toml if toml.is_file() else urdf)}: robot {robot.name!r}: links {missing} have collision geometry in "
+        f"the URDF but no collision sphere, so {what} would not check them against obstacles or the rest of the arm; "
+        f"{advice}")
 
 
 def parse_urdf(urdf: Path) -> Any:
@@ -289,15 +376,13 @@ def _chain_path(root: _Frame, tool_link: str | None, origin: str, urdf: Path) ->
 
 
 def _vector(value: Any, n: int, what: str) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise RobotDescriptionError(f"{what} = {value!r}: expected {n} numbers") from None
-    if v.shape != (n,):
-        raise RobotDescriptionError(f"{what} = {value!r}: expected {n} numbers, got shape {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise RobotDescriptionError(f"{what} = {value!r}: non-finite value")
-    return v
+    """``n`` finite TOML numbers (no booleans, no numeric strings); ``what`` names the file and the field."""
+    return np.asarray(finite_numbers(RobotDescriptionError, what, value, n), np.float64)
+
+
+def _number(value: Any, what: str) -> float:
+    """A finite TOML number (no boolean, no numeric string); ``what`` names the file and the field."""
+    return finite_number(RobotDescriptionError, what, value)
 
 
 def _table(spec: dict, key: str, path: Path | None, known: set[str] | None = None) -> dict:
@@ -313,6 +398,7 @@ def _table(spec: dict, key: str, path: Path | None, known: set[str] | None = Non
 
 def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None, tool_link: str | None) -> Robot:
     tree = urdf_tree(urdf)
+    _check_urdf(urdf)
     path = _chain_path(tree, tool_link, where(toml, "tool_link") if toml else f"{where(urdf)}: tool_link", urdf)
     root = path[0].link
     if "base_link" in spec and spec["base_link"] != root:
@@ -432,8 +518,8 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
             pb.append(b)
     # The clearance margin must exceed what the spheres may leave uncovered (spheres.toml coverage bound):
     # by default the bound plus the meshes' own allowance, and never less than 1 cm.
-    margin = coll.get("margin", max(0.01, bound + MESH_ALLOWANCE))
-    if not (isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= bound + MESH_ALLOWANCE):
+    margin = _number(coll.get("margin", max(0.01, bound + MESH_ALLOWANCE)), where(toml, "collision.margin"))
+    if not margin >= bound + MESH_ALLOWANCE:
         raise RobotDescriptionError(f"{where(toml, 'collision.margin')} = {margin!r}: must be at least the spheres' "
                                     f"coverage bound {bound} m + {MESH_ALLOWANCE} m")
     margin = float(margin)
@@ -447,6 +533,13 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     T_frame_tool = T_frame_link[-1]
     if family != "numeric":
         ik_params = params_from_spec(family, ik, where(toml, "ik"))
+        for key, v in ik.items():  # params_from_spec reads booleans and numeric strings as numbers
+            if key in ("family", "base_frame", "tip_frame"):
+                continue
+            if isinstance(v, list):
+                _vector(v, len(v), where(toml, f"ik.{key}"))
+            else:
+                _number(v, where(toml, f"ik.{key}"))
         base_f = ik.get("base_frame") or IK_FRAMES[family][0]
         tip_f = ik.get("tip_frame") or IK_FRAMES[family][1]
         for key, ln in (("base_frame", base_f), ("tip_frame", tip_f)):
@@ -599,7 +692,7 @@ def _coupled(rows: Any, dof: int, toml: Path | None) -> tuple[np.ndarray, np.nda
                 not {"coefficients", "lower", "upper"} <= set(r):
             raise RobotDescriptionError(f"{field} = {r!r}: needs coefficients, lower, upper (and an optional note)")
         a = _vector(r["coefficients"], dof, f"{field}.coefficients")
-        lu = _vector([r["lower"], r["upper"]], 2, f"{field}.lower/upper")
+        lu = [_number(r["lower"], f"{field}.lower"), _number(r["upper"], f"{field}.upper")]
         if not lu[0] < lu[1]:
             raise RobotDescriptionError(f"{field}: lower {lu[0]} must be < upper {lu[1]}")
         A.append(a)
@@ -631,7 +724,7 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
     if extra:
         raise RobotDescriptionError(f"sphere file {str(path)!r}: unknown top-level keys {sorted(extra)}")
     bound = data.get("coverage_bound_m", 0.0)
-    if not (isinstance(bound, (int, float)) and np.isfinite(bound) and bound >= 0):
+    if not (is_number(bound) and bound >= 0):
         raise RobotDescriptionError(f"{where(path, 'coverage_bound_m')} = {bound!r}: must be a number >= 0")
     centers, radii, links = [], [], []
     for i, s in enumerate(data.get("sphere", [])):
@@ -642,7 +735,7 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
             raise RobotDescriptionError(f"{at}: link = {s['link']!r}: unknown link; links are {link_names}")
         c = _vector(s["center"], 3, f"{at} center")
         r = s["radius"]
-        if not (isinstance(r, (int, float)) and np.isfinite(r) and r > 0):
+        if _number(r, f"{at}: radius") <= 0:
             raise RobotDescriptionError(f"{at}: radius = {r!r}: radius must be positive")
         centers.append(c)
         radii.append(float(r))
@@ -652,4 +745,5 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
     return centers, radii, links, float(bound)
 
 
-__all__ = ["EndEffector", "available_robots", "default_workspace", "load_end_effector", "load_robot", "mount", "parse_urdf", "robot_file", "robots_dir", "urdf_tree"]
+__all__ = ["EndEffector", "available_robots", "default_workspace", "links_without_spheres", "load_end_effector",
+           "load_robot", "mount", "parse_urdf", "require_collision_spheres", "robot_file", "robots_dir", "urdf_tree"]

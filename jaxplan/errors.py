@@ -8,6 +8,7 @@ traceback instead of turning it into a one-line message (`jaxplan.cli.run`).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,46 @@ def field_error(cls: type[JaxplanError], path: str | Path | None, field: str, va
     return cls(f"{where(path, field)} = {value!r}: {problem}")
 
 
+def is_number(value: Any) -> bool:
+    """True for a finite ``int`` or ``float``: a TOML number. A boolean (an ``int`` to Python), a numeric string, NaN
+    and ±inf are not numbers."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _not_a_number(value: Any) -> str | None:
+    """Why ``value`` is not a finite number (a TOML integer or float), or None if it is one."""
+    if isinstance(value, bool):
+        return "expected a number, not a boolean"
+    if isinstance(value, str):
+        return "expected a number, not a string (write it without quotes)"
+    if not isinstance(value, (int, float)):
+        return "expected a number"
+    if not math.isfinite(value):
+        return "expected a finite number"
+    return None
+
+
+def finite_number(cls: type[JaxplanError], at: str, value: Any) -> float:
+    """``value`` as a float if it is a finite int or float (never a bool or a numeric string), else ``cls("<at> =
+    value: ...")``; ``at`` names the file and the field (`where`). The one number check of the file loaders."""
+    problem = _not_a_number(value)
+    if problem is not None:
+        raise cls(f"{at} = {value!r}: {problem}")
+    return float(value)
+
+
+def finite_numbers(cls: type[JaxplanError], at: str, value: Any, n: int | None = None) -> list[float]:
+    """``value`` (an array of ``n`` entries, any length if None) as floats, each checked by `finite_number`
+    (the message names the bad entry ``at[i]``); ``cls`` if it is not an array or has another length. A NumPy
+    array (a loader's default value) is read as its list of entries."""
+    items = value.tolist() if getattr(value, "ndim", 0) == 1 else value
+    if not isinstance(items, (list, tuple)):
+        raise cls(f"{at} = {value!r}: expected {'an array of' if n is None else n} numbers")
+    if n is not None and len(items) != n:
+        raise cls(f"{at} = {value!r}: expected {n} numbers, got {len(items)}")
+    return [finite_number(cls, f"{at}[{i}]", x) for i, x in enumerate(items)]
+
+
 __all__ = [
     "CellError",
     "GridFileError",
@@ -64,5 +105,8 @@ __all__ = [
     "SceneError",
     "WorkspaceError",
     "field_error",
+    "finite_number",
+    "finite_numbers",
+    "is_number",
     "where",
 ]

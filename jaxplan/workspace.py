@@ -16,17 +16,21 @@ from typing import Literal
 import numpy as np
 
 from jaxplan._toml import read_toml
-from jaxplan.errors import WorkspaceError
+from jaxplan.errors import WorkspaceError, finite_number, finite_numbers, is_number
 
 Shape = Literal["box", "cylinder", "sphere"]
 
 # Tool orientation with yaw 0: tool x = world x, tool z = world −z.
 R_DOWN = np.diag([1.0, -1.0, -1.0])
 
+FRAMES = ("base_link",)
+"""The frames a workspace's coordinates may be given in: the planner's world frame, the robot's root link
+(``robots/README.md``: the root link is ``base_link``). A work cell's task regions are in the cell frame, where the
+cell mounts the robot (`jaxplan.description.mount`); a cell file's tasks name no frame."""
+
 
 def _vec3(owner: str, f: str, v) -> None:
-    if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+    if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(is_number(x) for x in v):
         raise WorkspaceError(f"{owner}: {f} must be 3 finite numbers, got {v!r}")
 
 
@@ -55,8 +59,7 @@ class Region:
         for i, ax in enumerate("xyz"):
             if (self.shape == "box" or (self.shape == "cylinder" and i == 2)) and self.min[i] > self.max[i]:
                 raise WorkspaceError(f"{owner}: min {ax} = {self.min[i]} > max {ax} = {self.max[i]}")
-        if self.shape != "box" and not (isinstance(self.radius, (int, float)) and math.isfinite(self.radius)
-                                        and self.radius > 0):
+        if self.shape != "box" and not (is_number(self.radius) and self.radius > 0):
             raise WorkspaceError(f"{owner}: a {self.shape} needs radius > 0, got {self.radius}")
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +98,8 @@ class WorkspaceSpec:
     name: str = "workspace"
     """Grid name (also the default output directory under ``grids/``)."""
     frame: str = "base_link"
-    """Reference frame of the coordinates (the robot's root link, or the cell frame of a work cell)."""
+    """Reference frame of the coordinates: ``base_link``, the robot's root link, the planner's world frame (the only
+    value, `FRAMES`). A work cell's tasks are in the cell frame, where the cell mounts the robot; they name no frame."""
     shape: Shape = "box"
     """The single region's shape when ``regions`` is empty (``box``, ``cylinder``, ``sphere``)."""
     min: tuple[float, float, float] = (0.2, -1.0, 0.0)
@@ -125,21 +129,25 @@ class WorkspaceSpec:
 
     def validate(self) -> None:
         """Raise `WorkspaceError` naming the first bad field."""
-        if not self.name or "/" in self.name:
+        if not isinstance(self.name, str) or not self.name or "/" in self.name:
             raise WorkspaceError(f"workspace name must be non-empty without '/', got {self.name!r}")
+        if self.frame not in FRAMES:
+            raise WorkspaceError(f"workspace {self.name!r}: frame = {self.frame!r}: unknown frame; allowed "
+                                 f"{list(FRAMES)} (the robot's root link, in which the planner works; a work cell's "
+                                 "task regions are in the cell frame and name no frame)")
         if not self.regions:
             Region(self.name, self.shape, tuple(self.min), tuple(self.max), tuple(self.center), self.radius)
         elif not all(isinstance(r, Region) for r in self.regions):
             raise WorkspaceError(f"workspace {self.name!r}: regions must be Region objects")
         for f in ("step_xy", "step_z"):
             v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_number(v) and v > 0):
                 raise WorkspaceError(f"workspace {self.name!r}: {f} must be > 0, got {v!r}")
         if not (isinstance(self.yaw_samples, int) and not isinstance(self.yaw_samples, bool) and self.yaw_samples >= 1):
             raise WorkspaceError(f"workspace {self.name!r}: yaw_samples must be an integer >= 1, got {self.yaw_samples!r}")
         if not (isinstance(self.symmetry, int) and not isinstance(self.symmetry, bool) and self.symmetry >= 0):
             raise WorkspaceError(f"workspace {self.name!r}: symmetry must be an integer >= 0, got {self.symmetry!r}")
-        if not (isinstance(self.yaw_offset, (int, float)) and math.isfinite(self.yaw_offset)):
+        if not is_number(self.yaw_offset):
             raise WorkspaceError(f"workspace {self.name!r}: yaw_offset must be a finite number, got {self.yaw_offset!r}")
 
     def region_list(self) -> tuple[Region, ...]:
@@ -169,13 +177,14 @@ class WorkspaceSpec:
         """From a plain dict (TOML table, stored manifest); 3-vectors may be lists."""
         data = dict(data)
 
-        def vec(d: dict) -> dict:
+        def vec(d: dict, at: str = "") -> dict:
+            """Type checks of a TOML table's numbers (no booleans, no numeric strings); ranges: `validate`."""
             for k in ("min", "max", "center"):
                 if k in d:
-                    v = d[k]
-                    if not isinstance(v, (list, tuple)) or not all(isinstance(x, (int, float)) for x in v):
-                        raise WorkspaceError(f"{k} = {v!r}: must be 3 finite numbers")
-                    d[k] = tuple(float(x) for x in v)
+                    d[k] = tuple(finite_numbers(WorkspaceError, at + k, d[k], 3))
+            for k in ("radius", "step_xy", "step_z", "yaw_offset"):
+                if k in d:
+                    finite_number(WorkspaceError, at + k, d[k])
             return d
 
         regions = data.pop("regions", None) or data.pop("region", None) or ()
@@ -184,7 +193,7 @@ class WorkspaceSpec:
         for i, r in enumerate(regions):
             if not isinstance(r, dict) or set(r) - known:
                 raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(known)}")
-            out.append(Region(**vec(dict(r))))
+            out.append(Region(**vec(dict(r), f"region[{i}].")))
         return WorkspaceSpec(**vec(data), regions=tuple(out))
 
     def to_dict(self) -> dict:

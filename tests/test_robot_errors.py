@@ -22,7 +22,10 @@ FANUC_IK = (
 
 
 def copy_robot(tmp_path, name):
-    return _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
+    """A copy of the robot whose meshes are a link to the shipped ones (the loader checks that they exist)."""
+    d = _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
+    (d / "meshes").symlink_to(ROBOTS_DIR / name / "meshes", target_is_directory=True)
+    return d
 
 
 def edit(path, old, new):
@@ -142,7 +145,7 @@ def test_configuration_outside_limits(tmp_path, which):
 def test_configuration_wrong_length(tmp_path):
     d = copy_robot(tmp_path, "xarm6")
     edit(d / "robot.toml", "final = [0.0, ", "final = [")
-    raises(d, toml_of(d), ": configurations.final = [", "]: expected 6 numbers, got shape (5,)")
+    raises(d, toml_of(d), ": configurations.final = [", "]: expected 6 numbers, got 5")
 
 
 def test_restriction_on_unknown_joint(tmp_path):

@@ -148,6 +148,9 @@ def compute_grid(
     ``tiles > 1`` runs the whole pipeline per block of the workspace instead, the blocks in parallel on the
     executor (`jaxplan.grid.tiles`): the way to spread a dense grid over workers or machines.
     """
+    from jaxplan.description import require_collision_spheres
+
+    require_collision_spheres(robot, "a grid computed for it")  # an arm link without spheres is never checked
     if executor is None and workers > 1:
         check_not_bootstrapping()  # before any work: a script without a main guard re-runs in each worker
     if not isinstance(tiles, int) or tiles < 1:

@@ -162,6 +162,9 @@ class PickPlanner:
     the largest live scene `set_scene` takes; every scene up to it runs the same compiled code (`warm_up`)."""
 
     def __init__(self, robot: Robot, grid: CellGrid, scene: Scene | None = None, params: PickParams = PickParams()):
+        from jaxplan.description import require_collision_spheres
+
+        require_collision_spheres(robot, "the pick planner")  # an arm link without spheres is never checked
         require_robot(robot, grid.robot_name, grid.robot_hash, f"grid {grid.name!r}")
         self.robot, self.grid, self.params = robot, grid, params
         self.chart = chart_for(robot, robot.q_initial)
