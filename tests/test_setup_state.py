@@ -158,6 +158,28 @@ def test_new_draft_for_each_robot(bench):
         new_draft("nope")
 
 
+def test_a_robot_without_spheres_is_told_at_once_and_stopped_before_trials(bench, tmp_path):
+    """A robot whose spheres are not fitted yet can be set up (a note from the first step on), but the Test and
+    Generate steps refuse it: their picks and grid would not check its arm links."""
+    import shutil
+
+    from jaxplan.errors import RobotDescriptionError
+
+    root = tmp_path / "robots"
+    shutil.copytree(robots_dir() / "xarm6", root / "xarm6", ignore=shutil.ignore_patterns("cells", "spheres*"))
+    shutil.copytree(robots_dir() / "end_effectors", root / "end_effectors")
+    toml = root / "xarm6" / "robot.toml"
+    toml.write_text("\n".join(ln for ln in toml.read_text().splitlines() if not ln.startswith("spheres =")) + "\n")
+    d = new_draft(str(toml))
+    _, notes = bench.check("robot", d)
+    assert any("no collision spheres yet" in n and "link1" in n for n in notes)
+    for step in ("test", "generate"):
+        with pytest.raises(RobotDescriptionError, match=r"no collision sphere.*fit_spheres"):
+            bench.check(step, d)
+    _, notes = bench.check("robot", new_draft("xarm6"))
+    assert not any("collision spheres" in n for n in notes)
+
+
 # -- indicators -------------------------------------------------------------------------------------------
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from jaxplan.cell import Cell, CellWarning, check_reachability, load_cell
 from jaxplan.cell_file import dumps_cell
 from jaxplan.collision import scene_distances, self_distances
+from jaxplan.description import links_without_spheres, require_collision_spheres
 from jaxplan.errors import InvalidInput, RobotDescriptionError, WorkspaceError
 from jaxplan.kinematics import tool_pose
 from jaxplan.planning.chart import align_to_chart, chart_for
@@ -110,6 +111,13 @@ class Workbench:
             check_chart(cell, name)
         if step == "workspace":
             notes += check_workspace(cell, name)
+        missing = links_without_spheres(cell.robot)
+        if missing and step in ("test", "generate"):  # their picks and grid would not check those links
+            require_collision_spheres(cell.task_robot(name), "the trial picks" if step == "test" else
+                                      "a grid computed for it")
+        elif missing:
+            notes.append(f"links {missing} have no collision spheres yet (scripts/fit_spheres.py): the Test and "
+                         "Generate steps need them")
         return cell, notes
 
 
