@@ -176,6 +176,16 @@ def test_a_robot_without_spheres_is_told_at_once_and_stopped_before_trials(bench
     for step in ("test", "generate"):
         with pytest.raises(RobotDescriptionError, match=r"no collision sphere.*fit_spheres"):
             bench.check(step, d)
+    from jaxplan.setup_app.generate import generate
+    from jaxplan.setup_app.trial import plan_trials
+
+    cell = bench.load(d)
+    with pytest.raises(RobotDescriptionError, match="the trial picks would not check them"):
+        plan_trials(cell, d.task.name, n=1)
+    out = OutputDir(tmp_path / "gen")
+    with pytest.raises(RobotDescriptionError, match="a grid computed for it would not check them"):
+        generate(d, out, "cell.toml")
+    assert not (tmp_path / "gen" / "cell.toml").exists()
     _, notes = bench.check("robot", new_draft("xarm6"))
     assert not any("collision spheres" in n for n in notes)
 

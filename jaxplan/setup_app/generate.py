@@ -15,6 +15,7 @@ from typing import Callable
 
 from jaxplan.cell import load_cell
 from jaxplan.cell_file import write_cell
+from jaxplan.description import load_robot, require_collision_spheres
 from jaxplan.errors import GridFileError, InvalidInput
 from jaxplan.grid.cells import compute_cell_grids, load_task_grid, task_grid_path
 from jaxplan.grid.params import GridParams
@@ -52,6 +53,7 @@ def generate(draft: CellDraft, out: OutputDir, file_name: str, *, all_tasks: boo
         raise InvalidInput(f"cell file name {file_name!r}: must end in .toml")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidInput(f"workers = {workers!r}: must be an integer >= 1")
+    require_collision_spheres(load_robot(draft.robot), "a grid computed for it")  # before any file is written
     out.ensure()
     path = write_cell(draft.to_dict(), out.path(file_name))
     cell = load_cell(path)

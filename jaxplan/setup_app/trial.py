@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from jaxplan.cell import Cell
+from jaxplan.description import require_collision_spheres
 from jaxplan.errors import InvalidInput
 from jaxplan.grid.compute import batch_candidates, lift_configs, reachability
 from jaxplan.grid.params import GridParams
@@ -120,6 +121,7 @@ def plan_trials(cell: Cell, task: str, n: int = 8, seed: int = 0, time_limit: fl
     """Plan ``n`` sample targets of ``task`` (see the module docstring)."""
     t0 = time.perf_counter()
     t = cell.task(task)
+    require_collision_spheres(cell.task_robot(task), "the trial picks")  # (arm links without spheres: unchecked)
     robot = live_robot(cell.task_robot(task))
     params = GridParams(planner=PlannerConfig(time_limit=time_limit, attempts=1, repeats=1), geometry=t.geometry)
     geo = params.geometry.resolve(robot)
