@@ -1,12 +1,15 @@
 """Write the example cells' mesh obstacles (deterministic): open bins, each five wall slabs in one STL.
 
-    python scripts/make_cell_meshes.py
+    python scripts/make_cell_meshes.py           # (re)write them
+    python scripts/make_cell_meshes.py --check   # exit 1 if a written file differs from what this makes
 
 Dimensions are those stated in the cell files' comments (robots/<robot>/cells/*.toml).
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -37,13 +40,29 @@ def open_bin(size: tuple[float, float, float], wall: float) -> trimesh.Trimesh:
     return trimesh.util.concatenate(parts)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0],
+                                 epilog="Files: " + ", ".join(str(p.relative_to(ROOT)) for p in BINS))
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 if a mesh file is missing or differs from what this script makes")
+    args = ap.parse_args(argv)
+    stale = []
     for path, (size, wall) in BINS.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
         m = open_bin(size, wall)
+        rel = path.relative_to(ROOT)
+        if args.check:
+            data = m.export(file_type="stl")
+            if not path.is_file() or path.read_bytes() != data:
+                stale.append(str(rel))
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
         m.export(path)
-        print(f"{path.relative_to(ROOT)}: {len(m.faces)} triangles, bounds {np.round(m.bounds, 3).tolist()}")
+        print(f"{rel}: {len(m.faces)} triangles, bounds {np.round(m.bounds, 3).tolist()}")
+    if stale:
+        print(f"not what this script makes: {stale}; run `python scripts/make_cell_meshes.py`", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

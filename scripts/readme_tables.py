@@ -2,6 +2,7 @@
 
     python scripts/readme_tables.py                     # print them
     python scripts/readme_tables.py --update README.md  # rewrite the <!-- table:NAME --> blocks
+    python scripts/readme_tables.py --check README.md   # exit 1 if a block is stale or missing (tests do this)
 """
 
 from __future__ import annotations
@@ -474,17 +475,28 @@ def updated(text: str, t: dict[str, str]) -> tuple[str, list[str], list[str]]:
     return text, stale, missing
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """``--update README.md`` rewrites the README's tables from the benchmark JSONs; ``--check README.md`` exits 1
     if any is stale or missing; no arguments prints them."""
+    import argparse
     import sys
 
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n", 1)[0].replace("\n", " "),
+                                 epilog="Without --update or --check: print the tables.")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--update", metavar="README", type=Path,
+                      help="rewrite the <!-- table:NAME --> ... <!-- /table --> blocks of this file")
+    mode.add_argument("--check", metavar="README", type=Path,
+                      help="exit 1 (and say which) if a table of this file is stale or has no block; write nothing")
+    args = ap.parse_args(argv)
+    readme = args.update or args.check
+    if readme is not None and not readme.is_file():
+        ap.error(f"no such file: {str(readme)!r}")
     t = tables()
-    if len(sys.argv) == 3 and sys.argv[1] in ("--update", "--check"):
-        readme = Path(sys.argv[2])
+    if readme is not None:
         text = readme.read_text()
         new, stale, missing = updated(text, t)
-        if sys.argv[1] == "--check":
+        if args.check is not None:
             if stale or missing:
                 print(f"{readme}: tables stale {stale}, without a block {missing}; run "
                       f"`python scripts/readme_tables.py --update {readme}`")

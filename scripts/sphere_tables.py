@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import sys
@@ -37,8 +38,12 @@ def table(rep: dict) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
-    update = sys.argv[1:] == ["--update"]
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n", 1)[0].replace("\n", " "))
+    ap.add_argument("--update", action="store_true",
+                    help="rewrite the <!-- table:spheres --> block of the README.md beside each report instead of "
+                         "printing the tables")
+    update = ap.parse_args(argv).update
     for path in reports():
         rep = json.loads(path.read_text())
         t = table(rep)

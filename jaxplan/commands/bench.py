@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
+
+from jaxplan.commands.common import integer, number, plain_warnings
 
 
 @dataclasses.dataclass
@@ -26,36 +28,38 @@ class Args:
                                          "density", "coldstart", "simplify"]]
     """Which benchmark (a module of jaxplan.bench)."""
     robot: str = "ur10"
-    """Robot (grid, online, cycle, thesis, simplify): a name in robots/ or a path to a robot.toml."""
+    """Robot, a name in robots/ or a path to a robot.toml, of grid, online, cycle, gripper, thesis, density,
+    coldstart, simplify and cell (its default --cell); not used by kinematics, scaling, timing."""
     json: Path | None = None
     """Where to write the figures."""
-    workers: int = 2
-    """Processes (grid)."""
-    runs: int = 0
+    workers: Annotated[int, integer("--workers", 1)] = 2
+    """Processes (grid, cell, gripper, density)."""
+    runs: Annotated[int, integer("--runs", 0)] = 0
     """Cold and warm-cache runs of the grid, alternating (grid; 0 = 3), or processes timed (coldstart; 0 = 5);
     their medians are reported."""
-    trials: int = 50
+    trials: Annotated[int, integer("--trials", 1)] = 50
     """Trials per configuration (thesis)."""
-    seed: int = 0
-    """Seed (online, thesis)."""
-    targets: int = 0
-    """Random targets instead of the thesis' single case (thesis; 0 = the single case); planned paths
-    (simplify; 0 = 16)."""
-    obstacles: int = 10
+    seed: Annotated[int, integer("--seed", 0)] = 0
+    """Seed (online, cycle, cell, gripper, thesis, density, scaling, timing, simplify)."""
+    targets: Annotated[int, integer("--targets", 0)] = 0
+    """Random targets instead of the thesis' single case (thesis; 0 = the single case); random targets (online,
+    cycle: 0 = 60; cell, gripper: 0 = 40); planned paths (simplify; 0 = 16)."""
+    obstacles: Annotated[int, integer("--obstacles", 0)] = 10
     """Random boxes per scene (thesis with --targets)."""
-    clutter: int = 30
+    clutter: Annotated[int, integer("--clutter", 0)] = 30
     """Cluttered problems timed against the OMPL + coal peer's simplified path (cycle)."""
     cell: Path | None = None
     """A work-cell file (cell; default: the robot's robots/<robot>/cells/thesis_cell.toml)."""
-    deviation: float = 0.02
+    deviation: Annotated[float, number("--deviation", inclusive=True)] = 0.02
     """Largest blend deviation from the path [rad] (timing)."""
     density: Literal["default", "dense"] = "default"
     """Grid of the scaling benchmark: the default UR10 workspace, or the same box at the densest step of the
     density benchmark (3.5 cm, 7 cm, 4 yaws)."""
-    tiles: int = 0
+    tiles: Annotated[int, integer("--tiles", 0)] = 0
     """Workspace tiles of the scaling benchmark's tiled runs (0 = 4 on the default grid, 32 on the dense one)."""
 
 
+@plain_warnings()
 def main(args: Args) -> int:
     import importlib
 

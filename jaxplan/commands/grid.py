@@ -19,7 +19,9 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
+
+from jaxplan.commands.common import integer, number, plain_warnings
 
 INTERRUPTED = "interrupted: finished cells are kept; run the same command again to continue"
 
@@ -44,7 +46,9 @@ class Args:
     max: tuple[float, float, float] | None = None
     """Upper corner [m]."""
     center: tuple[float, float, float] | None = None
-    radius: float | None = None
+    """Centre of a cylinder (its axis' xy) or sphere [m]."""
+    radius: Annotated[float | None, number("--radius", optional=True)] = None
+    """Radius of a cylinder or sphere [m]."""
     step_xy: float | None = None
     """Horizontal step [m] (thesis: 0.07)."""
     step_z: float | None = None
@@ -55,9 +59,9 @@ class Args:
     """Output grid directory (default: grids/<workspace name> of the checkout, else of the current directory)."""
     rrd: Path | None = None
     """Rerun recording to write (.rrd)."""
-    workers: int = 2
+    workers: Annotated[int, integer("--workers", 0)] = 2
     """Processes for the OMPL fill-in (with ``--executor ray``: shards in flight, 0 = every cluster CPU)."""
-    tiles: int = 1
+    tiles: Annotated[int, integer("--tiles", 1)] = 1
     """Compute the grid in this many workspace blocks, each block's whole pipeline a task on the workers (dense
     grids: the batch phase, shortcuts and verification then run in parallel too; 1 = one pipeline)."""
     executor: Literal["local", "ray"] = "local"
@@ -66,9 +70,9 @@ class Args:
     """Ray cluster to connect to (``auto``, ``host:6379``, ``ray://host:10001``); default: ``RAY_ADDRESS`` or a
     local instance."""
     planner: Literal["RRTConnect", "RRT", "RRTstar", "KPIECE1", "PRM", "BKPIECE1", "LBKPIECE1", "BITstar"] = "RRTConnect"
-    time_limit: float = 2.0
+    time_limit: Annotated[float, number("--time-limit")] = 2.0
     """Seconds per OMPL attempt (thesis: 2.0)."""
-    attempts: int = 5
+    attempts: Annotated[int, integer("--attempts", 1)] = 5
     """OMPL attempts per motion (thesis: 5)."""
     iterations: int | None = None
     """Also end an OMPL attempt after this many planner iterations: a budget of work, so the grid does not depend
@@ -76,7 +80,8 @@ class Args:
     trapped_ratio: float | None = None
     """Do not retry an OMPL motion whose failed attempt left at most this many graph vertices per motion check
     (nearly every extension invalid); 0 = run every attempt (thesis); default: the planner's."""
-    seed: int = 1
+    seed: Annotated[int, integer("--seed", 0)] = 1
+    """Seed of the OMPL fill-in."""
 
 
 def _planner(args: Args):
@@ -99,6 +104,7 @@ class Bar:
         print(f"[{time.perf_counter() - self.t0:7.1f}s] {phase:7s} {done}/{total} {extra}   ", end=end, flush=True)
 
 
+@plain_warnings()  # a task region only partly reachable: one line `warning: ...`, no source line
 def main(args: Args) -> int:
     import jaxplan
     from jaxplan.errors import InvalidInput

@@ -1,6 +1,7 @@
 """Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording.
 
     jaxplan pick-demo [--robot ur10] [--grid grids/ur10_default] [--seed 0] [--picks 3] [--rrd out/pick_demo.rrd]
+    jaxplan pick-demo --cell robots/ur10/cells/thesis_cell.toml [--task NAME ...] [--grids grids]
     python scripts/pick_demo.py ...   (the same, from a checkout)
 
 Default paths (``grids/``, ``out/``) are under `jaxplan.workdir`.
@@ -10,9 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+import tyro
 
+from jaxplan.commands.common import integer, load_grid, plain_warnings, select_tasks
 from jaxplan.workdir import workdir
 
 
@@ -20,18 +24,22 @@ from jaxplan.workdir import workdir
 class Args:
     """Online pick demo: random scene and gripper-down target, stored vs online segments, Rerun recording."""
 
-    robot: str = "ur10"
-    """Robot: a name in robots/ or a path to a robot.toml."""
+    robot: str | None = None
+    """Robot: a name in robots/ or a path to a robot.toml (default: the robot --grid was computed for, else
+    ur10; not with --cell: the cell names it)."""
     grid: Path | None = None
     """Stored grid (default: grids/<the robot's default workspace name>, as `jaxplan grid --robot` writes it)."""
     cell: Path | None = None
     """A work-cell file: pick in its task regions with its task grids (from --grids), against its environment."""
+    task: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """With --cell: pick only in this task's regions (repeat for more; default: every task of the cell)."""
     grids: Path | None = None
     """With --cell: where the task grids are (default: grids/)."""
-    seed: int = 0
-    picks: int = 3
+    seed: Annotated[int, integer("--seed", 0)] = 0
+    """Seed of the random targets and boxes."""
+    picks: Annotated[int, integer("--picks", 1)] = 3
     """Approach + retract cycles to plan and record."""
-    boxes: int = 6
+    boxes: Annotated[int, integer("--boxes", 0)] = 6
     """Random obstacle boxes."""
     rrd: Path = dataclasses.field(default_factory=lambda: workdir() / "out" / "pick_demo.rrd")
     """Recording to write."""
@@ -39,22 +47,25 @@ class Args:
     """Write the first approach as a FollowJointTrajectory goal (JSON)."""
 
 
+@plain_warnings()
 def main(args: Args) -> int:
     import jaxplan
     from jaxplan.clutter import random_box_scene
-    from jaxplan.grid import CellGrid
     from jaxplan.pick import PickPlanner
     from jaxplan.viz import record_pick
     from jaxplan.workspace import gripper_down
 
     if args.cell is not None:
         return _cell_demo(args)
-    robot = jaxplan.load_robot(args.robot)
-    path = args.grid or workdir() / "grids" / jaxplan.default_workspace(args.robot).name
+    if args.task or args.grids is not None:
+        raise jaxplan.InvalidInput(f"{'--task' if args.task else '--grids'} needs --cell")
+    name = args.robot or "ur10"
+    path = args.grid or workdir() / "grids" / jaxplan.default_workspace(name).name
     if not (path / "manifest.json").is_file():
-        raise jaxplan.InvalidInput(f"no grid at {str(path)!r}: run `jaxplan grid --robot {args.robot}` "
-                                   f"(or `python scripts/compute_grid.py --robot {args.robot}`) first")
-    grid = CellGrid.load(path, robot)
+        how = f"--robot {name}" + (f" --out {path}" if args.grid is not None else "")
+        raise jaxplan.InvalidInput(f"no grid at {str(path)!r}: run `jaxplan grid {how}` "
+                                   f"(or `python scripts/compute_grid.py {how}`) first")
+    robot, grid = load_grid(path, args.robot)  # the grid's own robot unless --robot names one
     rng = np.random.default_rng(args.seed)
     lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
     targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]
@@ -82,8 +93,12 @@ def _cell_demo(args: Args) -> int:
     from jaxplan.viz import record_pick
     from jaxplan.workspace import gripper_down
 
-    cell = jaxplan.load_cell(args.cell)
-    planner = jaxplan.CellPlanner.load(cell, args.grids or workdir() / "grids")
+    given = [f"--{f}" for f in ("robot", "grid") if getattr(args, f) is not None]
+    if given:
+        raise jaxplan.InvalidInput(f"--cell names the robot and its task grids (from --grids): drop {' and '.join(given)}")
+    grids_dir = args.grids or workdir() / "grids"
+    cell = select_tasks(jaxplan.load_cell(args.cell), args.task, grids_dir)  # only the tasks of --task, if given
+    planner = jaxplan.CellPlanner.load(cell, grids_dir)
     rng = np.random.default_rng(args.seed)
     names = list(cell.tasks)
     targets, tasks = [], []

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Annotated
+
+from jaxplan.commands.common import integer, plain_warnings
 
 
 @dataclasses.dataclass
@@ -28,10 +31,11 @@ class Args:
     """Output directory (default: setup_out/ of the checkout, else of the current directory)."""
     host: str = "127.0.0.1"
     """Address to listen on (localhost by default; 0.0.0.0 exposes the app to the network)."""
-    port: int = 8080
+    port: Annotated[int, integer("--port", 0, 65535)] = 8080
     """Port (0: any free port; the address is printed)."""
 
 
+@plain_warnings()
 def main(args: Args) -> int:
     from jaxplan.errors import InvalidInput
     from jaxplan.workdir import workdir
