@@ -71,15 +71,27 @@ def small_grid(ur10):
     return compute_grid(ur10, SMALL, PARAMS)
 
 
-def copy_robot(tmp_path, name: str, ignore=None):
-    """A copy of robots/<name> (and the end effectors it refers to) under tmp_path/robots/; returns its directory."""
+def copy_robot(tmp_path, name: str, ignore=None, link_meshes: bool = False):
+    """A copy of robots/<name> (and the end effectors it refers to) under tmp_path/robots/; returns its directory.
+    ``link_meshes``: its meshes/ a link to the shipped ones instead of a copy (the loader checks that they exist)."""
     import shutil
 
     from jaxplan.description import robots_dir
 
     src = robots_dir()
     dst = tmp_path / "robots" / name
+    if link_meshes:
+        ignore = shutil.ignore_patterns("meshes")
     shutil.copytree(src / name, dst, ignore=ignore)
+    if link_meshes:
+        (dst / "meshes").symlink_to(src / name / "meshes", target_is_directory=True)
     if (src / "end_effectors").is_dir() and not (tmp_path / "robots" / "end_effectors").exists():
         shutil.copytree(src / "end_effectors", tmp_path / "robots" / "end_effectors")
     return dst
+
+
+def edit(path, old: str, new: str) -> None:
+    """Replace the one occurrence of ``old`` in the file ``path`` by ``new``."""
+    text = path.read_text()
+    assert text.count(old) == 1, f"{old!r} not once in {path}"
+    path.write_text(text.replace(old, new))

@@ -11,7 +11,7 @@ import shutil
 import pytest
 
 import jaxplan
-from conftest import ROBOTS, copy_robot as _copy
+from conftest import ROBOTS, copy_robot as _copy, edit
 from jaxplan.description import links_without_spheres, robots_dir
 from jaxplan.workspace import WorkspaceSpec
 
@@ -21,16 +21,10 @@ STRING = "expected a number, not a string (write it without quotes)"
 
 
 def copy_robot(tmp_path, name, meshes=True):
-    d = _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
+    """A copy of the robot with its meshes linked (``meshes=False``: none at all)."""
     if meshes:
-        (d / "meshes").symlink_to(ROBOTS_DIR / name / "meshes", target_is_directory=True)
-    return d
-
-
-def edit(path, old, new):
-    text = path.read_text()
-    assert text.count(old) == 1, f"{old!r} not once in {path}"
-    path.write_text(text.replace(old, new))
+        return _copy(tmp_path, name, link_meshes=True)
+    return _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
 
 
 def message(error, fn, *args):

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import re
-import shutil
 
 import pytest
 
 import jaxplan
-from conftest import copy_robot as _copy
+from conftest import copy_robot as _copy, edit
 from jaxplan.description import robots_dir
 
 ROBOTS_DIR = robots_dir()
@@ -23,15 +22,7 @@ FANUC_IK = (
 
 def copy_robot(tmp_path, name):
     """A copy of the robot whose meshes are a link to the shipped ones (the loader checks that they exist)."""
-    d = _copy(tmp_path, name, ignore=shutil.ignore_patterns("meshes"))
-    (d / "meshes").symlink_to(ROBOTS_DIR / name / "meshes", target_is_directory=True)
-    return d
-
-
-def edit(path, old, new):
-    text = path.read_text()
-    assert text.count(old) == 1, f"{old!r} not once in {path}"
-    path.write_text(text.replace(old, new))
+    return _copy(tmp_path, name, link_meshes=True)
 
 
 def set_ik(d, body):

@@ -14,7 +14,7 @@ import dataclasses
 import math
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
@@ -44,19 +44,9 @@ def integer(flag: str, minimum: int = 0, maximum: int | None = None) -> tyro.con
         return (isinstance(v, int) and not isinstance(v, bool) and v >= minimum
                 and (maximum is None or v <= maximum))
 
-    def parse(strings: list[str]) -> int:
-        (s,) = strings
-        try:
-            v = int(s)
-        except ValueError:
-            bad_flag(flag, s, f"must be {want}")
-        if not ok(v):
-            bad_flag(flag, s, f"must be {want}")
-        return v
-
     return tyro.constructors.PrimitiveConstructorSpec(
         nargs=1, metavar=f"INT>={minimum}" if maximum is None else f"INT:{minimum}..{maximum}",
-        instance_from_str=parse, is_instance=ok, str_from_instance=lambda v: [str(v)])
+        instance_from_str=_parser(flag, int, ok, want), is_instance=ok, str_from_instance=lambda v: [str(v)])
 
 
 def number(flag: str, minimum: float = 0.0, *, inclusive: bool = False,
@@ -72,21 +62,28 @@ def number(flag: str, minimum: float = 0.0, *, inclusive: bool = False,
         return (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                 and (v >= minimum if inclusive else v > minimum))
 
-    def parse(strings: list[str]) -> float | None:
+    def convert(s: str) -> float | None:
+        return None if optional and s == "None" else float(s)
+
+    return tyro.constructors.PrimitiveConstructorSpec(
+        nargs=1, metavar=f"FLOAT{op}{minimum:g}", instance_from_str=_parser(flag, convert, ok, want), is_instance=ok,
+        str_from_instance=lambda v: [str(v)])
+
+
+def _parser(flag: str, convert: Callable[[str], object], ok: Callable[[object], bool], want: str):
+    """tyro's ``instance_from_str`` of a checked flag: ``convert`` the one string, `bad_flag` unless ``ok``."""
+
+    def parse(strings: list[str]):
         (s,) = strings
-        if optional and s == "None":
-            return None
         try:
-            v = float(s)
+            v = convert(s)
         except ValueError:
             bad_flag(flag, s, f"must be {want}")
         if not ok(v):
             bad_flag(flag, s, f"must be {want}")
         return v
 
-    return tyro.constructors.PrimitiveConstructorSpec(
-        nargs=1, metavar=f"FLOAT{op}{minimum:g}", instance_from_str=parse, is_instance=ok,
-        str_from_instance=lambda v: [str(v)])
+    return parse
 
 
 # ------------------------------------------------------------------------------------------ warnings
