@@ -19,6 +19,7 @@ from jaxplan import collision as collision
 from jaxplan import ik as ik
 from jaxplan import kinematics as kinematics
 from jaxplan.cell import Cell as Cell
+from jaxplan.cell import available_cells as available_cells
 from jaxplan.cell import load_cell as load_cell
 from jaxplan.cell_planner import CellPlanner as CellPlanner
 from jaxplan.description import available_robots as available_robots
@@ -70,6 +71,7 @@ __all__ = [
     "TaskGeometry",
     "WorkspaceError",
     "WorkspaceSpec",
+    "available_cells",
     "available_robots",
     "collision",
     "compute_grid",

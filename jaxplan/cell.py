@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from jaxplan._toml import read_toml
-from jaxplan.description import load_robot, mount
+from jaxplan.description import load_robot, mount, robots_dir
 from jaxplan.errors import CellError, JaxplanError, finite_number, finite_numbers, where
 from jaxplan.robot import Robot, replace
 from jaxplan.scene import Scene
@@ -395,9 +395,29 @@ def _task(t: Any, k: int, robot: Robot, path: Path) -> Task:
     return Task(name, spec, geometry, tuple(q0), tuple(q1), tuple(lo), tuple(hi))
 
 
+def available_cells() -> list[str]:
+    """The shipped cells, as `load_cell` takes them by name: ``<robot>/<cell>`` (``robots/<robot>/cells/<cell>.toml``)."""
+    return sorted(f"{p.parent.parent.name}/{p.stem}" for p in robots_dir().glob("*/cells/*.toml"))
+
+
+def cell_file(name_or_path: str | os.PathLike) -> Path:
+    """The cell file ``name_or_path`` names: a path, or a shipped cell ``<robot>/<cell>`` (`available_cells`; from an
+    installed package too, where the checkout's ``robots/...`` paths do not exist)."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path.resolve()
+    parts = Path(str(name_or_path).removesuffix(".toml")).parts
+    if len(parts) == 2:
+        shipped = robots_dir() / parts[0] / "cells" / f"{parts[1]}.toml"
+        if shipped.is_file():
+            return shipped.resolve()
+    raise CellError(f"cell file not found: {str(name_or_path)!r} (a path, or a shipped cell: {available_cells()})")
+
+
 def load_cell(path: str | os.PathLike) -> Cell:
-    """Load and check a cell file (see the module docstring); `CellError` names the file, field and value."""
-    path = Path(path).resolve()
+    """Load and check a cell file (a path, or a shipped cell by name: `cell_file`); `CellError` names the file, field
+    and value."""
+    path = cell_file(path)
     data = read_toml(path, "cell", CellError)
     extra = sorted(set(data) - _CELL_KEYS)
     if extra:
@@ -486,4 +506,5 @@ def check_reachability(cell: Cell, task: str, found: np.ndarray, total: int) -> 
                       CellWarning, stacklevel=2)
 
 
-__all__ = ["OBJECT_TYPES", "Cell", "CellWarning", "EnvObject", "Task", "check_reachability", "load_cell", "rpy_matrix"]
+__all__ = ["OBJECT_TYPES", "Cell", "CellWarning", "EnvObject", "Task", "available_cells", "cell_file", "check_reachability",
+           "load_cell", "rpy_matrix"]

@@ -202,3 +202,22 @@ def test_grid_command_for_a_cell(tmp_path):
     assert r.returncode == 2 and "unknown task 'middle'" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([*cmd[:6], "--robot", "ur10"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "drop ['--robot']" in r.stderr
+
+
+def test_shipped_cells_load_by_name_from_anywhere(tmp_path, monkeypatch):
+    """``<robot>/<cell>`` names a shipped cell (an installed package has no checkout paths); a path still wins; an
+    unknown name is a `CellError` listing the shipped cells."""
+    from jaxplan.cell import available_cells, cell_file
+    from jaxplan.errors import CellError
+
+    assert available_cells() == ["fanuc_m20ia20m/thesis_cell", "ur10/thesis_cell"]
+    monkeypatch.chdir(tmp_path)
+    want = (robots_dir() / "ur10" / "cells" / "thesis_cell.toml").resolve()
+    assert cell_file("ur10/thesis_cell") == want and cell_file("ur10/thesis_cell.toml") == want
+    assert jaxplan.load_cell("ur10/thesis_cell").path == want
+    mine = tmp_path / "ur10" / "thesis_cell.toml"
+    mine.parent.mkdir()
+    mine.write_text("x")
+    assert cell_file("ur10/thesis_cell.toml") == mine.resolve()
+    with pytest.raises(CellError, match=r"cell file not found: 'ur10/nope'.*'ur10/thesis_cell'"):
+        jaxplan.load_cell("ur10/nope")

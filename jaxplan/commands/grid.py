@@ -33,7 +33,7 @@ class Args:
     robot: str | None = None
     """Robot name (robots/<name>/) or path to a robot.toml (default: ur10; not with --cell: the cell names it)."""
     cell: Path | None = None
-    """A work-cell file: compute its tasks' grids in the cell (robots/<robot>/cells/*.toml)."""
+    """A work-cell file, or a shipped cell by name (ur10/thesis_cell): compute its tasks' grids in the cell."""
     task: str | None = None
     """With --cell: only this task (default: every task of the cell)."""
     spec: Path | None = None

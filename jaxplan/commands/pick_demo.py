@@ -30,7 +30,8 @@ class Args:
     grid: Path | None = None
     """Stored grid (default: grids/<the robot's default workspace name>, as `jaxplan grid --robot` writes it)."""
     cell: Path | None = None
-    """A work-cell file: pick in its task regions with its task grids (from --grids), against its environment."""
+    """A work-cell file (or a shipped cell, ur10/thesis_cell): pick in its task regions with its task grids
+    (from --grids), against its environment."""
     task: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """With --cell: pick only in this task's regions (repeat for more; default: every task of the cell)."""
     grids: Path | None = None

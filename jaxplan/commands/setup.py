@@ -22,7 +22,7 @@ class Args:
     """Guided set-up of a work cell in the browser: robot, constraints, configurations, workspace, planner test, grid."""
 
     cell: Path | None = None
-    """A cell file to start from (default: a new cell for ``--robot``)."""
+    """A cell file (or a shipped cell, ur10/thesis_cell) to start from (default: a new cell for ``--robot``)."""
     task: str | None = None
     """The task of ``--cell`` to edit (default: its first)."""
     robot: str = "ur10"

@@ -24,7 +24,8 @@ class Args:
     grid: tyro.conf.Positional[Path | None] = None
     """Stored grid directory (not with --cell)."""
     cell: Path | None = None
-    """A work-cell file: record its fixed environment and every task's grid (from --grids)."""
+    """A work-cell file (or a shipped cell, ur10/thesis_cell): record its fixed environment and every task's
+    grid (from --grids)."""
     task: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """With --cell: record only this task's grid (repeat for more; default: every task of the cell)."""
     grids: Path | None = None
