@@ -10,6 +10,7 @@ how to add a robot.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 from pathlib import Path
 from typing import Any
@@ -197,14 +198,20 @@ def _urdf_xml(urdf: Path) -> Any:
         raise RobotDescriptionError(f"malformed URDF {str(urdf)!r}: {type(e).__name__}: {e}") from None
 
 
-def _mesh_file(urdf: Path, filename: str) -> Path:
-    """Where a URDF ``<mesh filename>`` is: relative to the URDF (``package://<pkg>/`` and ``file://`` stripped, as
-    `jaxplan.exact` reads it)."""
+def urdf_mesh_path(urdf: Path, filename: str) -> Path:
+    """Where a URDF ``<mesh filename>`` is: relative to the URDF (``package://<pkg>/`` and ``file://`` stripped; the
+    loader's check and `jaxplan.exact` read meshes by it)."""
     if filename.startswith("package://"):
         filename = filename.split("/", 3)[-1]
     elif filename.startswith("file://"):
         filename = filename[len("file://"):]
     return urdf.parent / filename
+
+
+@functools.lru_cache(maxsize=32)
+def _collision_table(urdf: str, mtime_ns: int) -> dict[str, list[str | None]]:
+    """`_collision_links` of the URDF file ``urdf`` as of ``mtime_ns`` (each grid, planner and set-up step asks)."""
+    return _collision_links(_urdf_xml(Path(urdf)))
 
 
 def _collision_links(root: Any) -> dict[str, list[str | None]]:
@@ -235,16 +242,20 @@ def _check_urdf(urdf: Path) -> None:
                                             f"of the URDF; links are {sorted(links)}")
     for link, files in _collision_links(root).items():
         for fn in files:
-            if fn is not None and not _mesh_file(urdf, fn).is_file():
+            if fn is not None and not urdf_mesh_path(urdf, fn).is_file():
                 raise RobotDescriptionError(f"{where(urdf)}: link {link!r}: collision mesh = {fn!r}: file not found "
-                                            f"({_mesh_file(urdf, fn)})")
+                                            f"({urdf_mesh_path(urdf, fn)})")
 
 
 def links_without_spheres(robot: Robot) -> list[str]:
     """The links of ``robot``'s chain that have collision geometry in its URDF but carry no collision sphere: the
     batched checks (obstacles, self-collision) do not see them. Empty for every shipped robot; all of its arm
     links for a robot loaded before ``scripts/fit_spheres.py`` has made its ``spheres.toml``."""
-    geometry = _collision_links(_urdf_xml(Path(robot.urdf_path)))
+    urdf = Path(robot.urdf_path)
+    try:
+        geometry = _collision_table(str(urdf), urdf.stat().st_mtime_ns)
+    except FileNotFoundError:
+        raise RobotDescriptionError(f"URDF {str(urdf)!r} not found") from None
     covered = {robot.link_names[i] for i in robot.sphere_link}
     return [ln for ln in robot.link_names if ln in geometry and ln not in covered]
 
@@ -533,13 +544,6 @@ def _build(urdf: Path, spec: dict, spheres_path: Path | None, toml: Path | None,
     T_frame_tool = T_frame_link[-1]
     if family != "numeric":
         ik_params = params_from_spec(family, ik, where(toml, "ik"))
-        for key, v in ik.items():  # params_from_spec reads booleans and numeric strings as numbers
-            if key in ("family", "base_frame", "tip_frame"):
-                continue
-            if isinstance(v, list):
-                _vector(v, len(v), where(toml, f"ik.{key}"))
-            else:
-                _number(v, where(toml, f"ik.{key}"))
         base_f = ik.get("base_frame") or IK_FRAMES[family][0]
         tip_f = ik.get("tip_frame") or IK_FRAMES[family][1]
         for key, ln in (("base_frame", base_f), ("tip_frame", tip_f)):
@@ -746,4 +750,5 @@ def _load_spheres(path: Path, link_names: list[str]) -> tuple[list[np.ndarray], 
 
 
 __all__ = ["EndEffector", "available_robots", "default_workspace", "links_without_spheres", "load_end_effector",
-           "load_robot", "mount", "parse_urdf", "require_collision_spheres", "robot_file", "robots_dir", "urdf_tree"]
+           "load_robot", "mount", "parse_urdf", "require_collision_spheres", "robot_file", "robots_dir", "urdf_mesh_path",
+           "urdf_tree"]

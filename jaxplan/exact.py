@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxplan.description import urdf_mesh_path
 from jaxplan.errors import RobotDescriptionError
 from jaxplan.paths import densify
 from jaxplan.robot import Robot
@@ -73,10 +74,7 @@ def urdf_collision_geometry(urdf: Path, links: list[str]) -> dict[str, list[tupl
             shape = g[0]
             if shape.tag == "mesh":
                 scale = np.array([float(v) for v in shape.get("scale", "1 1 1").split()])
-                fn = shape.get("filename", "")
-                if fn.startswith("package://") or fn.startswith("file://"):
-                    fn = fn.split("/", 3)[-1] if fn.startswith("package://") else fn[len("file://"):]
-                geom = mesh_geometry(urdf.parent / fn, scale)
+                geom = mesh_geometry(urdf_mesh_path(urdf, shape.get("filename", "")), scale)
             elif shape.tag == "box":
                 geom = coal.Box(*[float(v) for v in shape.get("size").split()])
             elif shape.tag == "cylinder":

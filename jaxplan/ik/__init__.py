@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxplan._arrays import device_f32
-from jaxplan.errors import InvalidInput, RobotDescriptionError
+from jaxplan.errors import InvalidInput, RobotDescriptionError, finite_number, finite_numbers
 from jaxplan.ik.numeric import ik_numeric_core
 from jaxplan.ik.opw import OPWParams, opw_fk, opw_ik
 from jaxplan.ik.ur import URParams, ur_fk_dh, ur_ik
@@ -45,14 +45,12 @@ def params_from_spec(family: str, spec: dict[str, Any], where: str) -> Any:
     extra = sorted(set(spec) - set(keys) - {"family", "base_frame", "tip_frame"})
     if extra:
         raise RobotDescriptionError(f"{where}: unknown keys {extra} for family {family!r}")
-    for k in keys:
-        v = np.asarray(spec[k], dtype=object)
-        try:
-            ok = np.all(np.isfinite(np.asarray(spec[k], np.float64)))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise RobotDescriptionError(f"{where}.{k} = {v.tolist()!r}: expected finite numbers")
+    for k in keys:  # TOML numbers only (no booleans, no numeric strings), finite
+        v = spec[k]
+        if isinstance(v, list):
+            finite_numbers(RobotDescriptionError, f"{where}.{k}", v)
+        else:
+            finite_number(RobotDescriptionError, f"{where}.{k}", v)
     # float64 leaves: exact in x64 mode (tests against float64 references), float32 inside jit otherwise.
     if family == "ur":
         return URParams(*(np.float64(spec[k]) for k in keys))
