@@ -67,4 +67,6 @@ def test_a_script_without_a_main_guard_fails_with_the_reason_instead_of_hanging(
                        env={**os.environ, "TMPDIR": str(tmp)})
     assert r.returncode != 0
     assert "RuntimeError: a fill-in worker process died" in r.stderr and MAIN_GUARD in r.stderr
+    assert r.stderr.count("Traceback") == 1  # the parent's; each worker says why in one line
+    assert "a grid computation started while the worker was starting" in r.stderr
     assert not list(tmp.glob("jaxplan-worker-inputs-*"))  # the inputs file went with the pool

@@ -43,8 +43,9 @@ MAIN_GUARD = ("a script that computes a grid with workers > 1 must run it under 
 def check_not_bootstrapping() -> None:
     """Fail at once in a spawned process that is still importing the parent's main script: there, a script
     without a main guard would compute the grid again before each worker failed (minutes of silent work)."""
-    if getattr(mp.current_process(), "_inheriting", False):
-        raise RuntimeError(f"compute_grid was called while a worker process started: {MAIN_GUARD}")
+    if getattr(mp.current_process(), "_inheriting", False):  # (one line and exit: no traceback per worker)
+        raise SystemExit(f"jaxplan worker {os.getpid()}: a grid computation started while the worker was starting: "
+                         f"{MAIN_GUARD}")
 
 
 class LocalExecutor:
@@ -123,9 +124,9 @@ class LocalExecutor:
                 futs = submit_all()
                 for f in cf.as_completed(futs):
                     yield futs[f], f.result()
-            except cf.process.BrokenProcessPool as e:
+            except cf.process.BrokenProcessPool:
                 raise RuntimeError("a fill-in worker process died (its error, if it had one, is printed above); "
-                                   f"if a script computes this grid: {MAIN_GUARD}") from e
+                                   f"if a script computes this grid: {MAIN_GUARD}") from None
         except BaseException:  # includes GeneratorExit: the driver stopped listening
             for f in futs:
                 f.cancel()
