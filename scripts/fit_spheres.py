@@ -68,6 +68,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 from scipy.optimize import minimize
+from jaxplan.errors import InvalidInput, RobotDescriptionError
 from sphere_geometry import (
     COVER_FACTOR,
     MeshQuery,
@@ -385,15 +386,16 @@ class LinkFit:
 
 def _settings(part: Part, args: Args) -> tuple[float, float, int, dict[str, int], int]:
     s = part.settings
-    edge = args.edge if args.edge is not None else float(s.get("edge", EDGE))
-    bound = args.bound if args.bound is not None else float(s.get("bound", BOUND))
+    edge = args.edge if args.edge is not None else s.get("edge", EDGE)  # (the table's: `fit_settings` checked them)
+    bound = args.bound if args.bound is not None else s.get("bound", BOUND)
     if not (edge > 0 and bound >= 0):
-        raise ValueError(f"need edge > 0 and bound >= 0, got edge={edge}, bound={bound}")
-    total = int(s.get("total", TOTAL))
-    fixed = {str(k): int(v) for k, v in s.get("budget", {}).items()}
+        raise InvalidInput(f"need --edge > 0 and --bound >= 0, got --edge {edge}, --bound {bound}")
+    total = s.get("total", TOTAL)
+    fixed = s.get("budget", {})
     for k in fixed:
         if k not in part.meshes:
-            raise ValueError(f"{part.name}: [sphere_fit] budget names {k!r}, not a link with a mesh {sorted(part.meshes)}")
+            raise RobotDescriptionError(f"{part.name}: [sphere_fit] budget names {k!r}, not a link with a mesh "
+                                        f"{sorted(part.meshes)}")
     ee = 0
     if "end_effector" in s:
         ee_dir = resolve_part(part.directory / s["end_effector"])
@@ -408,15 +410,16 @@ def _settings(part: Part, args: Args) -> tuple[float, float, int, dict[str, int]
 def fit_part(part: Part, args: Args) -> tuple[dict, dict]:
     edge, bound, total, fixed, ee = _settings(part, args)
     free = total - ee - sum(fixed.values())
+    shared = [n for n in part.meshes if n not in fixed]
+    if free < len(shared):  # (before the certificate sets: those take a while)
+        raise RobotDescriptionError(f"{part.name}: [sphere_fit] total {total} leaves {free} spheres for "
+                                    f"{len(shared)} links")
     t0 = time.time()
     links = {name: LinkFit(name, m, edge, bound, FIT_SEED + i) for i, (name, m) in enumerate(part.meshes.items())}
     print(f"{part.name}: {len(links)} links, certificate points "
           f"{sum(len(L.fine) for L in links.values()):,} (edge {edge * 1e3:.1f} mm, h {COVER_FACTOR * edge * 1e3:.2f} mm, "
           f"bound {bound * 1e3:.1f} mm), budget {total} - end effector {ee} = {total - ee}  [{time.time() - t0:.0f} s]",
           flush=True)
-    shared = [n for n in links if n not in fixed]
-    if free < len(shared):
-        raise ValueError(f"{part.name}: budget {total} leaves {free} spheres for {len(shared)} links")
     # one protrusion level for the links without a fixed count
     lo, hi = 0.0, max(float(np.ptp(links[n].mesh.vertices, axis=0).max()) for n in shared) if shared else 0.0
     if shared:
@@ -532,7 +535,7 @@ def main(args: Args) -> int:
     edge, bound, *_ = _settings(part, args)
     if args.report_only:
         if not part.spheres_path.is_file():
-            raise ValueError(f"no sphere file {str(part.spheres_path)!r} to report on")
+            raise RobotDescriptionError(f"no sphere file {str(part.spheres_path)!r} to report on")
         spheres, file_bound = read_spheres(part.spheres_path)
         _, _, _, _, ee = _settings(part, args)
         rep = report(part, spheres, file_bound, edge, args.samples,

@@ -26,6 +26,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from jaxplan._toml import read_toml
+from jaxplan.errors import RobotDescriptionError, finite_number, is_number, where
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = ROOT / "robots"
@@ -58,7 +59,48 @@ class Part:
     mesh_files: dict[str, str]
     """Link name -> mesh file relative to the part directory."""
     settings: dict = field(default_factory=dict)
-    """The optional ``[sphere_fit]`` table of robot.toml / end_effector.toml (fit settings)."""
+    """The optional ``[sphere_fit]`` table of robot.toml / end_effector.toml (fit settings, `fit_settings`)."""
+
+
+FIT_KEYS = ("total", "end_effector", "budget", "edge", "bound")
+"""The keys of a ``[sphere_fit]`` table (`fit_settings`)."""
+
+
+def fit_settings(path: Path, table: object) -> dict:
+    """The ``[sphere_fit]`` table of the file ``path``, checked: ``total`` an integer >= 1, ``budget`` a table of
+    link name -> integer >= 1, ``edge`` > 0 and ``bound`` >= 0 numbers [m], ``end_effector`` a directory path.
+    Any other key or value is a `RobotDescriptionError` naming the file, the field and the value."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        raise RobotDescriptionError(f"{where(path, 'sphere_fit')} = {table!r}: expected a table")
+    for key in table:
+        if key not in FIT_KEYS:
+            raise RobotDescriptionError(f"{where(path, 'sphere_fit.' + key)}: unknown key (known: {', '.join(FIT_KEYS)})")
+    out = dict(table)
+
+    def count(field: str, value: object) -> int:
+        if not (is_number(value) and float(value).is_integer() and value >= 1):
+            raise RobotDescriptionError(f"{where(path, field)} = {value!r}: expected an integer >= 1")
+        return int(value)
+
+    if "total" in out:
+        out["total"] = count("sphere_fit.total", out["total"])
+    for key, ok, rule in (("edge", lambda v: v > 0, "> 0"), ("bound", lambda v: v >= 0, ">= 0")):
+        if key in out:
+            v = finite_number(RobotDescriptionError, where(path, f"sphere_fit.{key}"), out[key])
+            if not ok(v):
+                raise RobotDescriptionError(f"{where(path, 'sphere_fit.' + key)} = {out[key]!r}: must be {rule} [m]")
+            out[key] = v
+    if "budget" in out:
+        if not isinstance(out["budget"], dict):
+            raise RobotDescriptionError(f"{where(path, 'sphere_fit.budget')} = {out['budget']!r}: expected a table "
+                                        "of link name = sphere count")
+        out["budget"] = {str(k): count(f"sphere_fit.budget.{k}", v) for k, v in out["budget"].items()}
+    if "end_effector" in out and not isinstance(out["end_effector"], str):
+        raise RobotDescriptionError(f"{where(path, 'sphere_fit.end_effector')} = {out['end_effector']!r}: expected "
+                                    "a directory path (a string)")
+    return out
 
 
 def resolve_part(spec: str | Path) -> Path:
@@ -68,24 +110,37 @@ def resolve_part(spec: str | Path) -> Path:
             return cand.parent
         if cand.is_dir() and ((cand / "robot.toml").is_file() or (cand / "end_effector.toml").is_file()):
             return cand
-    raise ValueError(f"{str(spec)!r} is neither a robot/end-effector directory nor a name in {str(ROBOTS_DIR)!r}")
+    raise RobotDescriptionError(f"{str(spec)!r} is neither a robot/end-effector directory nor a name in "
+                                f"{str(ROBOTS_DIR)!r}")
 
 
 def load_part(spec: str | Path) -> Part:
     """Load the collision meshes of a robot directory (URDF ``<collision>`` meshes) or an end effector."""
     d = resolve_part(spec)
     if (d / "robot.toml").is_file():
-        cfg = read_toml(d / "robot.toml", "robot")
+        path = d / "robot.toml"
+        cfg = read_toml(path, "robot", RobotDescriptionError)
+        _require(path, cfg, ("name", "urdf"))
         meshes, files = urdf_collision_meshes(d / cfg["urdf"])
         return Part(cfg["name"], "robot", d, d / cfg.get("spheres", "spheres.toml"), meshes, files,
-                    cfg.get("sphere_fit", {}))
-    cfg = read_toml(d / "end_effector.toml", "end effector")
-    for key in ("name", "mesh", "spheres", "link"):
-        if key not in cfg:
-            raise ValueError(f"end effector file {str(d / 'end_effector.toml')!r} lacks the key {key!r}")
+                    fit_settings(path, cfg.get("sphere_fit")))
+    path = d / "end_effector.toml"
+    cfg = read_toml(path, "end effector", RobotDescriptionError)
+    _require(path, cfg, ("name", "mesh", "spheres", "link"))
+    if not (d / cfg["mesh"]).is_file():
+        raise RobotDescriptionError(f"{where(path, 'mesh')} = {cfg['mesh']!r}: no such file {str(d / cfg['mesh'])!r}")
     mesh = trimesh.load(d / cfg["mesh"], force="mesh", process=False)
     return Part(cfg["name"], "end_effector", d, d / cfg["spheres"], {cfg["link"]: _as_f64(mesh)},
-                {cfg["link"]: cfg["mesh"]}, cfg.get("sphere_fit", {}))
+                {cfg["link"]: cfg["mesh"]}, fit_settings(path, cfg.get("sphere_fit")))
+
+
+def _require(path: Path, cfg: dict, keys: tuple[str, ...]) -> None:
+    """Each of ``keys`` is a string in ``cfg`` (the TOML file ``path``)."""
+    for key in keys:
+        if key not in cfg:
+            raise RobotDescriptionError(f"{where(path)} lacks the key {key!r}")
+        if not isinstance(cfg[key], str):
+            raise RobotDescriptionError(f"{where(path, key)} = {cfg[key]!r}: expected a string")
 
 
 def _as_f64(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -95,19 +150,25 @@ def _as_f64(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 def urdf_collision_meshes(urdf: Path) -> tuple[dict[str, trimesh.Trimesh], dict[str, str]]:
     """Link -> collision mesh in the link frame; several ``<collision>`` meshes of one link are concatenated."""
     meshes, files = {}, {}
+    if not urdf.is_file():
+        raise RobotDescriptionError(f"URDF file not found: {str(urdf)!r}")
     for link in ET.parse(urdf).getroot().findall("link"):
         parts = []
         for col in link.findall("collision"):
             geom = col.find("geometry/mesh")
             if geom is None:
-                raise ValueError(f"{str(urdf)!r}: link {link.get('name')!r} has a non-mesh collision geometry")
+                raise RobotDescriptionError(f"{str(urdf)!r}: link {link.get('name')!r} has a non-mesh collision "
+                                            "geometry (the sphere fit needs meshes)")
             fn = geom.get("filename")
             if fn.startswith("package://"):
-                raise ValueError(f"{str(urdf)!r}: use mesh paths relative to the URDF, not {fn!r}")
+                raise RobotDescriptionError(f"{str(urdf)!r}: use mesh paths relative to the URDF, not {fn!r}")
             org = col.find("origin")
             xyz = [float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()]
             rpy = [float(v) for v in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()]
             scale = [float(v) for v in geom.get("scale", "1 1 1").split()]
+            if not (urdf.parent / fn).is_file():
+                raise RobotDescriptionError(f"{str(urdf)!r}: link {link.get('name')!r}: collision mesh "
+                                            f"{str(urdf.parent / fn)!r} not found")
             m = _as_f64(trimesh.load(urdf.parent / fn, force="mesh", process=False))
             T = np.eye(4)
             T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix() @ np.diag(scale)  # URDF rpy = Rz Ry Rx

@@ -183,3 +183,35 @@ def test_union_surface_samples_lie_on_the_boundary(geom):
     # area-uniform: the small far sphere gets its share of the union's area (~ r^2, it is disjoint)
     share = np.mean(np.linalg.norm(x - c[2], axis=1) < 0.011)
     assert 0.01 < share < 0.06
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"totl": 64}, r"sphere_fit\.totl: unknown key"),
+    ({"total": "64"}, r"sphere_fit\.total = '64': expected an integer >= 1"),
+    ({"total": 6.5}, r"sphere_fit\.total = 6\.5: expected an integer"),
+    ({"edge": 0}, r"sphere_fit\.edge = 0: must be > 0"),
+    ({"bound": True}, r"sphere_fit\.bound = True"),
+    ({"budget": {"base_link_inertia": 0}}, r"sphere_fit\.budget\.base_link_inertia = 0: expected an integer >= 1"),
+    ({"budget": 5}, r"sphere_fit\.budget = 5: expected a table"),
+    ({"end_effector": 3}, r"sphere_fit\.end_effector = 3: expected a directory path"),
+])
+def test_fit_settings_name_the_file_field_and_value(geom, tmp_path, table, message):
+    path = tmp_path / "robot.toml"
+    with pytest.raises(jaxplan.RobotDescriptionError, match=rf"robot\.toml': {message}"):
+        geom.fit_settings(path, table)
+
+
+def test_fit_settings_of_the_shipped_parts_pass(geom):
+    for name in PARTS:
+        part = geom.load_part(name)
+        assert set(part.settings) <= set(geom.FIT_KEYS)
+        assert isinstance(part.settings.get("total", 1), int)
+
+
+def test_a_missing_urdf_or_end_effector_mesh_names_the_file(geom, tmp_path):
+    d = copy_robot(tmp_path, "ur10")
+    text = (d / "robot.toml").read_text()
+    urdf = next(line.split('"')[1] for line in text.splitlines() if line.startswith("urdf"))
+    (d / urdf).unlink()
+    with pytest.raises(jaxplan.RobotDescriptionError, match="URDF file not found"):
+        geom.load_part(d)
