@@ -18,6 +18,7 @@ Importing the package loads neither OMPL, Ray nor Rerun; they are imported where
 from jaxplan import collision as collision
 from jaxplan import ik as ik
 from jaxplan import kinematics as kinematics
+from jaxplan.cache import enable_compilation_cache as enable_compilation_cache
 from jaxplan.cell import Cell as Cell
 from jaxplan.cell import available_cells as available_cells
 from jaxplan.cell import load_cell as load_cell
@@ -76,6 +77,7 @@ __all__ = [
     "collision",
     "compute_grid",
     "default_workspace",
+    "enable_compilation_cache",
     "ik",
     "kinematics",
     "link_poses",

@@ -39,7 +39,8 @@ class JointTrajectory:
     velocities: np.ndarray
     """(N, dof) joint velocities [rad/s]; zero at the first and last point."""
     accelerations: np.ndarray
-    """(N, dof) joint accelerations [rad/s²] of the interval starting at each point; last point 0."""
+    """(N, dof) joint accelerations [rad/s²] of the interval starting at each point; last point 0 (not written
+    to the controller JSON by default: `to_dict`)."""
     time_from_start: np.ndarray
     """(N,) seconds, strictly increasing, starts at 0."""
     segment: np.ndarray
@@ -96,8 +97,17 @@ class JointTrajectory:
         nodes_a = np.concatenate([zero, self.accelerations[:-1], zero])
         return np.diff(nodes_a, axis=0) / np.diff(nodes_t)[:, None]
 
-    def to_dict(self) -> dict:
-        """A dict shaped like a control_msgs/FollowJointTrajectory goal, plus ``segments``."""
+    def to_dict(self, accelerations: bool = False) -> dict:
+        """A dict shaped like a control_msgs/FollowJointTrajectory goal, plus ``segments``.
+
+        The points' ``accelerations`` are empty unless ``accelerations``: a controller that interpolates each
+        interval from the positions and velocities at its ends (ros2_control's joint_trajectory_controller: a cubic
+        when the accelerations are empty) then follows this trajectory's constant-acceleration intervals exactly on
+        straight motions. Given one acceleration per point it fits quintics through them, and the interval
+        accelerations jump at points, so those quintics overshoot: measured on 32 UR10 approaches, peak
+        acceleration 1.74× the limit at the median (cubic: 1.00; up to 2.27× inside blended corners, whose
+        chord-wise model a joint-wise cubic does not follow exactly). ``accelerations=True`` writes the interval
+        accelerations (`accelerations`) for a consumer that knows what they are."""
         points = []
         columns = (self.positions, self.velocities, self.accelerations, self.time_from_start)
         for q, v, a, t in zip(*(c.tolist() for c in columns)):
@@ -109,7 +119,7 @@ class JointTrajectory:
                 {
                     "positions": q,
                     "velocities": v,
-                    "accelerations": a,
+                    "accelerations": a if accelerations else [],
                     "time_from_start": {"sec": int(sec), "nanosec": nanosec},
                 }
             )
@@ -132,7 +142,8 @@ class JointTrajectory:
 
     @classmethod
     def from_dict(cls, d: dict) -> JointTrajectory:
-        """Inverse of :meth:`to_dict` (times to the nanosecond)."""
+        """Inverse of :meth:`to_dict` (times to the nanosecond; empty accelerations are the interval ones,
+        ``(v_{i+1} − v_i) / Δt_i``)."""
         tr = d["trajectory"]
         pts = tr["points"]
         names = tuple(tr["joint_names"])
@@ -148,12 +159,18 @@ class JointTrajectory:
             labels.append(s["label"])
             if s["num_points"] > 0:
                 seg[s["first_point"] : s["first_point"] + s["num_points"]] = k
-        return cls(names, col("positions"), col("velocities"), col("accelerations"), t, seg, tuple(labels) or ("path",))
+        V = col("velocities")
+        if all(len(p.get("accelerations", [])) == 0 for p in pts):
+            A = np.zeros_like(V)
+            A[:-1] = np.diff(V, axis=0) / np.diff(t)[:, None]
+        else:
+            A = col("accelerations")
+        return cls(names, col("positions"), V, A, t, seg, tuple(labels) or ("path",))
 
-    def to_json(self, path: str | os.PathLike) -> None:
+    def to_json(self, path: str | os.PathLike, accelerations: bool = False) -> None:
         """Write :meth:`to_dict` as JSON atomically (temporary file in the same directory, then rename)."""
         with atomic_write(path) as f:
-            json.dump(self.to_dict(), f)
+            json.dump(self.to_dict(accelerations), f)
 
 
 def check_waypoints(path, name: str = "path") -> np.ndarray:

@@ -226,9 +226,38 @@ SEGMENT_COLORS = {"stored": (40, 110, 255), "online": (235, 50, 50),  # thesis F
                   "warped": (150, 60, 220)}  # a stored motion moved onto the target online (`jaxplan.pick.warp`)
 
 
+def _z_to(d: np.ndarray) -> np.ndarray:
+    """Rotations ``(N, 3, 3)`` whose z axis is the unit direction ``d (N, 3)`` (x, y any orthonormal completion)."""
+    d = np.asarray(d, np.float64) / np.linalg.norm(d, axis=-1, keepdims=True)
+    a = np.where(np.abs(d[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    x = np.cross(a, d)
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    return np.stack([x, np.cross(d, x), d], -1)
+
+
 def log_scene(scene, entity: str = "world/scene") -> None:
-    """Boxes and spheres of a `Scene` (static)."""
+    """Every obstacle of a `Scene` (static): boxes, spheres, capsules, cylinders, and half-spaces as a 5 × 5 m slab
+    on their obstacle side."""
     import rerun as rr
+
+    color = (120, 120, 120)
+    for kind, draw in (("capsule", "Capsules3D"), ("cylinder", "Cylinders3D")):
+        m = np.asarray(getattr(scene, f"{kind}_mask"))
+        if m.any():
+            p0, p1 = (np.asarray(getattr(scene, f"{kind}_{e}"), np.float64)[m] for e in ("p0", "p1"))
+            axis = p1 - p0
+            length = np.linalg.norm(axis, axis=-1)
+            q = _quat_xyzw(_z_to(np.where(length[:, None] > 0, axis, [[0.0, 0.0, 1.0]])))
+            r = np.asarray(getattr(scene, f"{kind}_radius"))[m]
+            where = {"translations": p0} if kind == "capsule" else {"centers": (p0 + p1) / 2}  # (a capsule from p0)
+            rr.log(f"{entity}/{kind}s", getattr(rr, draw)(lengths=length, radii=r, quaternions=q, colors=color, **where),
+                   static=True)
+    pm = np.asarray(scene.plane_mask)
+    if pm.any():  # obstacle side n·x < d: a thin slab just below the boundary
+        n, d = np.asarray(scene.plane_n, np.float64)[pm], np.asarray(scene.plane_d, np.float64)[pm]
+        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+        rr.log(f"{entity}/planes", rr.Boxes3D(centers=n * (d[:, None] - 0.005), half_sizes=[[2.5, 2.5, 0.005]] * len(d),
+                                              quaternions=_quat_xyzw(_z_to(n)), colors=(200, 200, 200)), static=True)
 
     bm = np.asarray(scene.box_mask)
     if bm.any():

@@ -200,3 +200,84 @@ def test_pick_recording_colours_segments(tmp_path, ur10, small_grid):
     ents = {ch.entity_path for ch in RrdReader(str(out)).store().stream()}
     assert "/world/motions/0/0_stored" in ents and "/world/motions/0/1_online" in ents
     assert "/world/scene/boxes" in ents and "/world/robot/forearm_link" in ents
+
+
+def _tilted(T, deg, axis=0):
+    """``T`` turned by ``deg`` about its own x (axis 0) or y (axis 1) axis."""
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    R = np.eye(3)
+    i, j = (1, 2) if axis == 0 else (2, 0)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    out = T.copy()
+    out[:3, :3] = T[:3, :3] @ R
+    return out
+
+
+def test_a_target_within_the_tilt_tolerance_is_planned_gripper_down(ur10, small_grid):
+    """A camera's target a fraction of a degree off vertical is accepted (tolerance 1°) and planned for the
+    gripper-down pose at its position and yaw (the chart holds vertical poses only: it failed as unreachable)."""
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    T = small_grid.poses[int(np.nonzero(small_grid.ok)[0][5])].astype(float)
+    for deg, axis in ((0.3, 0), (0.9, 1)):
+        res = pp.plan_approach(_tilted(T, deg, axis))
+        assert res.success, res.reason
+        end = np.asarray(jaxplan.tool_pose(ur10, res.path[-1][None]))[0]
+        np.testing.assert_allclose(end[:3, 3], T[:3, 3], atol=1e-3)
+        assert np.degrees(np.arccos(min(1.0, -end[2, 2]))) < 0.05 and abs(end[0, 1] - T[0, 1]) < 2e-2
+
+
+def test_inputs_a_user_gets_wrong_are_named(ur10, small_grid, tmp_path):
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    T = small_grid.poses[int(np.nonzero(small_grid.ok)[0][5])].astype(float)
+    q0 = np.asarray(ur10.q_initial, float)
+    far = q0.copy()
+    far[0] = 20.0
+    with pytest.raises(jaxplan.InvalidInput, match=r"current_q: joint 'shoulder_pan_joint' = 20 rad is outside its"):
+        pp.plan_approach(T, far)
+    with pytest.raises(jaxplan.InvalidInput, match=r"grasp_q: joint 'shoulder_pan_joint' = 20 rad"):
+        pp.plan_retract(far)
+    off = q0.copy()
+    off[4] += 0.3  # the wrist tilted: not on the tool-vertical chart
+    res = pp.plan_approach(T, off)
+    assert not res.success and "not on the grid's tool-vertical chart" in res.reason
+    with pytest.raises(jaxplan.InvalidInput, match=r"set_scene takes a jaxplan.Scene"):
+        pp.set_scene(None)
+    bad = T.copy()
+    bad[3] = [1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(jaxplan.InvalidInput, match=r"last row is \[1.0, 2.0, 3.0, 4.0\], not \[0, 0, 0, 1\]"):
+        pp.plan_approach(bad)
+    path = np.stack([q0, np.asarray(ur10.q_final, float)])
+    pp.save_named("a", path)
+    path[1] = np.nan  # the caller's array changes later: the stored motion does not
+    assert pp.named("a").success
+
+
+def test_a_point_cloud_keeps_the_fixed_environment(ur10, small_grid):
+    fixed = C.Scene.build(boxes=[([1.5, 1.5, 0.2], None, [0.1] * 3)], planes=[([0.0, 0.0, 1.0], -0.2)])
+    pp = PickPlanner(ur10, small_grid, fixed, params=FAST)
+    scene = pp.set_point_cloud(np.random.default_rng(0).uniform([0.9, 0.3, 0.0], [1.1, 0.5, 0.2], (500, 3)), 0.05)
+    counts = scene.counts()
+    assert counts["box"] == 1 and counts["plane"] == 1 and counts["sphere"] > 0
+
+
+def test_the_exact_fallback_takes_the_planners_seed(ur10, small_grid, monkeypatch):
+    from jaxplan.pick import exact as pick_exact
+
+    seen = []
+    monkeypatch.setattr(pick_exact.ExactFallback, "plan", lambda self, *a: seen.append(a[4].seed))
+    pp = PickPlanner(ur10, small_grid, params=dataclasses.replace(FAST, seed=7))
+    pp._exact_plan(np.asarray(ur10.q_initial, float), np.asarray(ur10.q_initial, float)[None], False, "r", {}, 0.0)
+    assert seen == [7]
+
+
+def test_a_pick_recording_draws_every_obstacle_kind(tmp_path, ur10):
+    from rerun.chunk import RrdReader
+
+    from jaxplan.viz import record_pick
+
+    scene = C.Scene.build(planes=[([0, 0, 1], -0.05)], boxes=[([0.3, -0.6, 0.0], None, [0.05] * 3)],
+                          spheres=[([0.6, 0.2, 0.3], 0.05)], capsules=[([0.0, -0.9, 0.0], [0.2, -0.9, 0.0], 0.03)],
+                          cylinders=[([0.5, -0.5, -0.2], [0.5, -0.5, 0.3], 0.05)])
+    out = record_pick(ur10, scene, [], tmp_path / "s.rrd")
+    ents = {ch.entity_path for ch in RrdReader(str(out)).store().stream()}
+    assert {f"/world/scene/{k}" for k in ("boxes", "spheres", "capsules", "cylinders", "planes")} <= ents

@@ -229,8 +229,8 @@ def test_goal_set_holds_every_clear_branch(ur10, small_grid):
 
 
 def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid, tmp_path, monkeypatch):
-    """The README's online example, verbatim but for the grid's path; after its `warm_up` no query compiles,
-    whatever the scene's size (the benchmark's `compiles_after_warmup`)."""
+    """The README's online example, verbatim but for the grid's path and the cache; after its `warm_up` no query
+    compiles, whatever the scene's size (the benchmark's `compiles_after_warmup`)."""
     import re
     from pathlib import Path
 
@@ -242,6 +242,8 @@ def test_readme_example_runs_and_nothing_compiles_after_warm_up(ur10, small_grid
     assert '"grids/ur10_default"' in code
     code = code.replace('"grids/ur10_default"', repr(str(tmp_path / "grid")))
     code = code.replace("int(np.nonzero(grid.ok)[0][100])", "int(np.nonzero(grid.ok)[0][10])")
+    assert "jaxplan.enable_compilation_cache()" in code  # (a library user's start-up; the tests keep the cache off)
+    code = code.replace("jaxplan.enable_compilation_cache()", "pass")
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
     exec(compile(code, "<the README example>", "exec"), ns)

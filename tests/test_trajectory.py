@@ -170,11 +170,47 @@ def test_json_round_trip(tmp_path, ur10):
     assert ns[0] == 0 and all(b > a for a, b in zip(ns, ns[1:]))
     assert [s["label"] for s in d["segments"]] == ["stored", "online"]
     assert sum(s["num_points"] for s in d["segments"]) == len(traj) and d["segments"][0]["first_point"] == 0
+    assert all(p["accelerations"] == [] for p in pts)  # (`to_dict`: a controller then interpolates cubics)
     back = JointTrajectory.from_dict(d)
     np.testing.assert_array_equal(back.positions, traj.positions)
     np.testing.assert_array_equal(back.velocities, traj.velocities)
     np.testing.assert_allclose(back.time_from_start, traj.time_from_start, atol=1e-9)
+    np.testing.assert_allclose(back.accelerations, traj.accelerations, rtol=1e-6, atol=1e-6)  # recomputed
     assert back.segment_labels == traj.segment_labels and np.array_equal(back.segment, traj.segment)
+    full = traj.to_dict(accelerations=True)
+    assert full["trajectory"]["points"][1]["accelerations"] == traj.accelerations[1].tolist()
+    np.testing.assert_array_equal(JointTrajectory.from_dict(full).accelerations, traj.accelerations)
+
+
+def _hermite_peaks(traj: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the largest |acceleration| of the cubic through each interval's end positions and velocities
+    (what a controller given positions and velocities only interpolates), and of the quintic that also takes the
+    points' accelerations (what it does when they are given)."""
+    q, v, a, t = traj.positions, traj.velocities, traj.accelerations, traj.time_from_start
+    h = np.diff(t)[:, None]
+    dq = q[1:] - q[:-1]
+    cubic = np.maximum(np.abs(6 * dq - (4 * v[:-1] + 2 * v[1:]) * h), np.abs(6 * dq - (2 * v[:-1] + 4 * v[1:]) * h)) / h**2
+    u = np.linspace(0.0, 1.0, 17)[:, None, None]
+    basis = [-60 * u + 180 * u**2 - 120 * u**3, -36 * u + 96 * u**2 - 60 * u**3, 1 - 9 * u + 18 * u**2 - 10 * u**3,
+             3 * u - 12 * u**2 + 10 * u**3, -24 * u + 84 * u**2 - 60 * u**3, 60 * u - 180 * u**2 + 120 * u**3]
+    quintic = (basis[0] * q[:-1] + basis[1] * v[:-1] * h + basis[2] * a[:-1] * h**2 + basis[3] * a[1:] * h**2
+               + basis[4] * v[1:] * h + basis[5] * q[1:]) / h**2
+    return cubic.max(0), np.abs(quintic).max((0, 1))
+
+
+def test_a_controller_interpolating_the_json_keeps_the_limits_on_straight_motions(limits):
+    """The JSON leaves the accelerations out (`JointTrajectory.to_dict`): the cubics a controller fits to positions
+    and velocities are this trajectory's constant-acceleration intervals (rest-to-rest straight motions and corners
+    where the arm stops). With the interval accelerations given, its quintics overshoot the limit."""
+    vmax, amax, names = limits
+    rng = np.random.default_rng(8)
+    for path in (coarse_path(rng, n=2), coarse_path(rng, n=4)):  # a straight motion; sharp corners (stops)
+        traj = parameterize(path, vmax, amax, names)
+        cubic, quintic = _hermite_peaks(traj)
+        assert np.all(cubic <= amax * (1 + 1e-6))
+        assert np.any(quintic > 1.2 * amax)  # why the accelerations are not written
+        cubic, _ = _hermite_peaks(JointTrajectory.from_dict(traj.to_dict()))
+        assert np.all(cubic <= amax * (1 + 1e-3))  # (the JSON's times are whole nanoseconds)
 
 
 def test_batch_equals_loop(limits):

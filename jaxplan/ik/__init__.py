@@ -105,6 +105,12 @@ def check_pose_array(T: object) -> np.ndarray:
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() if a.size else 0.0
     if err > 1e-4:
         raise InvalidInput(f"pose rotation is not orthonormal (max |RᵀR − I| = {err:.3g})")
+    row = np.abs(a[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max() if a.size else 0.0
+    if row > 1e-6:
+        bad = np.argwhere(np.abs(a[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(-1) > 1e-6)[0]
+        at = f" {tuple(int(i) for i in bad)}" if a.ndim > 2 else ""
+        raise InvalidInput(f"pose{at} is not a homogeneous transform: its last row is "
+                           f"{a[tuple(bad)][3].tolist()}, not [0, 0, 0, 1]")
     return a
 
 

@@ -45,6 +45,7 @@ from jaxplan.robot import Robot
 from jaxplan.scene import Scene, voxel_spheres
 from jaxplan.timing import blend, blendable, parameterize, parameterize_many
 from jaxplan.trajectory import concatenate_paths
+from jaxplan.workspace import gripper_down
 
 
 @jax.jit
@@ -176,6 +177,8 @@ class PickPlanner:
         """The largest live scene per primitive kind."""
         self._near = tuple(tuple(tier[k] + counts[k] for k in KINDS) for tier in (QUERY_CAPACITY_SMALL, QUERY_CAPACITY))
         """The near check's capacity tiers, smallest first (`states_valid`)."""
+        self.fixed = base
+        """The scene given here: the cell's fixed environment (`set_point_cloud` adds its spheres to it)."""
         self.set_scene(base)
         self._vmax, self._amax = np.asarray(robot.velocity, np.float64), np.asarray(robot.acceleration, np.float64)
         self._ok = np.nonzero(grid.status == OK)[0]
@@ -216,13 +219,16 @@ class PickPlanner:
         return self.live.source
 
     def set_scene(self, scene: Scene) -> None:
-        """Replace the live scene (any size up to `capacity`: nothing recompiles)."""
+        """Replace the whole live scene (any size up to `capacity`: nothing recompiles). It replaces the scene given
+        to the constructor too: keep the fixed environment in it (``planner.fixed.merge(obstacles)``)."""
+        if not isinstance(scene, Scene):
+            raise InvalidInput(f"set_scene takes a jaxplan.Scene (Scene.build(...)), got {type(scene).__name__}")
         self.live = LiveScene(scene, self.capacity, "live scene")
 
     def set_point_cloud(self, points: np.ndarray, voxel: float = 0.05, base: Scene | None = None) -> Scene:
-        """Live scene = ``base`` primitives + the voxelised point cloud as spheres (coarser voxels until it fits
-        the sphere capacity)."""
-        base = base if base is not None else Scene.build()
+        """Live scene = ``base`` primitives (default: the fixed environment given to the constructor) + the
+        voxelised point cloud as spheres (coarser voxels until it fits the sphere capacity)."""
+        base = base if base is not None else self.fixed
         room = self.capacity["sphere"] - base.counts()["sphere"]
         spheres = voxel_spheres(points, voxel)
         while len(spheres) > room and room > 0:
@@ -370,12 +376,20 @@ class PickPlanner:
         if len(bad):
             raise InvalidInput(f"target pose #{int(bad[0])} is not gripper-down: tool z is {tilt[bad[0]]:.2f}° from "
                                f"world −z (tolerance {self.params.check.tilt_tol_deg}°)")
-        return T
+        # A target within the tolerance (a camera's estimate) is planned for the gripper-down pose at its position
+        # and yaw (tool x projected on the horizontal): the tool-vertical chart holds exactly vertical poses only.
+        return gripper_down(T[:, :3, 3], np.arctan2(T[:, 1, 0], T[:, 0, 0]))
 
     def _config(self, q, name: str, default) -> np.ndarray:
         q = np.asarray(default if q is None else q, np.float64)
         if q.shape != (self.robot.dof,) or not np.all(np.isfinite(q)):
             raise InvalidInput(f"{name} must be {self.robot.dof} finite numbers, got {q!r}")
+        lo, hi = np.asarray(self.robot.lower, np.float64), np.asarray(self.robot.upper, np.float64)
+        out = np.nonzero((q < lo - 1e-6) | (q > hi + 1e-6))[0]
+        if len(out):
+            j = int(out[0])
+            raise InvalidInput(f"{name}: joint {self.robot.joint_names[j]!r} = {q[j]:.6g} rad is outside its limits "
+                               f"[{lo[j]:.6g}, {hi[j]:.6g}]")
         return q
 
     def _stored_first_hit(self, rows: np.ndarray, kind: int) -> np.ndarray:
@@ -523,6 +537,13 @@ class PickPlanner:
         q_init = np.asarray(self.robot.q_initial, np.float64)
         q_cur = self._config(current_q, "current_q", q_init)
         at_start = np.abs(q_cur - q_init).max() < 1e-3
+        if not at_start:  # every motion is planned on the tool-vertical chart: the start must be on it
+            q_on, on = align_to_chart(self.robot, self.chart, q_cur[None])
+            if not bool(np.asarray(on)[0]):
+                return [PickResult(False, None, [], None, "failed", "current configuration is not on the grid's "
+                                   "tool-vertical chart (the tool is not vertical, or the wrist is on another branch)",
+                                   -1, {"total_s": time.perf_counter() - t0}) for _ in range(len(T))]
+            q_cur = np.asarray(q_on, np.float64)[0]
         N, V, dof = len(T), self._variants, self.robot.dof
         TV, yawv = self._variant_poses(T)
         # IK rows: every symmetric variant from the current configuration (direct), and per candidate cell the
@@ -730,7 +751,10 @@ class PickPlanner:
         if self.params.exact is None:
             return None
         t = time.perf_counter()
-        path = self._exact_fallback().plan(q_from, goals, self.live.full, attached, self.params.exact, goals_clear)
+        config = self.params.exact
+        if config.seed is None:  # the same answer for the same query, as the other planners (`PickParams.seed`)
+            config = dataclasses.replace(config, seed=self.params.seed)
+        path = self._exact_fallback().plan(q_from, goals, self.live.full, attached, config, goals_clear)
         timings["exact_plan_s"] = time.perf_counter() - t
         if path is None:
             return None
@@ -874,7 +898,7 @@ class PickPlanner:
     def save_named(self, name: str, path: np.ndarray, directory: str | os.PathLike | None = None) -> Path | None:
         """Store a named joint path (e.g. ``final_to_initial``); written atomically to
         ``directory/<name>.json`` when a directory is given."""
-        P = np.asarray(path, np.float64)
+        P = np.array(path, np.float64)  # (a copy: a later change of the caller's array is not stored)
         if P.ndim != 2 or P.shape[1] != self.robot.dof or not np.all(np.isfinite(P)):
             raise InvalidInput(f"named motion {name!r} must be finite (T, {self.robot.dof}) waypoints, got {P.shape}")
         if not name or "/" in name:
