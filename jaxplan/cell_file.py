@@ -25,7 +25,7 @@ from jaxplan.cell import Cell, Task
 from jaxplan.description import available_robots, robots_dir
 from jaxplan.errors import CellError
 from jaxplan.robot import Robot
-from jaxplan.workspace import Region
+from jaxplan.workspace import SHAPE_FIELDS, Region
 
 HEADER = "# Work cell (jaxplan.cell_file.write_cell; format: jaxplan/cell.py). Cell frame, metres and radians.\n"
 
@@ -50,13 +50,14 @@ def robot_reference(robot: Robot) -> str:
 
 
 def _region_dict(r: Region) -> dict:
-    """The region's fields that differ from `Region`'s defaults (name and shape always)."""
+    """The region's name, shape, the fields its shape needs (`SHAPE_FIELDS`: a file must give them) and any other
+    field that differs from `Region`'s defaults."""
     out: dict[str, Any] = {"name": r.name, "shape": r.shape}
     for f in dataclasses.fields(Region):
         if f.name in out:
             continue
         v = getattr(r, f.name)
-        if v != f.default:
+        if f.name in SHAPE_FIELDS[r.shape] or v != f.default:
             out[f.name] = list(v) if isinstance(v, tuple) else v
     return out
 

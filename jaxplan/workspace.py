@@ -29,6 +29,40 @@ FRAMES = ("base_link",)
 cell mounts the robot (`jaxplan.description.mount`); a cell file's tasks name no frame."""
 
 
+MAX_POSES = 2_000_000
+"""Most poses (positions of a region's bounding lattice × yaws) one region may have. A sane grid is far smaller (the
+UR10 default: 2,880; the README's dense grid: about 45,000); more is nearly always a units slip (millimetres with
+steps in metres) and would exhaust memory while the lattice is built."""
+
+MAX_COORDINATE = 20.0
+"""Largest coordinate a region may reach [m]: a robot cell is a few metres; beyond this the numbers are millimetres."""
+
+SHAPE_FIELDS: dict[str, dict[str, tuple[int, ...]]] = {
+    "box": {"min": (0, 1, 2), "max": (0, 1, 2)},
+    "cylinder": {"center": (0, 1), "radius": (), "min": (2,), "max": (2,)},
+    "sphere": {"center": (0, 1, 2), "radius": ()},
+}
+"""Per shape, the `Region` fields that define it, with the components it uses (``()``: the radius, a number). A
+region table in a file must give all of them (`missing_region_field`); the others are unused."""
+
+_NEEDS = {"box": "min and max", "cylinder": "center, radius, and min and max for its z range",
+          "sphere": "center and radius"}
+
+
+def missing_region_field(table: dict) -> tuple[str, str] | None:
+    """The first field a region table (of a file) lacks for its shape, with a hint naming what the shape needs; None
+    when complete or when the shape is unknown (`Region` reports that). Files must not fall back on `Region`'s
+    defaults, which would silently place the region somewhere else."""
+    shape = table.get("shape", "box")
+    if not isinstance(shape, str) or shape not in SHAPE_FIELDS:
+        return None
+    for f in SHAPE_FIELDS[shape]:
+        if f not in table:
+            default = "" if "shape" in table else "; shape defaults to box"
+            return f, f"a {shape} region needs {_NEEDS[shape]}{default}"
+    return None
+
+
 def _vec3(owner: str, f: str, v) -> None:
     if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(is_number(x) for x in v):
         raise WorkspaceError(f"{owner}: {f} must be 3 finite numbers, got {v!r}")
@@ -56,6 +90,12 @@ class Region:
             _vec3(owner, f, getattr(self, f))
         if self.shape not in ("box", "cylinder", "sphere"):
             raise WorkspaceError(f"{owner}: unknown shape {self.shape!r} (box, cylinder, sphere)")
+        for f, comps in SHAPE_FIELDS[self.shape].items():  # a radius that is no number: reported below
+            v = getattr(self, f)
+            far = [v[i] for i in comps] if comps else [v] if is_number(v) else []
+            if any(abs(x) > MAX_COORDINATE for x in far):
+                raise WorkspaceError(f"{owner}: {f} = {v!r}: beyond {MAX_COORDINATE:g} m, too far for a robot cell "
+                                     "(coordinates are in metres, not millimetres)")
         for i, ax in enumerate("xyz"):
             if (self.shape == "box" or (self.shape == "cylinder" and i == 2)) and self.min[i] > self.max[i]:
                 raise WorkspaceError(f"{owner}: min {ax} = {self.min[i]} > max {ax} = {self.max[i]}")
@@ -81,6 +121,16 @@ class Region:
         elif self.shape == "sphere":
             inside &= np.linalg.norm(P - np.asarray(self.center), axis=1) <= self.radius + tol
         return inside
+
+    def lattice_size(self, step_xy: float, step_z: float) -> float:
+        """Positions of the region's bounding-box lattice (those `positions` builds before keeping the inside ones),
+        from the bounds and steps alone; ``inf`` if too many to count."""
+        lo, hi = self.bounds()
+        n = 1.0
+        for i in range(3):
+            k = float(hi[i] - lo[i]) / (step_xy if i < 2 else step_z) + 1e-9  # Python floats: inf, no warning
+            n *= math.floor(k) + 1 if math.isfinite(k) else math.inf
+        return n
 
     def positions(self, step_xy: float, step_z: float) -> np.ndarray:
         """Lattice positions inside the region, ``(N, 3)``, z-major then y then x, from its low corner."""
@@ -149,6 +199,20 @@ class WorkspaceSpec:
             raise WorkspaceError(f"workspace {self.name!r}: symmetry must be an integer >= 0, got {self.symmetry!r}")
         if not is_number(self.yaw_offset):
             raise WorkspaceError(f"workspace {self.name!r}: yaw_offset must be a finite number, got {self.yaw_offset!r}")
+        for f in ("step_xy", "step_z"):
+            v = getattr(self, f)
+            if v > MAX_COORDINATE:
+                raise WorkspaceError(f"workspace {self.name!r}: {f} = {v!r}: more than {MAX_COORDINATE:g} m "
+                                     "(steps are in metres, not millimetres)")
+        for r in self.region_list():  # before any lattice is built: a units slip would exhaust memory there
+            n = r.lattice_size(self.step_xy, self.step_z) * self.yaw_samples
+            if n > MAX_POSES:
+                lo, hi = r.bounds()
+                raise WorkspaceError(
+                    f"workspace {self.name!r}: region {r.name!r} spans {_fmt(lo)} to {_fmt(hi)} "
+                    f"(extent {_fmt(hi - lo)}) with step_xy = {self.step_xy!r}, step_z = {self.step_z!r} and "
+                    f"{self.yaw_samples} yaws: {n:,.0f} poses, more than MAX_POSES = {MAX_POSES:,} "
+                    "(coordinates and steps are in metres: a step or the bounds in other units?)")
 
     def region_list(self) -> tuple[Region, ...]:
         """The regions (the single-region fields as one region when ``regions`` is empty)."""
@@ -193,6 +257,9 @@ class WorkspaceSpec:
         for i, r in enumerate(regions):
             if not isinstance(r, dict) or set(r) - known:
                 raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(known)}")
+            miss = missing_region_field(r)
+            if miss:
+                raise WorkspaceError(f"region[{i}].{miss[0]}: missing ({miss[1]})")
             out.append(Region(**vec(dict(r), f"region[{i}].")))
         return WorkspaceSpec(**vec(data), regions=tuple(out))
 
@@ -216,6 +283,10 @@ class WorkspaceSpec:
     def yaws(self) -> np.ndarray:
         """``(yaw_samples,)`` yaws spread over one symmetry period from ``yaw_offset``."""
         return self.yaw_offset + self.yaw_period * np.arange(self.yaw_samples) / self.yaw_samples
+
+
+def _fmt(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
 
 
 def _axis(lo: float, hi: float, step: float) -> np.ndarray:
@@ -258,4 +329,5 @@ class PoseGrid:
         return len(self.yaws)
 
 
-__all__ = ["R_DOWN", "PoseGrid", "Region", "WorkspaceSpec", "gripper_down"]
+__all__ = ["MAX_COORDINATE", "MAX_POSES", "R_DOWN", "SHAPE_FIELDS", "PoseGrid", "Region", "WorkspaceSpec",
+           "gripper_down", "missing_region_field"]

@@ -221,3 +221,38 @@ def test_shipped_cells_load_by_name_from_anywhere(tmp_path, monkeypatch):
     assert cell_file("ur10/thesis_cell.toml") == mine.resolve()
     with pytest.raises(CellError, match=r"cell file not found: 'ur10/nope'.*'ur10/thesis_cell'"):
         jaxplan.load_cell("ur10/nope")
+
+
+MINI = 'name = "c"\nrobot = "ur10"\n\n[[task]]\nname = "t"\n\n[[task.region]]\n'
+
+
+@pytest.mark.parametrize(
+    "region, message",
+    [
+        ('shape = "box"\nmin = [0.2, -0.8, 0.0]\n', "task 't'.region[0].max: missing (a box region needs min and max)"),
+        ('shape = "cylinder"\ncenter = [0.4, -0.6, 0.0]\nradius = 0.1\nmax = [0.0, 0.0, 0.2]\n',
+         "task 't'.region[0].min: missing (a cylinder region needs center, radius, and min and max for its z range)"),
+        ('shape = "cylinder"\nmin = [0.0, 0.0, 0.0]\nmax = [0.0, 0.0, 0.2]\n',
+         "task 't'.region[0].center: missing (a cylinder region needs center"),
+        ('shape = "sphere"\ncenter = [0.4, -0.6, 0.2]\n', "task 't'.region[0].radius: missing (a sphere region needs"),
+        ('shape = "box"\nmin = [230, -870, 400]\nmax = [440, -730, 400]\n',
+         "task 't'.region[0]: region 'region0': min = (230.0, -870.0, 400.0): beyond 20 m, too far for a robot cell "
+         "(coordinates are in metres, not millimetres)"),
+    ],
+)
+def test_cell_regions_must_be_complete_and_in_metres(tmp_path, region, message):
+    """A ``[[task.region]]`` gives every field its shape uses (no silent `Region` defaults), in metres."""
+    f = tmp_path / "cell.toml"
+    f.write_text(MINI + region)
+    with pytest.raises(jaxplan.CellError) as e:
+        load_cell(f)
+    assert str(e.value).startswith(f"'{f}': {message}"), str(e.value)
+
+
+def test_cell_region_with_too_many_poses_is_refused_before_its_lattice(tmp_path):
+    f = tmp_path / "cell.toml"
+    f.write_text(MINI.replace('name = "t"\n', 'name = "t"\nstep_xy = 0.0005\n')
+                 + 'name = "table"\nshape = "box"\nmin = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\n')
+    with pytest.raises(jaxplan.CellError, match=re.escape(f"'{f}': task 't': workspace 't': region 'table' spans ")
+                       + r".*with step_xy = 0.0005, step_z = 0.14 and 2 yaws: .* poses, more than MAX_POSES"):
+        load_cell(f)

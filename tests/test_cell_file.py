@@ -63,3 +63,20 @@ def test_text_is_toml_with_quoted_keys_and_strings():
 def test_unwritable_values_are_refused(value, what):
     with pytest.raises(CellError, match=what):
         dumps_cell({"name": "c", "robot": "ur10", "mount": {"yaw": value}})
+
+
+def test_a_region_at_the_default_values_is_written_whole(tmp_path):
+    """A file's region must give every field its shape needs (`jaxplan.workspace.SHAPE_FIELDS`): a cylinder
+    centred at the origin was written without its centre and did not load back."""
+    import dataclasses
+
+    from jaxplan.workspace import Region
+
+    cell = jaxplan.load_cell(CELLS[0])
+    name, task = next(iter(cell.tasks.items()))
+    cyl = Region(name="round", shape="cylinder", center=(0.0, 0.0, 0.0), radius=0.3, min=(0.0, 0.0, 0.1),
+                 max=(0.0, 0.0, 0.3))
+    ws = dataclasses.replace(task.workspace, regions=(cyl,))
+    cell = dataclasses.replace(cell, tasks={**cell.tasks, name: dataclasses.replace(task, workspace=ws)})
+    again = jaxplan.load_cell(write_cell(cell, tmp_path / "cell.toml"))
+    assert again.tasks[name].workspace.region_list() == (cyl,)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from jaxplan.description import default_workspace as default_spec
-from jaxplan.workspace import PoseGrid, WorkspaceSpec
+from jaxplan.errors import WorkspaceError
+from jaxplan.workspace import MAX_POSES, PoseGrid, Region, WorkspaceSpec
 
 
 def test_box_lattice_and_yaws():
@@ -58,3 +59,85 @@ def test_toml_errors(tmp_path):
     assert WorkspaceSpec.from_toml(p).step_xy == 0.1
     with pytest.raises(ValueError, match=r"workspace file not found"):
         WorkspaceSpec.from_toml(tmp_path / "missing.toml")
+
+
+# -- region tables must be complete; lattices of absurd size are refused before they are built -----------------
+
+REGION = '[[region]]\nname = "r"\n'
+
+
+@pytest.mark.parametrize(
+    "table, field, hint",
+    [
+        ('shape = "box"\nmin = [0.2, -0.8, 0.0]\n', "max", "a box region needs min and max"),
+        ('max = [0.5, -0.5, 0.3]\n', "min", "a box region needs min and max; shape defaults to box"),
+        ('shape = "cylinder"\nmin = [0, 0, 0]\nmax = [0, 0, 0.3]\nradius = 0.2\n', "center",
+         "a cylinder region needs center, radius, and min and max for its z range"),
+        ('shape = "cylinder"\ncenter = [0.5, -0.5, 0]\nradius = 0.2\n', "min", "a cylinder region needs center"),
+        ('shape = "sphere"\nradius = 0.2\n', "center", "a sphere region needs center and radius"),
+    ],
+)
+def test_region_tables_must_give_their_shapes_fields(tmp_path, table, field, hint):
+    """A ``[[region]]`` table does not fall back on `Region`'s defaults (which would put it elsewhere)."""
+    p = tmp_path / "w.toml"
+    p.write_text('name = "w"\n' + REGION + table)
+    with pytest.raises(WorkspaceError) as e:
+        WorkspaceSpec.from_toml(p)
+    assert str(e.value).startswith(f"workspace file '{p}': region[0].{field}: missing ({hint}")
+
+
+def test_single_region_defaults_and_complete_tables_still_load(tmp_path):
+    p = tmp_path / "w.toml"
+    p.write_text('name = "w"\n')  # no region tables: the single-region fields keep their defaults
+    assert len(WorkspaceSpec.from_toml(p).positions()) > 0
+    p.write_text('name = "w"\n' + REGION + 'shape = "sphere"\ncenter = [0.5, -0.5, 0.3]\nradius = 0.2\n'
+                 + REGION.replace('"r"', '"c"') + 'shape = "cylinder"\ncenter = [0.5, -0.5, 0]\nradius = 0.2\n'
+                 'min = [0, 0, 0]\nmax = [0, 0, 0.3]\n')
+    assert [r.shape for r in WorkspaceSpec.from_toml(p).regions] == ["sphere", "cylinder"]
+    for name in ("ur10", "xarm6", "fanuc_m20ia20m"):
+        assert len(PoseGrid.from_spec(default_spec(name))) > 1000
+
+
+def test_lattice_size_counts_what_positions_builds():
+    for r in (Region("b", "box", (0.0, 0.0, 0.0), (0.14, 0.07, 0.14)),
+              Region("c", "cylinder", (0, 0, 0.1), (0, 0, 0.4), (0.5, -0.5, 0), 0.2),
+              Region("s", "sphere", center=(0.5, -0.5, 0.3), radius=0.21)):
+        lo, hi = r.bounds()
+        full = Region("full", "box", tuple(lo), tuple(hi))  # the bounding-box lattice
+        assert r.lattice_size(0.07, 0.14) == len(full.positions(0.07, 0.14))
+
+
+def test_millimetres_are_refused_before_the_lattice_is_built():
+    """The report's region (millimetres, steps in metres) would be ~12 million poses: refused at once, naming
+    the region and hinting at units."""
+    with pytest.raises(WorkspaceError, match=r"region 'r': min = \(230, -870, 400\): beyond 20 m, too far for a robot "
+                                             r"cell \(coordinates are in metres, not millimetres\)"):
+        WorkspaceSpec(name="w", regions=(Region("r", "box", (230, -870, 400), (440, -730, 400)),))
+    with pytest.raises(WorkspaceError, match=r"region 'r': radius = 300: beyond 20 m"):
+        Region("r", "sphere", center=(0.4, 0.0, 0.3), radius=300)
+    with pytest.raises(WorkspaceError, match=r"workspace 'w': step_xy = 70: more than 20 m \(steps are in metres"):
+        WorkspaceSpec(name="w", step_xy=70)
+    Region("r", "sphere", min=(999, 999, 999), max=(999, 999, 999), center=(0.4, 0.0, 0.3), radius=0.2)  # unused
+
+
+def test_pose_count_limit():
+    """More than `MAX_POSES` poses in one region is refused with its bounds, extent, steps and a units hint; the
+    count is arithmetic, so the refusal is instant."""
+    import re
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(WorkspaceError) as e:
+        WorkspaceSpec(name="w", min=(0.2, -0.8, 0.0), max=(0.5, -0.5, 0.3), step_xy=0.0001, step_z=0.14)
+    assert time.perf_counter() - t0 < 1.0
+    assert re.fullmatch(r"workspace 'w': region 'w' spans \[0.2, -0.8, 0\] to \[0.5, -0.5, 0.3\] \(extent \[0.3, 0.3, "
+                        r"0.3\]\) with step_xy = 0.0001, step_z = 0.14 and 2 yaws: 54,036,006 poses, more than "
+                        r"MAX_POSES = 2,000,000 \(coordinates and steps are in metres: .*\)", str(e.value)), e.value
+    with pytest.raises(WorkspaceError, match=r"region 'far' spans .*: inf poses"):
+        WorkspaceSpec(name="w", step_xy=5e-324, regions=(Region("far", "box", (0, 0, 0), (1, 1, 0)),))
+    # The limit is per region and counts yaws; well above the README's dense grid (~45,000 poses).
+    assert MAX_POSES >= 40 * 45_000
+    box = Region("b", "box", (0.0, 0.0, 0.0), (0.99, 0.99, 0.0))  # 100 x 100 x 1 positions
+    WorkspaceSpec(name="w", step_xy=0.01, yaw_samples=MAX_POSES // 10_000, regions=(box,))  # exactly the limit
+    with pytest.raises(WorkspaceError, match=r"region 'b'.* and 201 yaws: 2,010,000 poses, more than MAX_POSES"):
+        WorkspaceSpec(name="w", step_xy=0.01, yaw_samples=MAX_POSES // 10_000 + 1, regions=(box,))
