@@ -122,7 +122,7 @@ def fake_grid(tmp_path, monkeypatch):
     path.mkdir()
     (path / "manifest.json").write_text("{}")
     state = SimpleNamespace(robot="xarm6", hash=jaxplan.load_robot("xarm6").model_hash)
-    spec = SimpleNamespace(min=(0.3, -0.3, 0.2), max=(0.4, -0.2, 0.3))
+    spec = jaxplan.WorkspaceSpec(name="fake", min=(0.3, -0.3, 0.2), max=(0.4, -0.2, 0.3))
 
     def load(p, robot=None):
         assert Path(p) == path

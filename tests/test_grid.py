@@ -231,6 +231,7 @@ def test_a_script_without_a_main_guard_fails_at_once(tmp_path):
     )
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert r.returncode != 0
-    assert "compute_grid was called while a worker process started" in r.stderr  # the workers, before any work
+    assert "a grid computation started while the worker was starting" in r.stderr  # the workers, before any work
+    assert r.stderr.count("Traceback") == 1  # the parent's; each worker says why in one line
     assert r.stderr.strip().splitlines()[-1].startswith("RuntimeError: a fill-in worker process died")
     assert 'if __name__ == "__main__":' in r.stderr.strip().splitlines()[-1]

@@ -1,13 +1,16 @@
 """The fill-in worker: workers that share a persistent compilation cache warm up one after another; a worker
-that dies while it starts fails the run with the reason instead of hanging it."""
+that dies while it starts fails the run with the reason instead of hanging it; workers end with their parent,
+and no inputs file outlives the executor."""
 
 import os
+import signal
 import subprocess
 import sys
 import threading
 import time
 
 import jax
+import pytest
 
 from jaxplan.grid import worker
 from jaxplan.grid.executors import MAIN_GUARD
@@ -70,3 +73,109 @@ def test_a_script_without_a_main_guard_fails_with_the_reason_instead_of_hanging(
     assert r.stderr.count("Traceback") == 1  # the parent's; each worker says why in one line
     assert "a grid computation started while the worker was starting" in r.stderr
     assert not list(tmp.glob("jaxplan-worker-inputs-*"))  # the inputs file went with the pool
+
+
+LOADED_POOL = """
+import glob, os, sys, tempfile, time
+import numpy as np
+import jaxplan
+from jaxplan.grid import GridParams
+from jaxplan.grid.executors import LocalExecutor
+from jaxplan.grid.worker import worker_inputs
+from jaxplan.planning.chart import chart_for
+from jaxplan.planning.params import PlannerConfig
+from jaxplan.scene import Scene
+
+
+def inputs():
+    robot = jaxplan.load_robot("ur10")
+    q = np.tile(np.asarray(robot.q_initial, np.float64), (2, 1))  # two cells at the initial configuration
+    far = np.tile(np.float32([10, 10, 10, 10.1, 10.1, 10.1]), (2, 1, 1))  # virtual boxes out of the robot's reach
+    return worker_inputs(robot, Scene.build(), GridParams(planner=PlannerConfig(time_limit=0.5, attempts=1)),
+                         chart_for(robot, robot.q_initial), q, {"storage": far, "storage_attached": far})
+
+
+def left():
+    return glob.glob(os.path.join(tempfile.gettempdir(), "jaxplan-worker-inputs-*"))
+
+
+if __name__ == "__main__":
+    ex = LocalExecutor(2)
+"""
+
+KILLED_PARENT = LOADED_POOL + """
+    if sys.argv[1] == "chunks":  # the pool of a grid's fill-in, killed while its workers load the inputs
+        ex.prepare(inputs())
+    else:  # the plain pool of grid tiles, killed while its workers wait for more
+        list(ex.map_tasks(time.sleep, [(1.0,), (1.0,)]))
+    while len(ex._pool._processes) < 2:
+        time.sleep(0.05)
+    print(*ex._pool._processes, flush=True)
+    time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in "ZX"  # a zombie is gone (init may not reap it)
+    except FileNotFoundError:
+        return False
+    except OSError:
+        pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("pool", ["chunks", "tasks"])
+def test_workers_end_when_their_parent_is_killed(tmp_path, pool):
+    """``kill -9`` of a process computing a grid left its worker processes running for good (~300 MB each)."""
+    script = tmp_path / "parent.py"
+    script.write_text(KILLED_PARENT)
+    p = subprocess.Popen([sys.executable, str(script), pool], stdout=subprocess.PIPE, text=True, cwd=tmp_path,
+                         env={**os.environ, "TMPDIR": str(tmp_path)})
+    try:
+        pids = [int(x) for x in p.stdout.readline().split()]
+    finally:
+        p.kill()
+        p.wait()
+    assert len(pids) == 2
+    deadline = time.monotonic() + 10
+    while any(_alive(q) for q in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    still = [q for q in pids if _alive(q)]
+    for q in still:  # (do not leave them behind when the test fails)
+        os.kill(q, signal.SIGKILL)
+    assert not still, f"worker processes {still} outlived their killed parent"
+
+
+NEVER_CLOSED = LOADED_POOL + """
+    init = inputs()
+    ex.prepare(init)
+    del ex  # dropped at once, its workers still starting: the pool ends and its inputs file goes with it
+    print("collected", left(), flush=True)
+    ex = LocalExecutor(2)
+    out = [r for ch in ex.map_chunks(init, [[(0, "approach")], [(1, "approach")]]) for r in ch]
+    assert len(out) == 2
+    t = time.monotonic()
+    while left() and time.monotonic() < t + 120:  # every worker has read it: the last one deleted it
+        time.sleep(0.1)
+    print("loaded", left(), flush=True)
+"""
+
+
+def test_an_executor_never_closed_leaves_no_inputs_file(tmp_path):
+    """Callers that never closed a LocalExecutor left a /tmp/jaxplan-worker-inputs-*.pkl of every grid run."""
+    script = tmp_path / "never_closed.py"
+    script.write_text(NEVER_CLOSED)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                       env={**os.environ, "TMPDIR": str(tmp)})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["collected []", "loaded []"], r.stdout + r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+    assert not list(tmp.glob("jaxplan-worker-inputs-*"))

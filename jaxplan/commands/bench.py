@@ -17,7 +17,7 @@ from typing import Annotated, Literal
 
 import tyro
 
-from jaxplan.commands.common import integer, number, plain_warnings
+from jaxplan.commands.common import check_output, integer, number, plain_warnings
 
 
 @dataclasses.dataclass
@@ -65,6 +65,8 @@ def main(args: Args) -> int:
 
     from jaxplan.bench.common import commit, machine, speed, write_json
 
+    if args.json is not None:
+        check_output(args.json, "--json")  # before the benchmark runs, not when its figures are written
     code = commit()  # the code this run imported (a commit made while it runs is not what it measured)
     before = speed()
     fig = importlib.import_module(f"jaxplan.bench.{args.which}").run(args)

@@ -3,6 +3,8 @@
 - Flag types checked while the command line is parsed (`integer`, `number`): a value out of range is one line
   ``error: --flag value: must be …`` on stderr and exit 2, before any work (as argparse's own type errors).
 - `plain_warnings`: jaxplan's own warnings (e.g. `jaxplan.cell.CellWarning`) as one line ``warning: …``.
+- `check_output`: an output path refused before any work (an existing directory for a file, a parent that is a
+  file or not writable), not with a traceback when the writer fails at the end.
 - `load_grid`: a stored grid and its robot (by default the one named in the grid's manifest).
 - `select_tasks`: a cell narrowed to the tasks of ``--task``, with a hint when a task's grid is missing.
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -108,6 +111,30 @@ def plain_warnings() -> Iterator[None]:
         warnings.showwarning = shown
 
 
+# ------------------------------------------------------------------------------------------ output paths
+
+
+def check_output(path: Path, flag: str, directory: bool = False) -> None:
+    """Refuse, before any work, an output ``path`` (the value of ``flag``) its writer would fail on only at the
+    end, with a traceback: for a file an existing directory, for a ``directory`` an existing file; an ancestor
+    that is a file; a nearest existing ancestor that is not writable. Missing parents are fine: the writers
+    create them (`jaxplan._files.atomic_path`, `jaxplan.grid.CellGrid.save`). `InvalidInput` naming both."""
+    from jaxplan.errors import InvalidInput
+
+    p = Path(path)
+    if not directory and p.is_dir():
+        raise InvalidInput(f"{flag} {str(p)!r} is a directory: give the path of a file to write")
+    if directory and p.exists() and not p.is_dir():
+        raise InvalidInput(f"{flag} {str(p)!r} is a file: give a directory")
+    parent = p.absolute().parent
+    while not parent.exists():  # the writer creates the missing ones below the nearest existing ancestor
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InvalidInput(f"{flag} {str(p)!r}: {str(parent)!r} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InvalidInput(f"{flag} {str(p)!r}: directory {str(parent)!r} is not writable")
+
+
 # ------------------------------------------------------------------------------------------ stored grids
 
 
@@ -139,7 +166,7 @@ def select_tasks(cell: Cell, tasks: Sequence[str], grids: Path | None = None) ->
     and every task: a task without a grid, while others have one, is an error that says how to compute it or to
     name the computed ones with ``--task``."""
     from jaxplan.errors import GridFileError
-    from jaxplan.grid.cells import task_grid_path
+    from jaxplan.grid.cells import grid_command, task_grid_path
 
     if tasks:
         return dataclasses.replace(cell, tasks={cell.task(n).name: cell.task(n) for n in tasks})
@@ -150,9 +177,9 @@ def select_tasks(cell: Cell, tasks: Sequence[str], grids: Path | None = None) ->
             raise GridFileError(
                 f"no grid for task{'s' if len(missing) > 1 else ''} {', '.join(map(repr, missing))} of cell "
                 f"{cell.name!r} under {str(grids)!r}: compute "
-                + " and ".join(f"`jaxplan grid --cell {cell.path} --task {n}`" for n in missing)
+                + " and ".join(f"`{grid_command(cell, grids, n)}`" for n in missing)
                 + ", or use the computed ones only: " + " ".join(f"--task {n}" for n in have))
     return cell
 
 
-__all__ = ["bad_flag", "integer", "load_grid", "number", "plain_warnings", "select_tasks"]
+__all__ = ["bad_flag", "check_output", "integer", "load_grid", "number", "plain_warnings", "select_tasks"]

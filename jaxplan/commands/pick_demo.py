@@ -16,7 +16,7 @@ from typing import Annotated
 import numpy as np
 import tyro
 
-from jaxplan.commands.common import integer, load_grid, plain_warnings, select_tasks
+from jaxplan.commands.common import check_output, integer, load_grid, plain_warnings, select_tasks
 from jaxplan.workdir import workdir
 
 
@@ -56,6 +56,9 @@ def main(args: Args) -> int:
     from jaxplan.viz import record_pick
     from jaxplan.workspace import gripper_down
 
+    check_output(args.rrd, "--rrd")  # before any planning: not an existing directory, a writable place
+    if args.json is not None:
+        check_output(args.json, "--json")
     if args.cell is not None:
         return _cell_demo(args)
     if args.task or args.grids is not None:
@@ -68,8 +71,11 @@ def main(args: Args) -> int:
                                    f"(or `python scripts/compute_grid.py {how}`) first")
     robot, grid = load_grid(path, args.robot)  # the grid's own robot unless --robot names one
     rng = np.random.default_rng(args.seed)
-    lo, hi = np.asarray(grid.spec.min), np.asarray(grid.spec.max)
-    targets = [gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0] for _ in range(args.picks)]
+    regions = grid.spec.region_list()  # a cell task's grid has several; the single-region fields are unused then
+    targets = []
+    for _ in range(args.picks):  # (one region: no draw of the region, the same targets per seed as before)
+        lo, hi = regions[int(rng.integers(len(regions)))].bounds() if len(regions) > 1 else regions[0].bounds()
+        targets.append(gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0])
     scene = random_box_scene(robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]))
     pp = PickPlanner(robot, grid, scene)
     results = []

@@ -14,7 +14,7 @@ from typing import Annotated
 
 import tyro
 
-from jaxplan.commands.common import integer, load_grid, plain_warnings, select_tasks
+from jaxplan.commands.common import check_output, integer, load_grid, plain_warnings, select_tasks
 
 
 @dataclasses.dataclass
@@ -54,8 +54,9 @@ def main(args: Args) -> int:
             raise jaxplan.InvalidInput("--cell records the cell's task grids: drop the grid path and --robot")
         grids_dir = args.grids or workdir() / "grids"
         cell = select_tasks(jaxplan.load_cell(args.cell), args.task, grids_dir)  # only the tasks of --task, if given
-        grids = load_cell_grids(cell, grids_dir)
         out = args.rrd or grids_dir / f"{cell.name}.rrd"
+        check_output(out, "--rrd")  # before the grids are loaded
+        grids = load_cell_grids(cell, grids_dir)
         record_cell(cell, grids, out, n_trajectories=args.trajectories)
         print(f"{cell.name}: " + ", ".join(f"{n} {g.counts()['ok']}/{len(g)} ok" for n, g in grids.items()) + f" -> {out}")
     else:
@@ -63,8 +64,9 @@ def main(args: Args) -> int:
             raise jaxplan.InvalidInput(f"{'--task' if args.task else '--grids'} needs --cell")
         if args.grid is None:
             raise jaxplan.InvalidInput("give a stored grid directory, or --cell FILE")
-        robot, grid = load_grid(args.grid, args.robot)  # the robot named in the grid unless --robot names one
         out = args.rrd or args.grid.with_suffix(".rrd")
+        check_output(out, "--rrd")  # before the grid is loaded
+        robot, grid = load_grid(args.grid, args.robot)  # the robot named in the grid unless --robot names one
         record_grid(robot, grid, out, n_trajectories=args.trajectories)
         print(f"{grid.name}: {grid.counts()} -> {out}")
     if args.spawn:

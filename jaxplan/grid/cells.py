@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shlex
 from pathlib import Path
 
 from jaxplan.cell import Cell, check_reachability
@@ -18,6 +19,17 @@ from jaxplan.grid.store import CellGrid, require_robot
 def task_grid_path(directory: str | os.PathLike, cell: Cell, task: str) -> Path:
     """Where a task's grid lives: ``<directory>/<cell name>/<task name>``."""
     return Path(directory) / cell.name / task
+
+
+def grid_command(cell: Cell, directory: str | os.PathLike, task: str | None = None) -> str:
+    """The ``jaxplan grid --cell …`` command that computes the cell's task grids (or ``task``'s) into ``directory``
+    (for the hints of a missing grid): with ``--out`` unless ``directory`` is the one it writes to without it."""
+    from jaxplan.workdir import workdir
+
+    cmd = f"jaxplan grid --cell {shlex.quote(str(cell.path))}" + (f" --task {shlex.quote(task)}" if task else "")
+    if Path(directory).resolve() != (workdir() / "grids").resolve():
+        cmd += f" --out {shlex.quote(str(directory))}"
+    return cmd
 
 
 def compute_task_grid(cell: Cell, task: str, params: GridParams = GridParams(), *, workers: int = 1,
@@ -68,9 +80,10 @@ def load_cell_grids(cell: Cell, directory: str | os.PathLike) -> dict[str, CellG
         path = task_grid_path(directory, cell, name)
         if not (path / "manifest.json").is_file():
             raise GridFileError(f"no grid for task {name!r} of cell {cell.name!r} at {str(path)!r}: compute it with "
-                                f"`jaxplan grid --cell {cell.path}`")
+                                f"`{grid_command(cell, directory)}`")
         out[name] = load_task_grid(cell, name, path)
     return out
 
 
-__all__ = ["compute_cell_grids", "compute_task_grid", "load_cell_grids", "load_task_grid", "task_grid_path"]
+__all__ = ["compute_cell_grids", "compute_task_grid", "grid_command", "load_cell_grids", "load_task_grid",
+           "task_grid_path"]

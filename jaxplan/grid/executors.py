@@ -6,11 +6,13 @@ import concurrent.futures as cf
 import contextlib
 import multiprocessing as mp
 import os
+import threading
+import weakref
 from typing import Any, Callable, Iterator, Protocol
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, init_worker_from_file,
-                                 run_chunk, run_task, same_inputs, save_inputs)
+from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
+                                 same_inputs, save_inputs, start_worker)
 
 EXECUTORS = ("local", "ray")
 
@@ -51,7 +53,9 @@ def check_not_bootstrapping() -> None:
 class LocalExecutor:
     """The fill-in on this machine: inline for ``workers <= 1``, else a spawn process pool whose
     processes load the grid inputs once (pool initializer) and run single-threaded XLA. The pool lives
-    across `map_chunks` calls with the same ``init`` (the waves of one grid) until `close`."""
+    across `map_chunks` calls with the same ``init`` (the waves of one grid) until `close` (or until the executor
+    is garbage-collected or the interpreter exits, for a caller that never closes it). Each worker process
+    exits by itself when this process dies (`jaxplan.grid.worker.watch_parent`)."""
 
     def __init__(self, workers: int = 1, chunk_jobs: int = CHUNK_JOBS):
         if workers < 1 or chunk_jobs < 1:
@@ -62,6 +66,7 @@ class LocalExecutor:
         self._pool: cf.ProcessPoolExecutor | None = None
         self._init: tuple | None = None
         self._inputs_file: str | None = None  # the pool's inputs on disk (`save_inputs`), deleted with the pool
+        self._finalizer: weakref.finalize | None = None  # closes the pool of an executor nobody closed
 
     local_files = True
 
@@ -74,11 +79,13 @@ class LocalExecutor:
         env_flags = os.environ.get("XLA_FLAGS", "")
         os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
         try:
+            loaded = None  # how many workers have read the inputs file (the last one deletes it)
             if init is not None:
                 self._inputs_file = save_inputs(init)
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                                initializer=None if init is None else init_worker_from_file,
-                                                initargs=() if init is None else (self._inputs_file,))
+                loaded = ctx.Value("i", 0)
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=start_worker,
+                                                initargs=(os.getpid(), self._inputs_file, loaded, self.workers))
+            self._finalizer = weakref.finalize(self, _shut_down, self._pool, self._inputs_file)
             for _ in range(self.workers):  # each submit spawns a process (on demand) while the flags are set
                 self._pool.submit(int)
         finally:
@@ -150,17 +157,32 @@ class LocalExecutor:
         self._forget()
 
     def _forget(self) -> None:
-        """Drop the (shut down) pool and delete its inputs file."""
-        if self._inputs_file is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(self._inputs_file)
-        self._pool, self._init, self._inputs_file = None, None, None
+        """Drop the (shut down) pool and its finalizer, and delete its inputs file."""
+        if self._finalizer is not None:
+            self._finalizer.detach()
+        _delete(self._inputs_file)
+        self._pool, self._init, self._inputs_file, self._finalizer = None, None, None, None
 
     def __enter__(self) -> "LocalExecutor":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _shut_down(pool: cf.ProcessPoolExecutor, inputs_file: str | None) -> None:
+    """`LocalExecutor.close` for an executor that was garbage-collected or is still open at exit: its callers
+    need not close it for its pool to end and its inputs file to go."""
+    manager = getattr(pool, "_executor_manager_thread", None)  # (a collection can run in any thread, even that one)
+    pool.shutdown(wait=threading.current_thread() is not manager, cancel_futures=True)
+    _delete(inputs_file)
+
+
+def _delete(path: str | None) -> None:
+    """Delete the file at ``path`` if there is one (a pool's inputs file; its last worker may have deleted it)."""
+    if path is not None:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
 
 
 def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:

@@ -97,10 +97,12 @@ class CellGrid:
         }
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write to ``path`` (a directory) atomically; returns the path."""
+        """Write to ``path`` (a directory) atomically; returns the path. What is there already is replaced only if
+        it is a stored grid or an empty directory (`check_replaceable`)."""
         import orbax.checkpoint as ocp
 
         path = Path(path).resolve()
+        check_replaceable(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         if not os.access(path.parent, os.W_OK):
             raise GridFileError(f"grid output directory {str(path.parent)!r} is not writable")
@@ -114,6 +116,7 @@ class CellGrid:
             man["checksum"] = checksum(self._arrays())
             (tmp / "manifest.json").write_text(json.dumps(man, indent=1))
             old = None
+            check_replaceable(path)  # (again: something may have appeared there while the arrays were written)
             if path.exists():
                 old = path.with_name(f".{path.name}.old-{os.getpid()}")
                 path.rename(old)
@@ -161,6 +164,18 @@ class CellGrid:
         if checksum(arrays) != man.get("checksum"):  # guard: grid checksum
             raise GridFileError(f"grid {str(path)!r} fails its checksum: the arrays are corrupt")
         return CellGrid(name=name, spec=spec, robot_name=robot_name, robot_hash=robot_hash, params=params, **arrays)
+
+
+def check_replaceable(path: Path) -> None:
+    """Raise `GridFileError` unless saving a grid may replace what is at ``path``: nothing, a stored grid (its
+    ``manifest.json``) or an empty directory. Never a folder of other files: ``jaxplan grid --out`` given one
+    deleted everything in it."""
+    if not os.path.lexists(path):
+        return
+    if path.is_dir() and ((path / "manifest.json").is_file() or not any(path.iterdir())):
+        return
+    raise GridFileError(f"grid output {str(path)!r} is not a grid directory (no manifest.json) and is not empty: "
+                        "it was left untouched; choose a new or empty directory")
 
 
 def read_arrays(directory: Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -216,4 +231,4 @@ def checksum(arrays: dict[str, np.ndarray]) -> str:
 
 
 __all__ = ["APPROACH_FAILED", "ARRAY_FIELDS", "FORMAT_VERSION", "OK", "RETRACT_FAILED", "SOURCE", "STATUS", "UNREACHABLE",
-           "VERIFY_FAILED", "CellGrid", "checksum", "read_arrays", "require_robot"]
+           "VERIFY_FAILED", "CellGrid", "check_replaceable", "checksum", "read_arrays", "require_robot"]

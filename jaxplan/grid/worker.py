@@ -12,6 +12,7 @@ import contextlib
 import os
 import pickle
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -34,6 +35,9 @@ CHUNK_JOBS = 8
 
 SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 """XLA flags of a worker process: the pool supplies the parallelism, each worker runs one thread."""
+
+PARENT_POLL_S = 1.0
+"""How often a pool's worker checks that the process that started it is still alive [s] (`watch_parent`)."""
 
 _STATE: dict[str, Any] = {}
 """This process's loaded inputs (set by `init_worker`)."""
@@ -61,7 +65,8 @@ def init_worker(robot: Robot, scene: Scene, params: GridParams, chart: VerticalC
 
 
 def save_inputs(init: tuple) -> str:
-    """``init`` (`worker_inputs`) pickled to a new temporary file; returns its path (the caller deletes it).
+    """``init`` (`worker_inputs`) pickled to a new temporary file; returns its path (the caller deletes it, or the
+    last worker that reads it: `init_worker_from_file`).
 
     A process pool's workers read their inputs from this file (`init_worker_from_file`) instead of receiving
     them with the process: CPython's spawn writes the pickled process into a pipe whose read end the parent
@@ -73,10 +78,39 @@ def save_inputs(init: tuple) -> str:
     return path
 
 
-def init_worker_from_file(path: str) -> None:
-    """`init_worker` with the inputs `save_inputs` wrote to ``path``."""
+def init_worker_from_file(path: str, loaded: Any = None, workers: int = 0) -> None:
+    """`init_worker` with the inputs `save_inputs` wrote to ``path``. ``loaded``: a counter shared by the pool's
+    ``workers`` processes; the last of them to read the file deletes it, so that no file is left behind even when
+    the parent is killed (the pool never starts more than ``workers`` processes, none reads it later)."""
     with open(path, "rb") as f:
-        init_worker(*pickle.load(f))
+        init = pickle.load(f)
+    if loaded is not None:
+        with loaded.get_lock():
+            loaded.value += 1
+            last = loaded.value >= workers
+        if last:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+    init_worker(*init)
+
+
+def watch_parent(parent_pid: int, poll_s: float = PARENT_POLL_S) -> None:
+    """End this process (``os._exit(1)``) within ``poll_s`` of its parent ``parent_pid`` ending: nothing else tells a
+    pool's worker when its parent is killed (``kill -9``, or ``-TERM``, which runs no cleanup); it would wait for work
+    for good, owned by init, holding its loaded inputs (~300 MB)."""
+    def watch() -> None:
+        while os.getppid() == parent_pid:  # a new parent (init, a subreaper): the one that started us is gone
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="jaxplan-watch-parent", daemon=True).start()
+
+
+def start_worker(parent_pid: int, inputs_file: str | None = None, loaded: Any = None, workers: int = 0) -> None:
+    """A process pool's initializer: `watch_parent`, then (``inputs_file`` given) `init_worker_from_file`."""
+    watch_parent(parent_pid)
+    if inputs_file is not None:
+        init_worker_from_file(inputs_file, loaded, workers)
 
 
 @contextlib.contextmanager
@@ -128,5 +162,6 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
     return out
 
 
-__all__ = ["CHUNK_JOBS", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker", "init_worker_from_file", "run_chunk",
-           "run_task", "same_inputs", "save_inputs", "worker_inputs"]
+__all__ = ["CHUNK_JOBS", "PARENT_POLL_S", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker",
+           "init_worker_from_file", "run_chunk", "run_task", "same_inputs", "save_inputs", "start_worker",
+           "watch_parent", "worker_inputs"]
