@@ -34,11 +34,13 @@ Scheme (blend-free, time-optimal-ish path-parameter profiling, TOPP-RA style on 
   evaluates. Hence velocities are continuous at every point (including segment joins) by construction:
   ``v_i + a_i Δt_i = v_{i+1}``.
 * **Constraints** in ``x_i = σ_i²`` (linear, TOPP-RA style): velocity ``x_i ≤ min_j (vmax_j / w_j)²`` over the
-  reported tangent and the adjacent edge directions; acceleration per joint
-  ``|σ' t'_j − σ t_j| (σ + σ') ≤ 2 ℓ amax_j`` is enforced through the sufficient linear condition
-  ``|t'_j x' − t_j x| + |t'_j − t_j| (x + x') / 2 ≤ 2 ℓ amax_j`` (since ``σσ' ≤ (x + x')/2``; exact on
-  straight edges and at constant speed), plus the executed along-edge acceleration
-  ``|u_j| |x' − x| ≤ 2 ℓ amax_j``. Each interval's constraints are a convex polygon containing
+  reported tangent and the adjacent edge directions; acceleration per joint at both ends of the cubic a
+  controller interpolates through an interval's end positions and velocities (`_hermite_rows`: its
+  accelerations are ``(x A + x' B + σσ' (A + B)) / 4ℓ`` for fixed vectors ``A``, ``B``, bounded through
+  ``σσ' ≤ (x + x')/2``; their mean is the reported ``a_i``, so that is bounded too; exact on straight edges),
+  plus the executed along-edge acceleration ``|u_j| |x' − x| ≤ 2 ℓ amax_j``. (Bounding only ``a_i`` let a
+  controller's cubics reach 2.3× (UR10) and 5.5× (FANUC) the limit at corners passed at speed, measured on
+  planned approaches; the cubic rows cost those motions ~0.7 % of their duration on average, ≤ 10 %.) Each interval's constraints are a convex polygon containing
   ``(0, 0)``, so the controllable sets are intervals ``[0, X_i]``: a **backward pass** computes ``X_i``
   in closed form (pairwise elimination of ``x'``), a **forward pass** takes the greedy maximum
   ``x_{i+1}``. The result satisfies every limit exactly (up to float rounding) and is time-optimal on a
@@ -274,27 +276,47 @@ def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
     t0 = t[:-1]
     t1 = (1.0 - f1)[:, None] * p.T0[e] + f1[:, None] * p.T1[e]
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    d = np.abs(t1 - t0)
     rhs = (2.0 * ell)[:, None] * amax
-    # per joint: ±discrete rows (a = ±t1 + d/2, c = ±t0 − d/2, b = 2ℓ amax); a of the two sums to d >= 0,
-    # so at most one is negative. The executed rows |u_j| |x' − x| <= 2ℓ amax_j all have the form
-    # e |x' − x| <= 2ℓ with e = |u_j| / amax_j: only the largest e binds, so one row each way (a = c = ±e).
-    a1, c1 = t1 + d / 2, t0 - d / 2
-    a2, c2 = -t1 + d / 2, -t0 - d / 2
-    zero = np.zeros_like(a1)
-    e = (u / amax).max(axis=1, keepdims=True)
-    up_a = np.concatenate([np.where(a1 > 0, a1, 0), np.where(a2 > 0, a2, 0), e], axis=1)
-    up_c = np.concatenate([np.where(a1 > 0, c1, 0), np.where(a2 > 0, c2, 0), e], axis=1)
-    lo_a = np.concatenate([np.where(a1 < 0, a1, np.where(a2 < 0, a2, zero)), -e], axis=1)
-    lo_c = np.concatenate([np.where(a1 < 0, c1, np.where(a2 < 0, c2, zero)), -e], axis=1)
+    # Per joint, the accelerations at both ends of the cubic a controller interpolates from the end positions and
+    # velocities (`_hermite_rows`; they bound the reported interval acceleration, their mean): ± rows, whose a sum to
+    # |·| >= 0, so at most one of each pair is negative. The executed rows |u_j| |x' − x| <= 2ℓ amax_j all have the
+    # form e |x' − x| <= 2ℓ with e = |u_j| / amax_j: only the largest e binds, so one row each way (a = c = ±e).
+    pairs = _hermite_rows(p.U[e], t0, t1)
+    zero = np.zeros_like(t0)
+    ea = (u / amax).max(axis=1, keepdims=True)
+    up_a = np.concatenate([np.where(a > 0, a, 0) for a, _ in pairs] + [ea], axis=1)
+    up_c = np.concatenate([np.where(a > 0, c, 0) for a, c in pairs] + [ea], axis=1)
+    lo_a = np.concatenate([np.where(pairs[k][0] < 0, pairs[k][0], np.where(pairs[k + 1][0] < 0, pairs[k + 1][0], zero))
+                           for k in (0, 2)] + [-ea], axis=1)
+    lo_c = np.concatenate([np.where(pairs[k][0] < 0, pairs[k][1], np.where(pairs[k + 1][0] < 0, pairs[k + 1][1], zero))
+                           for k in (0, 2)] + [-ea], axis=1)
     two_ell = 2.0 * ell[:, None]
+    z = np.full(len(ell), np.inf)
     with np.errstate(divide="ignore"):
-        # rows with a == 0 exactly: 0 <= b + c x
-        z = np.where((a1 == 0) & (c1 < 0), rhs / -c1, np.inf).min(axis=1)
-        z = np.minimum(z, np.where((a2 == 0) & (c2 < 0), rhs / -c2, np.inf).min(axis=1))
+        for a, c in pairs:  # rows with a == 0 exactly: 0 <= b + c x
+            z = np.minimum(z, np.where((a == 0) & (c < 0), rhs / -c, np.inf).min(axis=1))
     F0 = np.minimum(z, xmax[:-1])
-    return _Grid(q, t, s, xmax, seg, up_a, np.concatenate([rhs, rhs, two_ell], axis=1), up_c, lo_a,
-                 np.concatenate([rhs, two_ell], axis=1), lo_c, F0)
+    return _Grid(q, t, s, xmax, seg, up_a, np.concatenate([rhs] * 4 + [two_ell], axis=1), up_c, lo_a,
+                 np.concatenate([rhs] * 2 + [two_ell], axis=1), lo_c, F0)
+
+
+def _hermite_rows(u: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Rows ``a x' <= 2ℓ amax + c x`` (per joint, ``(M, dof)`` each) that bound the accelerations of the cubic through
+    an interval's end positions and velocities (what a FollowJointTrajectory controller interpolates from positions
+    and velocities): ``[(a, c)]`` for +start, −start, +end, −end.
+
+    The interval: chord ``ℓ u`` (unit ``u``), speeds ``σ, σ'`` along unit tangents ``t0, t1``, duration
+    ``h = 2ℓ / (σ + σ')``. The cubic's accelerations at its ends, ``(6 Δq − (4 v0 + 2 v1) h) / h²`` and
+    ``(−6 Δq + (2 v0 + 4 v1) h) / h²``, are ``(x A + x' B + σσ' (A + B)) / 4ℓ`` with ``A = 6u − 8 t0``, ``B = 6u − 4 t1``
+    (start) and ``A = −6u + 4 t0``, ``B = −6u + 8 t1`` (end); since ``0 <= σσ' <= (x + x') / 2``,
+    ``|x A + x' B| + |A + B| (x + x') / 2 <= 4ℓ amax`` is sufficient. On a straight interval (``t0 = t1 = u``) both are
+    ``|u| |x' − x| <= 2ℓ amax``, the constant path acceleration; where the tangents turn (corners passed at speed)
+    they also hold the sideways acceleration the turn takes between two points."""
+    out = []
+    for A, B in ((6 * u - 8 * t0, 6 * u - 4 * t1), (-6 * u + 4 * t0, -6 * u + 8 * t1)):
+        D = np.abs(A + B) / 2
+        out += [((B + D) / 2, -(A + D) / 2), ((-B + D) / 2, -(-A + D) / 2)]
+    return out
 
 
 def _pass_coefficients(g: _Grid, lo: int, hi: int):
@@ -1040,8 +1062,8 @@ def _filter_length(pr: _Profile, g: _Grid, jmax: np.ndarray) -> float:
 
 def _limit_ratios(traj: JointTrajectory, vmax, amax, jmax) -> np.ndarray:
     """Per point, the worst limit ratio ``(N,)`` of a trajectory in units of σ²: ``max(v², a, j^(2/3))``
-    over joints, with ``a`` both the reported and the executed (:meth:`JointTrajectory.sample`, along
-    the chord) acceleration. Dividing σ² by it around a point fixes that point; dividing every σ² by
+    over joints, with ``a`` the reported, the executed (:meth:`JointTrajectory.sample`, along the chord) and a
+    controller's (the cubic per joint through the points' positions and velocities) acceleration. Dividing σ² by it around a point fixes that point; dividing every σ² by
     the maximum — a uniform time scaling by its square root — fixes every limit (velocities scale by
     1/k, accelerations by 1/k², jerks by 1/k³)."""
     r = (np.abs(traj.velocities) / vmax).max(axis=1) ** 2
@@ -1054,6 +1076,7 @@ def _limit_ratios(traj: JointTrajectory, vmax, amax, jmax) -> np.ndarray:
         mean = ell / dt
         ends = np.abs(np.stack([6 * mean - 4 * sig[:-1] - 2 * sig[1:], 4 * sig[1:] + 2 * sig[:-1] - 6 * mean])) / dt
         a_exec = (np.abs(D) / ell[:, None]) * ends.max(axis=0)[:, None]
+        a_exec = np.maximum(a_exec, np.abs(traj.controller_accelerations()).max(axis=1))  # a controller's cubics
         r[:-1] = np.maximum(r[:-1], (a_exec / amax).max(axis=1))
         r[1:] = np.maximum(r[1:], (a_exec / amax).max(axis=1))
     return np.maximum(r, (np.abs(traj.jerks()) / jmax).max(axis=1) ** (2.0 / 3.0))

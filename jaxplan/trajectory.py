@@ -81,6 +81,19 @@ class JointTrajectory:
         frac = np.clip(frac, 0.0, 1.0)[..., None]
         return P[i] + frac * (P[i + 1] - P[i])
 
+    def controller_accelerations(self) -> np.ndarray:
+        """``(N − 1, 2, dof)`` joint accelerations [rad/s²] at the start and the end of each interval of the cubic
+        through its end positions and velocities: what a controller given positions and velocities (the JSON of
+        `to_dict`) executes; linear in time in between, so these are its peaks. The time parameterization keeps
+        them within the acceleration limits (`jaxplan.timing`)."""
+        if len(self) < 2:
+            return np.zeros((0, 2) + self.positions.shape[1:])
+        q, v, h = self.positions, self.velocities, np.diff(self.time_from_start)[:, None]
+        dq = q[1:] - q[:-1]
+        start = (6 * dq - (4 * v[:-1] + 2 * v[1:]) * h) / h**2
+        end = (-6 * dq + (2 * v[:-1] + 4 * v[1:]) * h) / h**2
+        return np.stack([start, end], axis=1)
+
     def jerks(self) -> np.ndarray:
         """``(N, dof)`` joint jerks [rad/s³]: the slopes of the acceleration profile that passes through
         each interval's acceleration at the interval's midpoint and through 0 at both ends (at rest).
@@ -103,11 +116,11 @@ class JointTrajectory:
         The points' ``accelerations`` are empty unless ``accelerations``: a controller that interpolates each
         interval from the positions and velocities at its ends (ros2_control's joint_trajectory_controller: a cubic
         when the accelerations are empty) then follows this trajectory's constant-acceleration intervals exactly on
-        straight motions. Given one acceleration per point it fits quintics through them, and the interval
-        accelerations jump at points, so those quintics overshoot: measured on 32 UR10 approaches, peak
-        acceleration 1.74× the limit at the median (cubic: 1.00; up to 2.27× inside blended corners, whose
-        chord-wise model a joint-wise cubic does not follow exactly). ``accelerations=True`` writes the interval
-        accelerations (`accelerations`) for a consumer that knows what they are."""
+        straight motions, and within the limits everywhere (`controller_accelerations`). Given one acceleration per
+        point it fits quintics through them, and the interval accelerations jump at points, so those quintics
+        overshoot: measured on 32 UR10 approaches, peak acceleration 1.74× the limit at the median.
+        ``accelerations=True`` writes the interval accelerations (`accelerations`) for a consumer that knows what
+        they are."""
         points = []
         columns = (self.positions, self.velocities, self.accelerations, self.time_from_start)
         for q, v, a, t in zip(*(c.tolist() for c in columns)):

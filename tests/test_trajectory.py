@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jaxplan
-from jaxplan.timing import parameterize, parameterize_batch
+from jaxplan.timing import blend, parameterize, parameterize_batch
 from jaxplan.trajectory import JointTrajectory, concatenate_paths
 
 TOL = 1e-6
@@ -190,6 +190,7 @@ def _hermite_peaks(traj: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
     h = np.diff(t)[:, None]
     dq = q[1:] - q[:-1]
     cubic = np.maximum(np.abs(6 * dq - (4 * v[:-1] + 2 * v[1:]) * h), np.abs(6 * dq - (2 * v[:-1] + 4 * v[1:]) * h)) / h**2
+    np.testing.assert_allclose(cubic.max(0), np.abs(traj.controller_accelerations()).max((0, 1)), rtol=1e-9)
     u = np.linspace(0.0, 1.0, 17)[:, None, None]
     basis = [-60 * u + 180 * u**2 - 120 * u**3, -36 * u + 96 * u**2 - 60 * u**3, 1 - 9 * u + 18 * u**2 - 10 * u**3,
              3 * u - 12 * u**2 + 10 * u**3, -24 * u + 84 * u**2 - 60 * u**3, 60 * u - 180 * u**2 + 120 * u**3]
@@ -198,13 +199,16 @@ def _hermite_peaks(traj: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
     return cubic.max(0), np.abs(quintic).max((0, 1))
 
 
-def test_a_controller_interpolating_the_json_keeps_the_limits_on_straight_motions(limits):
+def test_a_controller_interpolating_the_json_keeps_the_limits(limits):
     """The JSON leaves the accelerations out (`JointTrajectory.to_dict`): the cubics a controller fits to positions
-    and velocities are this trajectory's constant-acceleration intervals (rest-to-rest straight motions and corners
-    where the arm stops). With the interval accelerations given, its quintics overshoot the limit."""
+    and velocities keep the limits — on straight motions they are this trajectory's constant-acceleration
+    intervals; at corners passed at speed the timing bounds them (they reached 2.3x the limit there). With the
+    interval accelerations given, its quintics overshoot the limit."""
     vmax, amax, names = limits
     rng = np.random.default_rng(8)
-    for path in (coarse_path(rng, n=2), coarse_path(rng, n=4)):  # a straight motion; sharp corners (stops)
+    curve = dense_curve(rng)  # corners of about a degree, passed at speed
+    b = blend(coarse_path(rng, n=4), 0.03)
+    for path in (coarse_path(rng, n=2), coarse_path(rng, n=4), curve, b.path):  # straight; stops; at speed; blends
         traj = parameterize(path, vmax, amax, names)
         cubic, quintic = _hermite_peaks(traj)
         assert np.all(cubic <= amax * (1 + 1e-6))

@@ -227,6 +227,8 @@ def _bench_robot(robot, args) -> tuple[dict, list]:
         jr = max(float((np.abs(tr.jerks()) / jmax).max()) for tr in (tr_j, tr_jb))
         lim = max(float((np.abs(tr.velocities) / vmax).max()) for tr in (tr_ours, tr_blend, tr_j, tr_jb))
         lim = max(lim, max(float((np.abs(tr.accelerations) / amax).max()) for tr in (tr_ours, tr_blend, tr_j, tr_jb)))
+        lim = max(lim, max(float((np.abs(tr.controller_accelerations()) / amax).max(initial=0.0))  # between points
+                           for tr in (tr_ours, tr_blend, tr_j, tr_jb)))
         sweep = {}
         for dev in SWEEP:
             bs = blend(W, dev, seg)
