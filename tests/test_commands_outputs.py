@@ -1,9 +1,12 @@
 """What the commands write, and where: an output-file flag on a directory is one ``error:`` line before any work;
 `jaxplan grid` closes its executor on every path, refuses region flags a ``[[region]]`` file would ignore, prints
 the regions it computes, keeps a changed workspace off the robot's default grid and warns of a grid without an ok
-cell; ``pick-demo`` draws targets from a grid's regions; a missing task grid's hint names the directory looked in.
-Only one test computes a grid (one pose)."""
+cell; ``pick-demo`` draws targets from a grid's regions and writes its first successful approach to ``--json``; a
+missing task grid's hint names the directory looked in. One test computes a grid (one pose), one plans on the
+session's small grid."""
 
+import dataclasses
+import json
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -309,3 +312,33 @@ def test_a_missing_task_grids_hint_names_the_directory(monkeypatch, tmp_path, ce
     (p / "manifest.json").write_text("{}")
     with pytest.raises(GridFileError, match=rf"`jaxplan grid --cell {CELL_FILE} --task left_bin --out '{elsewhere}'`"):
         select_tasks(cell, (), elsewhere)
+
+
+def test_pick_demo_writes_the_first_successful_approach(small_grid, tmp_path, capsys, monkeypatch):
+    """``--json`` gets the first approach that succeeded (it was pick 0's or nothing, silently); when none did, a
+    warning says so."""
+    from jaxplan.commands import pick_demo
+    from jaxplan.pick import PickPlanner
+
+    small_grid.save(tmp_path / "g")
+    argv = ["--grid", str(tmp_path / "g"), "--picks", "2", "--boxes", "0", "--rrd", str(tmp_path / "p.rrd"),
+            "--json", str(tmp_path / "a.json")]
+    real = PickPlanner.plan_approach
+    calls = []
+
+    def first_fails(self, T, *a):
+        calls.append(T)
+        res = real(self, T, *a)
+        return dataclasses.replace(res, success=False, mode="failed") if len(calls) == 1 else res
+
+    monkeypatch.setattr(PickPlanner, "plan_approach", first_fails)
+    assert pick_demo.main(tyro.cli(pick_demo.Args, args=argv)) == 0
+    out = capsys.readouterr().out
+    assert f"pick 1: approach trajectory -> {tmp_path / 'a.json'}" in out
+    assert json.loads((tmp_path / "a.json").read_text())["trajectory"]["points"]
+    (tmp_path / "a.json").unlink()
+    monkeypatch.setattr(PickPlanner, "plan_approach",
+                        lambda self, T, *a: dataclasses.replace(real(self, T, *a), success=False, mode="failed"))
+    assert pick_demo.main(tyro.cli(pick_demo.Args, args=argv)) == 0
+    assert "warning: no approach succeeded: nothing written to --json" in capsys.readouterr().err
+    assert not (tmp_path / "a.json").exists()

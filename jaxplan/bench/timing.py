@@ -141,7 +141,9 @@ def _paths(robot, n_pick: int, n_multi: int, seed: int):
     from jaxplan.workspace import gripper_down
 
     grid = compute_grid(robot, _small_spec(robot), GridParams(planner=PlannerConfig(time_limit=0.5, attempts=2), seed=3))
-    pp = PickPlanner(robot, grid, params=PickParams())
+    # The stored approach + short online motion as the planner finds it, not yet blended (the benchmark blends it):
+    # without the straight shortcut and the warp, which serve most picks directly (none of 20 tries was a grid pick).
+    pp = PickPlanner(robot, grid, params=PickParams(shortcut=False, warp=False, blend=0.0))
     rng = np.random.default_rng(seed)
     ok = np.nonzero(grid.ok)[0]
     out = []

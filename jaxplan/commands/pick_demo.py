@@ -10,6 +10,7 @@ Default paths (``grids/``, ``out/``) are under `jaxplan.workdir`.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -45,7 +46,7 @@ class Args:
     rrd: Path = dataclasses.field(default_factory=lambda: workdir() / "out" / "pick_demo.rrd")
     """Recording to write."""
     json: Path | None = None
-    """Write the first approach as a FollowJointTrajectory goal (JSON)."""
+    """Write the first successful approach as a FollowJointTrajectory goal (JSON)."""
 
 
 @plain_warnings()
@@ -78,7 +79,7 @@ def main(args: Args) -> int:
         targets.append(gripper_down(rng.uniform(lo, hi)[None], rng.uniform(-np.pi, np.pi, 1))[0])
     scene = random_box_scene(robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]))
     pp = PickPlanner(robot, grid, scene)
-    results = []
+    results, written = [], False
     for i, T in enumerate(targets):
         a = pp.plan_approach(T)
         print(f"pick {i}: approach {a.mode} ({a.reason}), {a.timings.get('total_s', 0) * 1e3:.1f} ms")
@@ -87,8 +88,8 @@ def main(args: Args) -> int:
             r = pp.plan_retract(a.path[-1])
             print(f"pick {i}: retract {r.mode} ({r.reason}), {r.timings.get('total_s', 0) * 1e3:.1f} ms")
             results.append(r)
-            if args.json is not None and i == 0:
-                a.trajectory.to_json(args.json)
+            written = written or _write_json(args, a, i)
+    _nothing_written(args, written)
     record_pick(robot, scene, results, args.rrd, targets)
     print(f"recording -> {args.rrd}")
     return 0
@@ -120,7 +121,7 @@ def _cell_demo(args: Args) -> int:
     live = random_box_scene(cell.robot, rng, args.boxes, np.stack([T[:2, 3] for T in targets]), keep_clear=keep,
                             low=base + [-1.2, -1.4, -0.6], high=base + [1.2, 1.4, 1.0])
     planner.set_scene(live)
-    results = []
+    results, written = [], False
     for i, (T, name) in enumerate(zip(targets, tasks)):
         a = planner.plan_approach(T, name)
         print(f"pick {i} ({a.task}): approach {a.mode} ({a.reason}), {a.timings.get('total_s', 0) * 1e3:.1f} ms")
@@ -129,11 +130,25 @@ def _cell_demo(args: Args) -> int:
             r = planner.plan_retract(a.path[-1], a.task)
             print(f"pick {i} ({r.task}): retract {r.mode} ({r.reason}), {r.timings.get('total_s', 0) * 1e3:.1f} ms")
             results.append(r)
-            if args.json is not None and i == 0:
-                a.trajectory.to_json(args.json)
+            written = written or _write_json(args, a, i)
+    _nothing_written(args, written)
     record_pick(cell.robot, live, results, args.rrd, targets, cell=cell)
     print(f"recording -> {args.rrd}")
     return 0
+
+
+def _write_json(args: Args, approach, i: int) -> bool:
+    """Write ``approach`` (pick ``i``'s, successful) to ``--json`` if given; whether it was written."""
+    if args.json is None:
+        return False
+    approach.trajectory.to_json(args.json)
+    print(f"pick {i}: approach trajectory -> {args.json}")
+    return True
+
+
+def _nothing_written(args: Args, written: bool) -> None:
+    if args.json is not None and not written:
+        print(f"warning: no approach succeeded: nothing written to --json {str(args.json)!r}", file=sys.stderr)
 
 
 __all__ = ["Args", "main"]
