@@ -59,15 +59,21 @@ with LocalExecutor(2) as ex:  # no main guard: raises in each spawned worker whi
 """
 
 
+def _run_script(tmp_path, name: str, text: str, timeout: float):
+    """Run ``text`` as the script ``tmp_path/name`` with its own TMPDIR: ``(completed process, that TMPDIR)``."""
+    script = tmp_path / name
+    script.write_text(text)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=timeout, cwd=tmp_path,
+                       env={**os.environ, "TMPDIR": str(tmp)})
+    return r, tmp
+
+
 def test_a_script_without_a_main_guard_fails_with_the_reason_instead_of_hanging(tmp_path):
     """Each spawned worker dies while it imports the script; the parent used to block for good writing the
     grid's inputs into the first worker's pipe (spawn pickles the initializer's arguments into it)."""
-    script = tmp_path / "no_guard.py"
-    script.write_text(NO_MAIN_GUARD)
-    tmp = tmp_path / "tmp"
-    tmp.mkdir()
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path,
-                       env={**os.environ, "TMPDIR": str(tmp)})
+    r, tmp = _run_script(tmp_path, "no_guard.py", NO_MAIN_GUARD, 120)
     assert r.returncode != 0
     assert "RuntimeError: a fill-in worker process died" in r.stderr and MAIN_GUARD in r.stderr
     assert r.stderr.count("Traceback") == 1  # the parent's; each worker says why in one line
@@ -169,12 +175,7 @@ NEVER_CLOSED = LOADED_POOL + """
 
 def test_an_executor_never_closed_leaves_no_inputs_file(tmp_path):
     """Callers that never closed a LocalExecutor left a /tmp/jaxplan-worker-inputs-*.pkl of every grid run."""
-    script = tmp_path / "never_closed.py"
-    script.write_text(NEVER_CLOSED)
-    tmp = tmp_path / "tmp"
-    tmp.mkdir()
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path,
-                       env={**os.environ, "TMPDIR": str(tmp)})
+    r, tmp = _run_script(tmp_path, "never_closed.py", NEVER_CLOSED, 300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines() == ["collected []", "loaded []"], r.stdout + r.stderr
     assert "Traceback" not in r.stderr, r.stderr
