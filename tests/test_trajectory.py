@@ -295,3 +295,22 @@ def test_bad_inputs(ur10):
         parameterize_batch(nan[None], np.array([3]), vmax, amax, names)
     with pytest.raises(ValueError, match=r"lengths must be integers of shape \(B,\) = \(1,\)"):
         parameterize_batch(good[None], np.array([3.0]), vmax, amax, names)
+
+
+def test_a_controllers_cubics_stay_next_to_the_checked_chords(limits):
+    """Between two points a controller's cubic (positions and velocities of the JSON) leaves the straight chord the
+    dense check covered only at corners passed at speed, by less than 2e-4 rad (measured ≤ 1e-4 here, ≤ 8.4e-5 on
+    planned UR10 approaches): a fraction of a millimetre at the arm's reach, inside the check's margin."""
+    vmax, amax, names = limits
+    rng = np.random.default_rng(8)
+    u = np.linspace(0.0, 1.0, 11)[None, :, None]
+    for path in (coarse_path(rng, n=2), coarse_path(rng, n=4), dense_curve(rng), blend(coarse_path(rng, n=4), 0.03).path):
+        tr = parameterize(path, vmax, amax, names)
+        q, v, h = tr.positions, tr.velocities, np.diff(tr.time_from_start)[:, None, None]
+        q0, q1, v0, v1 = q[:-1, None], q[1:, None], v[:-1, None], v[1:, None]
+        H = ((2 * u**3 - 3 * u**2 + 1) * q0 + (u**3 - 2 * u**2 + u) * h * v0 + (-2 * u**3 + 3 * u**2) * q1
+             + (u**3 - u**2) * h * v1)
+        d = q1 - q0
+        f = ((H - q0) * d).sum(-1, keepdims=True) / np.maximum((d * d).sum(-1, keepdims=True), 1e-300)
+        off = np.linalg.norm(H - (q0 + np.clip(f, 0.0, 1.0) * d), axis=-1)  # to the chord segment
+        assert off.max() < 2e-4
