@@ -119,7 +119,6 @@ _DUP_TOL = 1e-12
 _COLLINEAR = 1e-9
 """Interior waypoints where the direction changes by less than this [rad] are dropped (the path is
 unchanged; a densified straight edge is timed as one edge)."""
-_CHUNK = 2048
 
 
 def _limits(value, dof: int, name: str) -> np.ndarray:
@@ -248,40 +247,69 @@ class _Grid:
 
 
 def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
-    K = len(p.U)
-    k = np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, K - 1)  # edge of each point
-    f = (s - p.S[k]) / (p.S[k + 1] - p.S[k])
-    is_wp = np.isin(s, p.S)
-    wp = np.searchsorted(p.S, s)  # waypoint index where is_wp
-    q = p.W[k] + f[:, None] * (p.W[k + 1] - p.W[k])
-    q[is_wp] = p.W[wp[is_wp]]
-    t = (1.0 - f)[:, None] * p.T0[k] + f[:, None] * p.T1[k]
+    return _grids([p], [s], vmax, amax)[0][0]
+
+
+def _grids(paths: list[_Path], svals: list[np.ndarray], vmax: np.ndarray, amax: np.ndarray
+           ) -> tuple[list[_Grid], _Grid]:
+    """The grids of paths ``paths[b]`` (≥ 2 waypoints) at arc lengths ``svals[b] (N_b,)``, ``N_b ≥ 2``, and their
+    constraint rows stacked (`_ROW_FIELDS`, every interval of every grid in order: what `_profile` takes): one set
+    of array operations over every point of every path. A path's grid is the same arithmetic on the same numbers
+    as alone; FANUC batches of 256 chart lines spent ~0.5 ms per path in per-path operations."""
+    B = len(paths)
+    Ks = np.array([len(p.U) for p in paths], np.int64)
+    ns = np.array([len(s) for s in svals], np.int64)
+    woff = np.concatenate([[0], np.cumsum(Ks + 1)[:-1]])  # first waypoint of each path
+    uoff = np.concatenate([[0], np.cumsum(Ks)[:-1]])  # first edge
+    pid = np.repeat(np.arange(B), ns)
+    k_loc, wp_loc, is_wp = [], [], []
+    for p, s, K in zip(paths, svals, Ks):  # (the searches per path: their sorted arrays)
+        k_loc.append(np.clip(np.searchsorted(p.S, s, side="right") - 1, 0, K - 1))  # edge of each point
+        wp_loc.append(np.searchsorted(p.S, s))  # waypoint index where is_wp
+        is_wp.append(np.isin(s, p.S))
+    k_loc, wp_loc, is_wp = np.concatenate(k_loc), np.concatenate(wp_loc), np.concatenate(is_wp)
+    W, S = np.concatenate([p.W for p in paths]), np.concatenate([p.S for p in paths])
+    U, T0, T1 = (np.concatenate([getattr(p, f) for p in paths]) for f in ("U", "T0", "T1"))
+    stop, seg_of_wp = np.concatenate([p.stop for p in paths]), np.concatenate([p.seg_of_wp for p in paths])
+    s = np.concatenate(svals)
+    Kp = Ks[pid]
+    ke, kw = k_loc + uoff[pid], k_loc + woff[pid]  # a point's edge, and its edge's first waypoint
+    f = (s - S[kw]) / (S[kw + 1] - S[kw])
+    wpc = np.clip(wp_loc, 0, Kp) + woff[pid]
+    q = W[kw] + f[:, None] * (W[kw + 1] - W[kw])
+    q[is_wp] = W[wpc[is_wp]]
+    t = (1.0 - f)[:, None] * T0[ke] + f[:, None] * T1[ke]
     t /= np.linalg.norm(t, axis=1, keepdims=True)
     # velocity bound: reported tangent, this edge, and the previous edge at a waypoint
-    w = np.maximum(np.abs(t), np.abs(p.U[k]))
-    prev = np.clip(wp - 1, 0, K - 1)
-    w = np.where(is_wp[:, None], np.maximum(w, np.abs(p.U[prev])), w)
+    w = np.maximum(np.abs(t), np.abs(U[ke]))
+    prev = np.clip(wp_loc - 1, 0, Kp - 1) + uoff[pid]
+    w = np.where(is_wp[:, None], np.maximum(w, np.abs(U[prev])), w)
     with np.errstate(divide="ignore"):
         xmax = np.min((vmax / w) ** 2, axis=1)
-    xmax[is_wp & p.stop[np.clip(wp, 0, K)]] = 0.0
-    xmax[0] = xmax[-1] = 0.0
-    seg = np.where(is_wp, p.seg_of_wp[np.clip(wp, 0, K)], p.seg_of_wp[k])
+    xmax[is_wp & stop[wpc]] = 0.0
+    last = np.cumsum(ns) - 1
+    xmax[last - ns + 1] = xmax[last] = 0.0
+    seg = np.where(is_wp, seg_of_wp[wpc], seg_of_wp[kw])
 
-    ell = np.diff(s)
-    e = np.minimum(k[:-1], K - 1)  # edge of each interval (its start point's edge)
-    u = np.abs(p.U[e])
+    starts_interval = np.ones(len(s), bool)
+    starts_interval[last] = False
+    iv = np.flatnonzero(starts_interval)  # each interval's first point
+    ell = s[iv + 1] - s[iv]
+    e_loc = np.minimum(k_loc[iv], Kp[iv] - 1)  # edge of each interval (its start point's edge)
+    e, ew = e_loc + uoff[pid[iv]], e_loc + woff[pid[iv]]
+    u = np.abs(U[e])
     # tangents at both ends of each interval as seen from its edge (differs from ``t`` only at the far end
     # of an edge that stops there, where σ = 0 anyway)
-    f1 = (s[1:] - p.S[e]) / (p.S[e + 1] - p.S[e])
-    t0 = t[:-1]
-    t1 = (1.0 - f1)[:, None] * p.T0[e] + f1[:, None] * p.T1[e]
+    f1 = (s[iv + 1] - S[ew]) / (S[ew + 1] - S[ew])
+    t0 = t[iv]
+    t1 = (1.0 - f1)[:, None] * T0[e] + f1[:, None] * T1[e]
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     rhs = (2.0 * ell)[:, None] * amax
     # Per joint, the accelerations at both ends of the cubic a controller interpolates from the end positions and
     # velocities (`_hermite_rows`; they bound the reported interval acceleration, their mean): ± rows, whose a sum to
     # |·| >= 0, so at most one of each pair is negative. The executed rows |u_j| |x' − x| <= 2ℓ amax_j all have the
     # form e |x' − x| <= 2ℓ with e = |u_j| / amax_j: only the largest e binds, so one row each way (a = c = ±e).
-    pairs = _hermite_rows(p.U[e], t0, t1)
+    pairs = _hermite_rows(U[e], t0, t1)
     zero = np.zeros_like(t0)
     ea = (u / amax).max(axis=1, keepdims=True)
     up_a = np.concatenate([np.where(a > 0, a, 0) for a, _ in pairs] + [ea], axis=1)
@@ -295,9 +323,16 @@ def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
     with np.errstate(divide="ignore"):
         for a, c in pairs:  # rows with a == 0 exactly: 0 <= b + c x
             z = np.minimum(z, np.where((a == 0) & (c < 0), rhs / -c, np.inf).min(axis=1))
-    F0 = np.minimum(z, xmax[:-1])
-    return _Grid(q, t, s, xmax, seg, up_a, np.concatenate([rhs] * 4 + [two_ell], axis=1), up_c, lo_a,
-                 np.concatenate([rhs] * 2 + [two_ell], axis=1), lo_c, F0)
+    F0 = np.minimum(z, xmax[iv])
+    up_b, lo_b = np.concatenate([rhs] * 4 + [two_ell], axis=1), np.concatenate([rhs] * 2 + [two_ell], axis=1)
+    rows = (up_a, up_b, up_c, lo_a, lo_b, lo_c, F0)
+    if B == 1:
+        return [_Grid(q, t, s, xmax, seg, *rows)], _Grid(*([None] * 5), *rows)
+    at_points, at_intervals = np.cumsum(ns)[:-1], np.cumsum(ns - 1)[:-1]
+    per_point = [np.split(a, at_points) for a in (q, t, s, xmax, seg)]
+    per_interval = [np.split(a, at_intervals) for a in rows]
+    return [_Grid(*(a[b] for a in per_point), *(a[b] for a in per_interval)) for b in range(B)], \
+        _Grid(*([None] * 5), *rows)
 
 
 def _hermite_rows(u: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -319,8 +354,12 @@ def _hermite_rows(u: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> list[tuple[n
     return out
 
 
-def _pass_coefficients(g: _Grid, lo: int, hi: int):
-    """Closed-form pass coefficients of intervals ``lo:hi`` of one grid.
+_ROW_FIELDS = ("up_a", "up_b", "up_c", "lo_a", "lo_b", "lo_c", "F0")
+"""The per-interval fields of a `_Grid` (the constraint rows)."""
+
+
+def _pass_coefficients(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0):
+    """Closed-form pass coefficients of intervals ``(..., M)`` from their rows (`_ROW_FIELDS`, JAX arrays).
 
     For interval ``i`` with rows ``a x' <= b + c x`` (``b > 0``) and ``0 <= x' <= X'``, ``x'`` exists iff
     every lower bound ``−(b_r + c_r x)/|a_r|`` (rows ``a_r < 0``) and ``0`` lies below every upper bound
@@ -328,22 +367,23 @@ def _pass_coefficients(g: _Grid, lo: int, hi: int):
     ``x = 0``, so it is either always true or an upper bound on ``x``. Hence
     backward ``X_i = min(F_i, min_r (p_r + q_r X'))``; forward ``x' = min(X', min_m (P_m + Q_m x))``.
     """
-    am, bm, cm = g.up_a[lo:hi], g.up_b[lo:hi], g.up_c[lo:hi]
-    ar, br, cr = -g.lo_a[lo:hi], g.lo_b[lo:hi], g.lo_c[lo:hi]  # ar = |a_r|
+    import jax.numpy as jnp
+
+    am, bm, cm = up_a, up_b, up_c
+    ar, br, cr = -lo_a, lo_b, lo_c  # ar = |a_r|
     up, low = am > 0, ar > 0
-    inf = np.inf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        F = np.where(up & (cm < 0), bm / -cm, inf).min(axis=1)  # pairs (0, m)
-        K = am[:, None, :] * cr[:, :, None] + ar[:, :, None] * cm[:, None, :]  # pairs (r, m)
-        num = am[:, None, :] * br[:, :, None] + ar[:, :, None] * bm[:, None, :]
-        pair = low[:, :, None] & up[:, None, :] & (K < 0)
-        Fp = np.where(pair, num / -K, inf).min(axis=(1, 2))
-        F = np.minimum(np.minimum(F, Fp), g.F0[lo:hi])
-        back = low & (cr < 0)  # pairs (r, X')
-        p = np.where(back, br / -cr, inf)
-        qq = np.where(back, ar / -cr, 0.0)
-        P = np.where(up, bm / am, inf)
-        Q = np.where(up, cm / am, 0.0)
+    inf = jnp.inf
+    F = jnp.where(up & (cm < 0), bm / -cm, inf).min(axis=-1)  # pairs (0, m)
+    K = am[..., None, :] * cr[..., :, None] + ar[..., :, None] * cm[..., None, :]  # pairs (r, m)
+    num = am[..., None, :] * br[..., :, None] + ar[..., :, None] * bm[..., None, :]
+    pair = low[..., :, None] & up[..., None, :] & (K < 0)
+    Fp = jnp.where(pair, num / -K, inf).min(axis=(-2, -1))
+    F = jnp.minimum(jnp.minimum(F, Fp), F0)
+    back = low & (cr < 0)  # pairs (r, X')
+    p = jnp.where(back, br / -cr, inf)
+    qq = jnp.where(back, ar / -cr, 0.0)
+    P = jnp.where(up, bm / am, inf)
+    Q = jnp.where(up, cm / am, 0.0)
     return F, p, qq, P, Q
 
 
@@ -355,46 +395,46 @@ def _padded_intervals(M: int) -> int:
     return 1 << max(4, (M - 1).bit_length())
 
 
-def _passes(F, p, q, P, Q, n):
-    """The backward and forward passes as one compiled `lax.scan` each (float64), on arrays padded to a
-    power-of-two length so that few shapes are compiled. Semantics of the plain loops::
+def _passes(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, n):
+    """σ² at the points of paths whose rows (`_ROW_FIELDS`) are padded to ``(B, L, ·)``, ``L`` a power of two (few
+    compiled shapes), ``n (B,)`` points each: their coefficients (`_pass_coefficients`) and the backward and
+    forward passes as one compiled program (float64, the pair arrays never stored). The passes' semantics::
 
         X[N-1] = 0;  X[i] = max(0, min(F[i], min_r p[i,r] + q[i,r] X[i+1]))   for i < n-1, else 0
         x[0] = 0;    x[i+1] = max(0, min(X[i+1], min_m P[i,m] + Q[i,m] x[i]))
     """
     import jax
 
-    B, M = F.shape
-    N = M + 1
-    L = _padded_intervals(M)
-
-    def padded(a, fill):
-        out = np.full((a.shape[0], L) + a.shape[2:], fill, np.float64)
-        out[:, :M] = a
-        return out
-
     with jax.enable_x64(True):
-        Xs, xs = _passes_jit(padded(F, 0.0), padded(p, np.inf), padded(q, 0.0), padded(P, np.inf), padded(Q, 0.0),
-                             (n - 1).astype(np.int64))
-        X, x = np.asarray(Xs), np.asarray(xs)
-    return X[:, :N], x[:, :N]
+        _, x = _passes_jit(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, (n - 1).astype(np.int64))
+        return np.asarray(x)
 
 
-def _passes_impl(F, p, q, P, Q, m):
+_PAIRS_AT_ONCE = 1 << 21
+"""Up to this many (interval, row, row) pairs the coefficients of a batch are computed before the backward pass (a
+single path ~3 % quicker than in the pass, a batch of 253 FANUC chart lines 1.3x); above it, interval by interval
+in the pass (8 paths of 16,384 intervals: 230 MB more at once; ~16 MB per pair array at this bound)."""
+
+
+def _passes_impl(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, m):
     import jax
     import jax.numpy as jnp
 
-    L = F.shape[1]
-    idx = jnp.arange(L)
+    rows = (up_a, up_b, up_c, lo_a, lo_b, lo_c, F0)
+    L = F0.shape[1]
+    at_once = F0.size * lo_a.shape[-1] * up_a.shape[-1] <= _PAIRS_AT_ONCE
+    F, p, q, P, Q = _pass_coefficients(*rows)  # (F's pairs are computed only if used: ``at_once``)
+    steps = (F, p, q) if at_once else rows
 
     def back(Xn, inp):
-        Fi, pi, qi, i = inp
+        i, step = inp[0], inp[1:]
+        Fi, pi, qi = step if at_once else _pass_coefficients(*step)[:3]
         cand = jnp.minimum(Fi, jnp.min(pi + qi * Xn[:, None], axis=1))
         Xi = jnp.where(i < m, jnp.maximum(cand, 0.0), 0.0)
         return Xi, Xi
 
-    zero = jnp.zeros(F.shape[0], F.dtype)
-    _, Xb = jax.lax.scan(back, zero, (F.T, jnp.moveaxis(p, 1, 0), jnp.moveaxis(q, 1, 0), idx), reverse=True)
+    zero = jnp.zeros(F0.shape[0], F0.dtype)
+    _, Xb = jax.lax.scan(back, zero, (jnp.arange(L), *(jnp.moveaxis(a, 1, 0) for a in steps)), reverse=True)
     X = jnp.concatenate([Xb.T, zero[:, None]], axis=1)  # (B, L + 1)
 
     def fwd(xi, inp):
@@ -424,38 +464,40 @@ class _Lazy:
 
 _passes_jit = _Lazy()
 
+_PAD_ROW = (0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+"""`_ROW_FIELDS` of the rows that pad a path in the passes: no constraint (``a = c = 0``, ``b = 1``), ``F0 = 0``."""
 
-def _profile(grids: list[_Grid]) -> list[np.ndarray]:
-    """σ² at every point of every grid: one backward and one forward pass over the padded batch."""
-    B = len(grids)
+
+def _profile(grids: list[_Grid], rows: _Grid | None = None) -> list[np.ndarray]:
+    """σ² at every point of every grid: one backward and one forward pass over the padded batch. ``rows``: their
+    constraint rows stacked (as `_grids` gives them; default: stacked here)."""
     n = np.array([len(g.s) for g in grids])
-    N = int(n.max())
     grids_ = [g for g in grids if len(g.s) > 1]
-    Rl = grids_[0].lo_a.shape[1] if grids_ else 1
-    Ru = grids_[0].up_a.shape[1] if grids_ else 1
-    M = max(N - 1, 1)
-    F = np.full((B, M), np.inf)
-    p, q = np.full((B, M, Rl), np.inf), np.zeros((B, M, Rl))
-    P, Q = np.full((B, M, Ru), np.inf), np.zeros((B, M, Ru))
-    for i, g in enumerate(grids):
-        for lo in range(0, n[i] - 1, _CHUNK):  # chunks bound the (chunk, Rl, Ru) pair arrays
-            hi = min(lo + _CHUNK, n[i] - 1)
-            F[i, lo:hi], p[i, lo:hi], q[i, lo:hi], P[i, lo:hi], Q[i, lo:hi] = _pass_coefficients(g, lo, hi)
-    out: list[np.ndarray] = [np.zeros(0)] * B
+    out: list[np.ndarray] = [np.zeros(int(k)) for k in n]  # (a grid of one point: σ² = 0)
+    if not grids_:
+        return out
+    if rows is None:
+        rows = _Grid(*([None] * 5), *(np.concatenate([getattr(g, f) for g in grids_]) for f in _ROW_FIELDS))
+    flat = [np.concatenate([getattr(rows, f), np.full((1,) + getattr(rows, f).shape[1:], v)])  # + one padding row
+            for f, v in zip(_ROW_FIELDS, _PAD_ROW)]
+    pad_row = len(flat[0]) - 1
+    m_n = np.maximum(n - 1, 0)
+    first = np.cumsum(m_n) - m_n  # each grid's first row in ``flat``
     # Paths of the same padded interval count go through the passes together, _BATCH at a time (a shorter chunk
-    # padded with empty rows when it holds more than a few paths): two batch sizes per interval count compile.
-    bucket = np.array([_padded_intervals(max(int(k) - 1, 1)) for k in n])
-    for L in np.unique(bucket):
-        rows = np.flatnonzero(bucket == L)
-        for lo in range(0, len(rows), _BATCH):
-            r = rows[lo: lo + _BATCH]
+    # padded with empty paths when it holds more than a few paths): two batch sizes per interval count compile.
+    bucket = np.array([_padded_intervals(max(int(k), 1)) for k in m_n])
+    for L in np.unique(bucket[m_n > 0]):
+        members = np.flatnonzero((bucket == L) & (m_n > 0))
+        for lo in range(0, len(members), _BATCH):
+            r = members[lo: lo + _BATCH]
             groups = [r] if len(r) > _BATCH // 4 else [r[k: k + 1] for k in range(len(r))]
             for g in groups:
                 b = _BATCH if len(g) > 1 else 1
-                m = min(int(L), M)
-                pad = lambda a, fill: np.concatenate([a[g, :m], np.full((b - len(g), m) + a.shape[2:], fill)])  # noqa: E731
-                X, x = _passes(pad(F, 0.0), pad(p, np.inf), pad(q, 0.0), pad(P, np.inf), pad(Q, 0.0),
-                               np.concatenate([n[g], np.ones(b - len(g), n.dtype)]))
+                cols = np.arange(int(L))[None]
+                gm, gf = np.zeros(b, np.int64), np.zeros(b, np.int64)
+                gm[: len(g)], gf[: len(g)] = m_n[g], first[g]
+                idx = np.where(cols < gm[:, None], gf[:, None] + cols, pad_row)
+                x = _passes(*(a[idx] for a in flat), gm + 1)
                 for k, i in enumerate(g):
                     out[i] = x[k, : n[i]]
     return out
@@ -584,21 +626,22 @@ def _run(
         ]
     svals = [_initial_s(p, max_step, min_pieces) if len(p.W) > 1 else np.zeros(1) for p in prepared]
     for _ in range(64):
-        grids, xs, passes = [], [], []
+        grids, xs = [], []
+        passes = [i for i, p in enumerate(prepared) if len(p.W) > 2]
+        made, rows = (_grids([prepared[i] for i in passes], [svals[i] for i in passes], vmax, amax) if passes
+                      else ([], None))
+        with_passes = dict(zip(passes, made))
         for i, (p, s) in enumerate(zip(prepared, svals)):
             if len(p.W) == 2:  # one straight edge: the passes' answer in closed form (`_line_profile`)
                 g, x = _line_profile(p, s, vmax, amax)
                 grids.append(g)
                 xs.append(x)
                 continue
-            if len(p.W) > 1:
-                grids.append(_grid(p, s, vmax, amax))
-                passes.append(i)
-            else:
-                grids.append(_bare_grid(p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp))
+            grids.append(with_passes[i] if i in with_passes else
+                         _bare_grid(p.W.copy(), np.zeros_like(p.W), s, np.zeros(1), p.seg_of_wp))
             xs.append(np.zeros(1))
         if passes:
-            for i, x in zip(passes, _profile([grids[i] for i in passes])):
+            for i, x in zip(passes, _profile([grids[i] for i in passes], rows)):
                 xs[i] = x
         out = [_build(g, x, names, lab) for g, x, lab in zip(grids, xs, labels)]
         if dt is None:
