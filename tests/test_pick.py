@@ -226,6 +226,25 @@ def test_a_target_within_the_tilt_tolerance_is_planned_gripper_down(ur10, small_
         assert np.degrees(np.arccos(min(1.0, -end[2, 2]))) < 0.05 and abs(end[0, 1] - T[0, 1]) < 2e-2
 
 
+def test_target_config_and_goal_configs_take_poses_as_plan_approach_does(ur10, small_grid):
+    """A pose within the tilt tolerance has the IK branches of its gripper-down pose (they were none: the chart
+    holds vertical poses only); a tilted one beyond it, or not one matrix, is named."""
+    pp = PickPlanner(ur10, small_grid, params=FAST)
+    c = int(np.nonzero(small_grid.ok)[0][5])
+    T, q_ref = small_grid.poses[c].astype(float), small_grid.q[c].astype(float)
+    ref = pp.target_config(T, q_ref)
+    assert ref is not None
+    np.testing.assert_allclose(pp.target_config(_tilted(T, 0.5, 0), q_ref), ref, atol=2e-3)
+    goals = pp.goal_configs(T, clear=False)
+    assert len(goals) and len(pp.goal_configs(_tilted(T, 0.8, 1), clear=False)) == len(goals)
+    with pytest.raises(jaxplan.InvalidInput, match="is not gripper-down"):
+        pp.target_config(_tilted(T, 5.0, 0), q_ref)
+    with pytest.raises(jaxplan.InvalidInput, match=r"one \(4, 4\) matrix"):
+        pp.goal_configs(np.eye(3))
+    with pytest.raises(jaxplan.InvalidInput, match="q_ref must be 6 finite numbers"):
+        pp.target_config(T, q_ref[:3])
+
+
 def test_inputs_a_user_gets_wrong_are_named(ur10, small_grid, tmp_path):
     pp = PickPlanner(ur10, small_grid, params=FAST)
     T = small_grid.poses[int(np.nonzero(small_grid.ok)[0][5])].astype(float)

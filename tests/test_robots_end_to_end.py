@@ -98,6 +98,30 @@ def test_picks_on_the_stored_grid(computed):
     assert served >= 1
 
 
+def test_a_start_that_breaks_a_coupled_limit_is_named(computed):
+    """current_q / grasp_q inside every joint's own limits but outside a coupled one (the FANUC's J2/J3) are bad
+    input, named with the coupling (they were planned from)."""
+    robot, grid, _, _ = computed
+    A = np.asarray(robot.coupled_A, float)
+    if not len(A):
+        pytest.skip(f"{robot.name} has no coupled limits")
+    planner = jaxplan.PickPlanner(robot, grid)
+    lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
+    q = np.asarray(robot.q_initial, float).copy()
+    k, j = 0, int(np.nonzero(A[0])[0][-1])
+    # move one coupled joint, within its own limits, until the coupled sum leaves its upper bound
+    for v in np.linspace(lo[j], hi[j], 2001)[:: int(np.sign(A[k, j]))]:
+        q[j] = v
+        if A[k] @ q > float(robot.coupled_upper[k]) + 1e-3:
+            break
+    assert A[k] @ q > float(robot.coupled_upper[k]), "no joint value breaks the coupling"
+    name = robot.joint_names[j]
+    with pytest.raises(jaxplan.InvalidInput, match=rf"current_q: .*{name} = .* outside the coupled limit #0"):
+        planner.plan_approach(grid.poses[int(np.nonzero(grid.ok)[0][0])].astype(float), q)
+    with pytest.raises(jaxplan.InvalidInput, match=r"grasp_q: .* outside the coupled limit #0"):
+        planner.plan_retract(q)
+
+
 def test_a_warped_motion_through_an_obstacle_is_not_returned(computed):
     """A box on the warped approach a pick is served with (at the flange, 60 % along): planned again, whatever is
     returned is clear of it on the real meshes. On a non-linear chart (FANUC, xArm6) a warp is ranked by its

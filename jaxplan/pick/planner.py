@@ -121,6 +121,13 @@ class _Option:
     checked (`_fail_at_end`)."""
 
 
+def _one_pose(T) -> np.ndarray:
+    T = np.asarray(T)
+    if T.shape != (4, 4):
+        raise InvalidInput(f"target pose must be one (4, 4) matrix, got shape {T.shape}")
+    return T[None]
+
+
 def _rank(o: _Option) -> tuple[float, int]:
     """Options in order of predicted time; times equal to a nanosecond (a warped straight motion is the direct one,
     its time summed another way) in the order direct, lift, grid, warp, so that rounding does not pick the label."""
@@ -292,14 +299,19 @@ class PickPlanner:
         return TV, yaw
 
     def target_config(self, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
-        """The IK branch of tool pose ``T (4, 4)`` on the chart, within the restrictions, nearest ``q_ref``."""
-        _, _, best, found = self._ik(np.asarray(T, np.float64)[None], np.asarray(q_ref, np.float64)[None])
+        """The IK branch of tool pose ``T (4, 4)`` on the chart, within the restrictions, nearest ``q_ref`` (a pose
+        within the tilt tolerance taken gripper-down, as `plan_approach` takes it)."""
+        T = self._targets(_one_pose(T))
+        q_ref = np.asarray(q_ref, np.float64)
+        if q_ref.shape != (self.robot.dof,) or not np.all(np.isfinite(q_ref)):
+            raise InvalidInput(f"q_ref must be {self.robot.dof} finite numbers, got {q_ref!r}")
+        _, _, best, found = self._ik(T, q_ref[None])
         return best[0] if bool(found[0]) else None
 
     def goal_configs(self, T: np.ndarray, attached: bool = False, clear: bool = True) -> np.ndarray:
         """Every configuration that grasps at tool pose ``T (4, 4)``: all IK branches of all its symmetric yaws
         on the chart, inside the restrictions (and, if ``clear``, clear of the live scene): ``(G, dof)``."""
-        Q, ok = self._goal_sets(np.asarray(T, np.float64)[None], attached)[0]
+        Q, ok = self._goal_sets(self._targets(_one_pose(T)), attached)[0]
         return Q[ok] if clear else Q
 
     def _goal_sets(self, T: np.ndarray, attached: bool = False) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -390,6 +402,15 @@ class PickPlanner:
             j = int(out[0])
             raise InvalidInput(f"{name}: joint {self.robot.joint_names[j]!r} = {q[j]:.6g} rad is outside its limits "
                                f"[{lo[j]:.6g}, {hi[j]:.6g}]")
+        A = np.asarray(self.robot.coupled_A, np.float64)  # (the FANUC's J2/J3: robot.toml limits.coupled)
+        s = A @ q
+        cl, cu = np.asarray(self.robot.coupled_lower, np.float64), np.asarray(self.robot.coupled_upper, np.float64)
+        out = np.nonzero((s < cl - 1e-6) | (s > cu + 1e-6))[0]
+        if len(out):
+            k = int(out[0])
+            terms = " + ".join(f"{A[k, j]:g}·{self.robot.joint_names[j]}" for j in np.nonzero(A[k])[0])
+            raise InvalidInput(f"{name}: {terms} = {s[k]:.6g} rad is outside the coupled limit #{k} [{cl[k]:.6g}, "
+                               f"{cu[k]:.6g}] (robot.toml limits.coupled)")
         return q
 
     def _stored_first_hit(self, rows: np.ndarray, kind: int) -> np.ndarray:
@@ -525,10 +546,7 @@ class PickPlanner:
     def plan_approach(self, target_pose: np.ndarray, current_q: np.ndarray | None = None) -> PickResult:
         """Motion from ``current_q`` (default: the initial configuration) to the gripper-down
         ``target_pose (4, 4)`` (a TCP pose): the quickest clear option, a repair, or a full online plan."""
-        T = np.asarray(target_pose)
-        if T.shape != (4, 4):
-            raise InvalidInput(f"target pose must be one (4, 4) matrix, got shape {T.shape}")
-        return self.plan_approaches(T[None], current_q)[0]
+        return self.plan_approaches(_one_pose(target_pose), current_q)[0]
 
     def plan_approaches(self, targets: np.ndarray, current_q: np.ndarray | None = None) -> list[PickResult]:
         """`plan_approach` for many targets ``(N, 4, 4)`` against the same scene, in a few batched calls."""
