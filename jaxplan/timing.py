@@ -81,9 +81,9 @@ remaining excess is removed by a uniform time scaling ``k`` (velocities ``/k``, 
 jerks ``/k³``), so the result always keeps all three limits. Ruckig (time-optimal, phase-synchronised)
 is the reference on straight segments; ``jaxplan/bench/timing.py`` compares.
 
-Vectorisation: grid construction and constraint set-up are numpy over all points of a path; the two
-passes are sequential over points — one compiled ``jax.lax.scan`` each (float64, padded to a power-of-two
-length so that few shapes compile) — and vectorised over the batch: :func:`parameterize_batch` runs all
+Vectorisation: grid construction and constraint rows are numpy over all points of all paths of a batch at once;
+the pass coefficients and the two passes, sequential over points, are one compiled program (two
+``jax.lax.scan``, float64, padded to a power-of-two length so that few shapes compile), vectorised over the batch: :func:`parameterize_batch` runs all
 paths through one pair of passes. A path that is one straight edge (after dropping collinear waypoints: a
 straight joint motion) needs neither: every tangent is the edge direction, the rows reduce to
 ``|x' − x| ≤ 2ℓ A`` under ``x ≤ V²``, and the passes' answer is ``x(s) = min(V², 2As, 2A(L − s))`` in closed form.
@@ -164,7 +164,7 @@ def _segments(segments, T: int) -> tuple[np.ndarray, tuple[str, ...]]:
 
 
 # ----------------------------------------------------------------------------------------------
-# grid and constraints (numpy over all points of one path)
+# grid and constraints (numpy over all points of a batch of paths)
 
 
 @dataclasses.dataclass
@@ -247,6 +247,7 @@ class _Grid:
 
 
 def _grid(p: _Path, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> _Grid:
+    """The grid of one path (`_grids`)."""
     return _grids([p], [s], vmax, amax)[0][0]
 
 
