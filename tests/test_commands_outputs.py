@@ -233,6 +233,18 @@ def test_a_changed_workspace_does_not_overwrite_the_default_grid(capsys, no_work
     assert not default.exists()
 
 
+def test_another_robots_default_workspace_needs_a_name(capsys, no_work):
+    """``--robot ur10 --spec robots/xarm6/workspace.toml`` stored a UR10 grid as grids/xarm6_default, over the
+    xArm6's default grid."""
+    spec = ROOT / "robots" / "xarm6" / "workspace.toml"
+    code, err = _jaxplan(capsys, "grid", "--robot", "ur10", "--spec", str(spec))
+    target = no_work / "grids" / "xarm6_default"
+    assert code == 2 and err == (f"error: workspace 'xarm6_default' is the default of robot 'xarm6': a grid of robot "
+                                 f"'ur10' under that name would replace the default grid of 'xarm6', {str(target)!r} (pick-demo "
+                                 "--robot xarm6 uses it): give --name NAME or --out DIR\n"), err
+    assert not target.exists()
+
+
 @pytest.mark.parametrize("argv", [
     ["--name", "tiny", *TINY],  # its own grid
     ["--out", "{tmp}/mine", *TINY],

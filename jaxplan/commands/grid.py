@@ -10,8 +10,8 @@ fixed environment, and stored as ``<out>/<cell name>/<task name>`` (``--out`` de
 
 Interrupt it (Ctrl-C, or kill -9) and run the same command again: finished OMPL cells are kept in
 ``<out>.work/`` and not recomputed. Default output: ``grids/<workspace name>`` under `jaxplan.workdir`; a
-workspace the flags or ``--spec`` change from the robot's default needs ``--name`` or ``--out`` (the default grid,
-which ``pick-demo`` uses, is not overwritten).
+workspace the flags or ``--spec`` change from the robot's default, or another robot's default workspace, needs
+``--name`` or ``--out`` (a default grid, which ``pick-demo`` uses, is not overwritten).
 """
 
 from __future__ import annotations
@@ -150,6 +150,15 @@ def _workspace(args: Args):
         raise InvalidInput(f"{', '.join(changed)} change the default workspace of robot {robot!r} but keep its name "
                            f"{default.name!r}: give --name NAME (grid grids/NAME) or --out DIR, so that the default "
                            f"grid {str(grid)!r}, which pick-demo uses, is not overwritten")
+    if args.name is None and args.out is None:  # another robot's default workspace: its name is that robot's grid
+        from jaxplan.description import available_robots
+
+        for other in available_robots():
+            if other != robot and spec.name == f"{other}_default":
+                raise InvalidInput(f"workspace {spec.name!r} is the default of robot {other!r}: a grid of robot "
+                                   f"{robot!r} under that name would replace the default grid of {other!r}, "
+                                   f"{str(workdir() / 'grids' / spec.name)!r} (pick-demo --robot {other} uses it): "
+                                   "give --name NAME or --out DIR")
     return spec
 
 
