@@ -407,7 +407,8 @@ def _passes(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, n):
     import jax
 
     with jax.enable_x64(True):
-        _, x = _passes_jit(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, (n - 1).astype(np.int64))
+        at_once = F0.size * lo_a.shape[-1] * up_a.shape[-1] <= _PAIRS_AT_ONCE
+        _, x = _passes_jit(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, (n - 1).astype(np.int64), at_once=at_once)
         return np.asarray(x)
 
 
@@ -417,13 +418,12 @@ single path ~3 % quicker than in the pass, a batch of 253 FANUC chart lines 1.3x
 in the pass (8 paths of 16,384 intervals: 230 MB more at once; ~16 MB per pair array at this bound)."""
 
 
-def _passes_impl(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, m):
+def _passes_impl(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, m, at_once: bool):
     import jax
     import jax.numpy as jnp
 
     rows = (up_a, up_b, up_c, lo_a, lo_b, lo_c, F0)
     L = F0.shape[1]
-    at_once = F0.size * lo_a.shape[-1] * up_a.shape[-1] <= _PAIRS_AT_ONCE
     F, p, q, P, Q = _pass_coefficients(*rows)  # (F's pairs are computed only if used: ``at_once``)
     steps = (F, p, q) if at_once else rows
 
@@ -451,16 +451,16 @@ def _passes_impl(up_a, up_b, up_c, lo_a, lo_b, lo_c, F0, m):
 def _jit_passes():
     import jax
 
-    return jax.jit(_passes_impl)
+    return jax.jit(_passes_impl, static_argnames="at_once")
 
 
 class _Lazy:
     fn = None
 
-    def __call__(self, *a):
+    def __call__(self, *a, **k):
         if _Lazy.fn is None:
             _Lazy.fn = _jit_passes()
-        return _Lazy.fn(*a)
+        return _Lazy.fn(*a, **k)
 
 
 _passes_jit = _Lazy()

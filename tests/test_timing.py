@@ -277,6 +277,22 @@ def test_many_equals_one_by_one(limits, monkeypatch):
         tm.parameterize_many(paths, vmax, amax, names, segments[:2])
     assert tm.parameterize_many([], vmax, amax, names) == []
 
+def test_coefficients_in_the_pass_equal_those_at_once(limits, monkeypatch):
+    """Above `_PAIRS_AT_ONCE` pairs the passes compute each interval's coefficients inside the backward pass (long
+    paths); both routes give the same profile (here forced on ordinary paths, which take the other route)."""
+    from jaxplan import timing as tm
+
+    vmax, amax, _, names = limits
+    rng = np.random.default_rng(7)
+    paths = [np.cumsum(rng.uniform(-0.3, 0.3, (n, len(vmax))), axis=0) for n in (3, 9, 30, 30, 30, 30)]
+    at_once = tm.parameterize_many(paths, vmax, amax, names, max_step=0.05, min_pieces=32)
+    monkeypatch.setattr(tm, "_PAIRS_AT_ONCE", 0)
+    in_pass = tm.parameterize_many(paths, vmax, amax, names, max_step=0.05, min_pieces=32)
+    for a, b in zip(at_once, in_pass):
+        np.testing.assert_allclose(a.time_from_start, b.time_from_start, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(a.velocities, b.velocities, rtol=1e-12, atol=1e-12)
+
+
 def test_vectorized_lines_equal_the_per_path_route(limits):
     """Straight paths (a single one too) go through `_line_trajectories`; each equals the per-path route
     (`_prepare`, `_initial_s`, `_line_profile`, `_build`) to rounding."""
