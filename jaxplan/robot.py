@@ -143,4 +143,25 @@ def replace(robot: Robot, **changes: Any) -> Robot:
     return out if "model_hash" in changes else with_model_hash(out)
 
 
-__all__ = ["HELD_OBJECT_REACH", "Robot", "replace", "with_model_hash"]
+def limit_violation(robot: Robot, q, tol: float) -> tuple[str, int, float, float, float] | None:
+    """The first limit configuration ``q (dof,)`` breaks, beyond ``tol``, in NumPy (for input checks and displays,
+    not batches: `jaxplan.ik.within_limits`): ``("joint", j, q_j, lower_j, upper_j)``, ``("coupled", k,
+    (A q)_k, lower_k, upper_k)``, or None."""
+    import numpy as np
+
+    q = np.asarray(q, np.float64)
+    lo, hi = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
+    out = np.nonzero((q < lo - tol) | (q > hi + tol))[0]
+    if len(out):
+        j = int(out[0])
+        return "joint", j, float(q[j]), float(lo[j]), float(hi[j])
+    s = np.asarray(robot.coupled_A, np.float64) @ q
+    cl, cu = np.asarray(robot.coupled_lower, np.float64), np.asarray(robot.coupled_upper, np.float64)
+    out = np.nonzero((s < cl - tol) | (s > cu + tol))[0]
+    if len(out):
+        k = int(out[0])
+        return "coupled", k, float(s[k]), float(cl[k]), float(cu[k])
+    return None
+
+
+__all__ = ["HELD_OBJECT_REACH", "Robot", "limit_violation", "replace", "with_model_hash"]

@@ -41,7 +41,7 @@ from jaxplan.planning.checker import (FULL_SIZES, GROUP, NEAR_GROUPS, paths_vali
                                       resolve_margin, sampling, self_clear, states_valid)
 from jaxplan.planning.motion import plan_motion
 from jaxplan.planning.params import PlannerConfig
-from jaxplan.robot import Robot
+from jaxplan.robot import Robot, limit_violation
 from jaxplan.scene import Scene, voxel_spheres
 from jaxplan.timing import blend, blendable, parameterize, parameterize_many
 from jaxplan.trajectory import concatenate_paths
@@ -396,21 +396,17 @@ class PickPlanner:
         q = np.asarray(default if q is None else q, np.float64)
         if q.shape != (self.robot.dof,) or not np.all(np.isfinite(q)):
             raise InvalidInput(f"{name} must be {self.robot.dof} finite numbers, got {q!r}")
-        lo, hi = np.asarray(self.robot.lower, np.float64), np.asarray(self.robot.upper, np.float64)
-        out = np.nonzero((q < lo - 1e-6) | (q > hi + 1e-6))[0]
-        if len(out):
-            j = int(out[0])
-            raise InvalidInput(f"{name}: joint {self.robot.joint_names[j]!r} = {q[j]:.6g} rad is outside its limits "
-                               f"[{lo[j]:.6g}, {hi[j]:.6g}]")
-        A = np.asarray(self.robot.coupled_A, np.float64)  # (the FANUC's J2/J3: robot.toml limits.coupled)
-        s = A @ q
-        cl, cu = np.asarray(self.robot.coupled_lower, np.float64), np.asarray(self.robot.coupled_upper, np.float64)
-        out = np.nonzero((s < cl - 1e-6) | (s > cu + 1e-6))[0]
-        if len(out):
-            k = int(out[0])
+        bad = limit_violation(self.robot, q, 1e-6)
+        if bad is not None and bad[0] == "joint":
+            _, j, v, lo, hi = bad
+            raise InvalidInput(f"{name}: joint {self.robot.joint_names[j]!r} = {v:.6g} rad is outside its limits "
+                               f"[{lo:.6g}, {hi:.6g}]")
+        if bad is not None:  # (the FANUC's J2/J3: robot.toml limits.coupled)
+            _, k, v, lo, hi = bad
+            A = np.asarray(self.robot.coupled_A, np.float64)
             terms = " + ".join(f"{A[k, j]:g}·{self.robot.joint_names[j]}" for j in np.nonzero(A[k])[0])
-            raise InvalidInput(f"{name}: {terms} = {s[k]:.6g} rad is outside the coupled limit #{k} [{cl[k]:.6g}, "
-                               f"{cu[k]:.6g}] (robot.toml limits.coupled)")
+            raise InvalidInput(f"{name}: {terms} = {v:.6g} rad is outside the coupled limit #{k} [{lo:.6g}, "
+                               f"{hi:.6g}] (robot.toml limits.coupled)")
         return q
 
     def _stored_first_hit(self, rows: np.ndarray, kind: int) -> np.ndarray:

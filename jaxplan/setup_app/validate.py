@@ -25,7 +25,7 @@ from jaxplan.kinematics import tool_pose
 from jaxplan.planning.chart import align_to_chart, chart_for
 from jaxplan.planning.checker import states_valid
 from jaxplan.planning.params import CheckParams
-from jaxplan.robot import Robot
+from jaxplan.robot import Robot, limit_violation
 from jaxplan.scene import Scene
 from jaxplan.setup_app.preview import ReachabilityPreview, live_robot
 from jaxplan.setup_app.state import CellDraft, OutputDir, RegionDraft, TaskDraft
@@ -185,20 +185,14 @@ def indicators(cell: Cell, task: str, q: np.ndarray) -> Indicators:
     T = np.asarray(tool_pose(robot, q32))[0]
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, -float(T[2, 2])))))
     names = robot.joint_names
-    lo, hi = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
     limits = None
-    bad = np.nonzero((q < lo - 1e-9) | (q > hi + 1e-9))[0]
-    if bad.size:
-        i = int(bad[0])
-        limits = f"{names[i]} = {q[i]:.4g} is outside its limits [{lo[i]:.4g}, {hi[i]:.4g}]"
-    elif robot.coupled_A.shape[0]:
-        A = np.asarray(robot.coupled_A, np.float64)
-        s = A @ q
-        cl, cu = np.asarray(robot.coupled_lower, np.float64), np.asarray(robot.coupled_upper, np.float64)
-        badc = np.nonzero((s < cl - 1e-9) | (s > cu + 1e-9))[0]
-        if badc.size:
-            k = int(badc[0])
-            limits = f"coupled limit #{k} ({coupling_text(robot, k)}) = {s[k]:.4g} not in [{cl[k]:.4g}, {cu[k]:.4g}]"
+    bad = limit_violation(robot, q, 1e-9)
+    if bad is not None and bad[0] == "joint":
+        _, i, v, lo, hi = bad
+        limits = f"{names[i]} = {v:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]"
+    elif bad is not None:
+        _, k, v, lo, hi = bad
+        limits = f"coupled limit #{k} ({coupling_text(robot, k)}) = {v:.4g} not in [{lo:.4g}, {hi:.4g}]"
     rlo, rhi = np.asarray(robot.restrict_lower, np.float64), np.asarray(robot.restrict_upper, np.float64)
     restrictions = None
     badr = np.nonzero((q < rlo - 1e-9) | (q > rhi + 1e-9))[0]
