@@ -63,6 +63,51 @@ def missing_region_field(table: dict) -> tuple[str, str] | None:
     return None
 
 
+def unused_region_field(table: dict) -> tuple[str, str] | None:
+    """The first field a region table (of a file) gives that its shape does not use, with a hint; None when there is
+    none or the shape is unknown. A box's ``radius`` says the user meant a cylinder or a sphere and forgot ``shape``:
+    loading it as a box would grid another region without a word. (Stored manifests hold every field: files only.)"""
+    shape = table.get("shape", "box")
+    if not isinstance(shape, str) or shape not in SHAPE_FIELDS:
+        return None
+    for f in ("min", "max", "center", "radius"):
+        if f in table and f not in SHAPE_FIELDS[shape]:
+            default = "" if "shape" in table else "; shape defaults to box"
+            return f, f"a {shape} region uses only {_NEEDS[shape]}{default}"
+    return None
+
+
+_SINGLE_REGION_KEYS = ("shape", "min", "max", "center", "radius")
+"""A workspace file's top-level keys that describe its single region (without ``[[region]]`` tables)."""
+
+
+def _check_file_regions(data: dict) -> None:
+    """A workspace file's regions give exactly their shapes' fields: the ``[[region]]`` tables, or else the top-level
+    single region when the file gives any of its keys (a file that gives none keeps the default region)."""
+    tables = data.get("regions") or data.get("region")
+    if tables:
+        for f in _SINGLE_REGION_KEYS:
+            if f in data:
+                raise WorkspaceError(f"{f} = {data[f]!r}: unused (the file has [[region]] tables; the top-level "
+                                     "single-region fields apply only without them)")
+        if not isinstance(tables, list):
+            return  # reported by from_dict
+        for i, r in enumerate(tables):
+            if isinstance(r, dict):
+                bad = unused_region_field(r)
+                if bad:
+                    raise WorkspaceError(f"region[{i}].{bad[0]} = {r[bad[0]]!r}: unused ({bad[1]})")
+        return
+    if not any(f in data for f in _SINGLE_REGION_KEYS):
+        return
+    miss = missing_region_field(data)
+    if miss:
+        raise WorkspaceError(f"{miss[0]}: missing ({miss[1]})")
+    bad = unused_region_field(data)
+    if bad:
+        raise WorkspaceError(f"{bad[0]} = {data[bad[0]]!r}: unused ({bad[1]})")
+
+
 def _vec3(owner: str, f: str, v) -> None:
     if not isinstance(v, (tuple, list)) or len(v) != 3 or not all(is_number(x) for x in v):
         raise WorkspaceError(f"{owner}: {f} must be 3 finite numbers, got {v!r}")
@@ -232,6 +277,7 @@ class WorkspaceSpec:
         if unknown:
             raise WorkspaceError(f"workspace file {str(p)!r}: unknown keys {sorted(unknown)}; known {sorted(known)}")
         try:
+            _check_file_regions(data)
             return WorkspaceSpec.from_dict(data)
         except WorkspaceError as e:
             raise WorkspaceError(f"workspace file {str(p)!r}: {e}") from None
@@ -330,4 +376,4 @@ class PoseGrid:
 
 
 __all__ = ["MAX_COORDINATE", "MAX_POSES", "R_DOWN", "SHAPE_FIELDS", "PoseGrid", "Region", "WorkspaceSpec",
-           "gripper_down", "missing_region_field"]
+           "gripper_down", "missing_region_field", "unused_region_field"]

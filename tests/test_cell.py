@@ -235,13 +235,18 @@ MINI = 'name = "c"\nrobot = "ur10"\n\n[[task]]\nname = "t"\n\n[[task.region]]\n'
         ('shape = "cylinder"\nmin = [0.0, 0.0, 0.0]\nmax = [0.0, 0.0, 0.2]\n',
          "task 't'.region[0].center: missing (a cylinder region needs center"),
         ('shape = "sphere"\ncenter = [0.4, -0.6, 0.2]\n', "task 't'.region[0].radius: missing (a sphere region needs"),
+        ('min = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\nradius = 0.1\n',
+         "task 't'.region[0].radius = 0.1: unused (a box region uses only min and max; shape defaults to box)"),
+        ('shape = "sphere"\ncenter = [0.4, -0.6, 0.2]\nradius = 0.1\nmax = [0.5, -0.5, 0.3]\n',
+         "task 't'.region[0].max = [0.5, -0.5, 0.3]: unused (a sphere region uses only center and radius)"),
         ('shape = "box"\nmin = [230, -870, 400]\nmax = [440, -730, 400]\n',
          "task 't'.region[0]: region 'region0': min = (230.0, -870.0, 400.0): beyond 20 m, too far for a robot cell "
          "(coordinates are in metres, not millimetres)"),
     ],
 )
 def test_cell_regions_must_be_complete_and_in_metres(tmp_path, region, message):
-    """A ``[[task.region]]`` gives every field its shape uses (no silent `Region` defaults), in metres."""
+    """A ``[[task.region]]`` gives every field its shape uses (no silent `Region` defaults) and no other (a box with a
+    radius is a cylinder whose shape was forgotten), in metres."""
     f = tmp_path / "cell.toml"
     f.write_text(MINI + region)
     with pytest.raises(jaxplan.CellError) as e:

@@ -103,7 +103,8 @@ WS = 'name = "w"\nframe = "base_link"\nmin = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5,
         ("step_xy = 0.07", 'step_xy = "0.07"', "step_xy", "'0.07'", STRING),
         ("min = [0.2,", "min = [true,", "min[0]", "True", BOOL),
         ("step_z = 0.14", "step_z = 0.14\nyaw_offset = false", "yaw_offset", "False", BOOL),
-        ("step_z = 0.14\n", 'step_z = 0.14\n[[region]]\nname = "r"\nshape = "sphere"\ncenter = [0.4, -0.6, 0.2]\n'
+        ("min = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\nstep_xy = 0.07\nstep_z = 0.14\n",  # regions, no single one
+         'step_xy = 0.07\nstep_z = 0.14\n[[region]]\nname = "r"\nshape = "sphere"\ncenter = [0.4, -0.6, 0.2]\n'
          'radius = true\n', "region[0].radius", "True", BOOL),
     ],
 )

@@ -86,6 +86,32 @@ def test_region_tables_must_give_their_shapes_fields(tmp_path, table, field, hin
     assert str(e.value).startswith(f"workspace file '{p}': region[0].{field}: missing ({hint}")
 
 
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (REGION + 'min = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\nradius = 0.1\n',
+         "region[0].radius = 0.1: unused (a box region uses only min and max; shape defaults to box)"),
+        (REGION + 'shape = "sphere"\ncenter = [0.4, -0.6, 0.2]\nradius = 0.1\nmin = [0, 0, 0]\n',
+         "region[0].min = [0, 0, 0]: unused (a sphere region uses only center and radius)"),
+        ('shape = "box"\nmin = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\ncenter = [0.3, -0.6, 0.1]\n',
+         "center = [0.3, -0.6, 0.1]: unused (a box region uses only min and max)"),
+        ('min = [0.2, -0.8, 0.0]\n', "max: missing (a box region needs min and max; shape defaults to box)"),
+        ('shape = "sphere"\nradius = 0.2\n', "center: missing (a sphere region needs center and radius)"),
+        ('min = [0.2, -0.8, 0.0]\n' + REGION + 'min = [0.2, -0.8, 0.0]\nmax = [0.5, -0.5, 0.3]\n',
+         "min = [0.2, -0.8, 0.0]: unused (the file has [[region]] tables; the top-level single-region fields apply "
+         "only without them)"),
+    ],
+)
+def test_region_fields_a_shape_does_not_use_are_refused(tmp_path, text, message):
+    """A file gives its regions' fields exactly: a field the shape ignores (a box's radius: a cylinder whose shape
+    was forgotten) or a single region given in part would grid another region than the user meant."""
+    p = tmp_path / "w.toml"
+    p.write_text('name = "w"\n' + text)
+    with pytest.raises(WorkspaceError) as e:
+        WorkspaceSpec.from_toml(p)
+    assert str(e.value) == f"workspace file '{p}': {message}", str(e.value)
+
+
 def test_single_region_defaults_and_complete_tables_still_load(tmp_path):
     p = tmp_path / "w.toml"
     p.write_text('name = "w"\n')  # no region tables: the single-region fields keep their defaults
