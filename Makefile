@@ -13,10 +13,12 @@ $(STAMP): pyproject.toml
 	# CPU torch first (lies on this machine's disk); otherwise pytorch-kinematics pulls a CUDA build.
 	$(BIN)/python -m pip install --quiet torch==2.13.0
 	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
-	# Debian's chromium for the set-up app's browser test (Playwright is pointed at it, it downloads no browser);
-	# installed only as root where apt-get exists, otherwise tests/test_setup_gui.py says it is missing and skips.
-	command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
-		apt-get update && apt-get install -y chromium; } || echo "chromium not installed: the browser test will skip"
+	# Debian's chromium for the set-up app's browser test (Playwright is pointed at it, it downloads no browser) and
+	# valgrind for the OMPL memory-safety test; installed only as root where apt-get exists, otherwise
+	# tests/test_setup_gui.py and tests/test_planning_ompl.py say what is missing and skip those tests.
+	{ command -v chromium >/dev/null && command -v valgrind >/dev/null; } || { [ "$$(id -u)" = 0 ] && \
+		command -v apt-get >/dev/null && apt-get update && apt-get install -y chromium valgrind; } || \
+		echo "chromium / valgrind not installed: the browser test / the OMPL memory test will skip"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -396,3 +396,63 @@ def test_goal_region_reaches_a_valid_goal():
     assert path_valid(res.path, checker, RES)
     res = plan(start, np.stack([blocked, blocked + 0.01]), lo, hi, checker, PlannerConfig(seed=4))
     assert not res.success and res.message == "all 2 goals invalid"
+
+
+# -- memory safety under Python's garbage collector (valgrind) ------------------------------------------------------
+
+_GC_SCRIPT = r"""
+import gc
+import numpy as np
+from jaxplan.planning import ompl
+from jaxplan.planning.params import PlannerConfig
+
+def valid(x):  # a wall |x0| < 0.1 with a gap around x1 = 0.5
+    return ~((np.abs(x[:, 0]) < 0.1) & (np.abs(x[:, 1] - 0.5) > 0.3))
+
+start, goal, lo, hi = np.array([-0.8, 0.0]), np.array([0.8, 0.0]), -np.ones(2), np.ones(2)
+for seed, simplifier in ((1, "ompl"), (2, "shortcut")):
+    res = ompl.plan(start, goal, lo, hi, valid, PlannerConfig(seed=seed, simplifier=simplifier, time_limit=20.0))
+    assert res.success, res.message
+    gc.collect()
+held = ompl._build_problem(start, goal[None], lo, hi, valid, PlannerConfig())  # live OMPL objects, visited
+assert ompl._solve_once(held, 20.0, start, goal[None]) is not None
+gc.collect()
+print("done")
+"""
+
+
+def _errors_in(log: str, library: str) -> list[str]:
+    """valgrind's memory error records (``==pid==`` lines, separated by empty ones) whose stack runs through
+    ``library``."""
+    blocks, current = [], []
+    for line in log.splitlines():
+        body = line.split("== ", 1)[-1] if line.startswith("==") else line
+        if not body.strip():
+            if current:
+                blocks.append("\n".join(current))
+            current = []
+        else:
+            current.append(body)
+    if current:
+        blocks.append("\n".join(current))
+    return [b for b in blocks if b.startswith(("Invalid", "Conditional", "Use of uninit", "Mismatched")) and library in b]
+
+
+def test_ompl_objects_are_safe_under_the_garbage_collector():
+    """The bindings' flaw (a ``SimpleSetup``, or a Python function as state validity checker, read freed memory
+    whenever the collector visits them: a rare segfault in CI) stays out of `plan`: valgrind finds no invalid access
+    inside OMPL's extension module while plans run and ``gc.collect()`` visits live and dead problems."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (make install installs it with apt-get where it can)")
+    env = {**os.environ, "PYTHONMALLOC": "malloc", "JAX_PLATFORMS": "cpu"}
+    r = subprocess.run([valgrind, "--tool=memcheck", "--error-limit=no", "--num-callers=30", "--log-fd=2",
+                        sys.executable, "-c", _GC_SCRIPT], capture_output=True, text=True, timeout=900, env=env)
+    assert r.returncode == 0 and "done" in r.stdout, r.stderr[-3000:]
+    bad = _errors_in(r.stderr, "ompl/_ompl")
+    assert not bad, f"{len(bad)} memory errors inside OMPL's bindings, the first:\n{bad[0]}"

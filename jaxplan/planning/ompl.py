@@ -26,6 +26,11 @@ OMPL 2.0.1 binding notes (measured here):
   with ``lastValid`` forwards to it and leaves ``lastValid`` untouched (KPIECE-type planners then
   simply drop the partial motion, which is safe).
 * ``geometric`` has no BiTRRT, LazyPRM, EST, SBL or STRIDE; they are left out of ``PLANNERS``.
+* A ``SpaceInformation`` given a Python function as its state validity checker, and any ``SimpleSetup``, make
+  Python's cyclic garbage collector read freed memory when it visits them (valgrind: an invalid read inside the
+  bindings on every ``gc.collect()``; in CI, rarely, a segfault of whatever ran when the collector did). So the
+  single-state check is a ``StateValidityChecker`` subclass and the problem is built without ``SimpleSetup``
+  (`_build_problem`); tests/test_planning_ompl.py has a valgrind check of both.
 * ``ompl.util.RNG.setSeed(seed)`` reseeds the generator of per-object seeds; objects created later
   (planner samplers, the path simplifier) are deterministic. Seed 0 is ignored by OMPL.
 """
@@ -48,7 +53,7 @@ from jaxplan.paths import densify, path_length, segment_points
 from jaxplan.planning.simplify import shortcut_path
 from jaxplan.planning.params import PLANNERS, PlannerConfig
 
-__all__ = ["BatchValidity", "PlanResult", "path_valid", "plan", "simplifier"]
+__all__ = ["BatchValidity", "PlanResult", "StateValidator", "path_valid", "plan", "simplifier"]
 
 # Constant name -> class table (never eval), in the order of `PLANNERS`.
 _PLANNER_CLASSES: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
@@ -144,6 +149,20 @@ class _Guard:
             raise err
 
 
+class StateValidator(ob.StateValidityChecker):
+    """``check(state) -> bool`` as OMPL's state validity checker. A subclass, not a Python function given to
+    ``setStateValidityChecker``: a ``SpaceInformation`` (or ``SimpleSetup``) holding a Python function makes Python's
+    garbage collector read freed memory (OMPL 2.0.1's bindings; valgrind shows it on every ``gc.collect()``) and,
+    rarely, crash. Use it with a ``SpaceInformation`` and a ``ProblemDefinition``, not a ``SimpleSetup``."""
+
+    def __init__(self, si: ob.SpaceInformation, check: Callable[[ob.State], bool]) -> None:
+        super().__init__(si)
+        self._check = check
+
+    def isValid(self, state: ob.State) -> bool:  # noqa: N802 - OMPL API name
+        return self._check(state)
+
+
 class _BatchMotionValidator(ob.MotionValidator):
     """One ``is_valid`` call per edge: all densified states after ``s1`` up to ``s2``."""
 
@@ -170,13 +189,16 @@ def _path_to_numpy(path: og.PathGeometric, n: int) -> np.ndarray:
 
 @dataclasses.dataclass
 class _Problem:
-    """Per-call OMPL objects; references kept here so Python does not collect them mid-solve."""
+    """Per-call OMPL objects; references kept here so Python does not collect them mid-solve. Built from a
+    ``SpaceInformation``, a ``ProblemDefinition`` and the planner (what ``SimpleSetup`` wraps; ``SimpleSetup`` is not
+    used: see `StateValidator`)."""
 
     space: ob.RealVectorStateSpace
-    ss: og.SimpleSetup
     si: ob.SpaceInformation
     guard: _Guard
+    state_validator: StateValidator
     motion_validator: _BatchMotionValidator
+    pdef: ob.ProblemDefinition
     planner: ob.Planner
     start_state: ob.State
     goal: object
@@ -194,15 +216,17 @@ def _build_problem(start, goals, lower, upper, is_valid, config: PlannerConfig) 
         bounds.setLow(i, float(lower[i]))
         bounds.setHigh(i, float(upper[i]))
     space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
-    si = ss.getSpaceInformation()
+    si = ob.SpaceInformation(space)
     guard = _Guard(is_valid, n)
-    ss.setStateValidityChecker(guard.state_valid)
+    sv = StateValidator(si, guard.state_valid)
+    si.setStateValidityChecker(sv)
     mv = _BatchMotionValidator(si, guard, config.resolution)
     si.setMotionValidator(mv)
+    si.setup()
+    pdef = ob.ProblemDefinition(si)
     s = si.allocState()
     _set_state(s, start)
-    ss.setStartState(s)
+    pdef.addStartState(s)
     goal = ob.GoalStates(si)
     kept = []
     for row in goals:
@@ -210,13 +234,13 @@ def _build_problem(start, goals, lower, upper, is_valid, config: PlannerConfig) 
         _set_state(g, row)
         goal.addState(g)
         kept.append(g)
-    ss.setGoal(goal)
+    pdef.setGoal(goal)
     planner = _PLANNER_CLASSES[config.planner](si)
     if config.range > 0 and hasattr(planner, "setRange"):
         planner.setRange(float(config.range))
-    ss.setPlanner(planner)
-    ss.setup()
-    return _Problem(space, ss, si, guard, mv, planner, s, goal, kept, n)
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    return _Problem(space, si, guard, sv, mv, pdef, planner, s, goal, kept, n)
 
 
 def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goals: np.ndarray,
@@ -226,7 +250,8 @@ def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goals: np.
     With ``iterations``, the run also stops after that many planner iterations (OMPL polls the
     termination condition once per iteration): a budget of work, not of seconds, so the result does not
     depend on the machine's load as long as ``time_limit`` (then a safety cap) is not reached first."""
-    prob.ss.clear()
+    prob.planner.clear()  # as SimpleSetup.clear: the planner's graph and the previous solutions
+    prob.pdef.clearSolutionPaths()
     ptc = ob.timedPlannerTerminationCondition(float(time_limit))
     if iterations is not None:
         polls = [0]
@@ -239,13 +264,13 @@ def _solve_once(prob: _Problem, time_limit: float, start: np.ndarray, goals: np.
         ptc = ob.plannerOrTerminationCondition(ptc, budget)
     prob.guard.ptc = ptc
     try:
-        status = prob.ss.solve(ptc)
+        status = prob.planner.solve(ptc)
     finally:
         prob.guard.ptc = None
     prob.guard.raise_pending()
-    if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION or not prob.ss.haveExactSolutionPath():
+    if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION or not prob.pdef.hasExactSolution():
         return None
-    path = _path_to_numpy(prob.ss.getSolutionPath(), prob.n)
+    path = _path_to_numpy(prob.pdef.getSolutionPath(), prob.n)
     reached = np.nonzero(np.all(np.abs(goals - path[-1]) <= 1e-9, axis=1))[0]
     if path.shape[0] < 2 or not np.allclose(path[0], start, atol=1e-9) or len(reached) == 0:
         return None

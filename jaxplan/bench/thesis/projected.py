@@ -74,6 +74,7 @@ def plan_projected(robot, scene, q0, qg, check, time_limit, seed) -> Trial:
     from ompl import util as ou
 
     from jaxplan.planning.checker import states_valid
+    from jaxplan.planning.ompl import StateValidator
 
     previous = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_NONE)  # the reseed logs an error once seeds were handed out; it still applies
@@ -91,27 +92,30 @@ def plan_projected(robot, scene, q0, qg, check, time_limit, seed) -> Trial:
         con = tool_down_constraint(robot)
         css = ob.ProjectedStateSpace(rvss, con)
         csi = ob.ConstrainedSpaceInformation(css)
-        ss = og.SimpleSetup(csi)
 
         def valid(state) -> bool:
             q = np.array([[state[i] for i in range(6)]], np.float32)
             return bool(states_valid(robot, scene, q, check)[0])
 
-        ss.setStateValidityChecker(valid)
+        svc = StateValidator(csi, valid)  # no SimpleSetup, no Python function as checker: see StateValidator
+        csi.setStateValidityChecker(svc)
+        csi.setup()
         s, g = css.allocState(), css.allocState()
         s.copy([float(v) for v in q0])
         g.copy([float(v) for v in qg])
         if not (con.isSatisfied(np.asarray(q0, np.float64)) and con.isSatisfied(np.asarray(qg, np.float64))):
             return Trial(False, 0.0, None, "start or goal violates the constraint")
-        ss.setStartAndGoalStates(s, g)
-        ss.setPlanner(og.RRTConnect(csi))
-        ss.setup()
+        pdef = ob.ProblemDefinition(csi)
+        pdef.setStartAndGoalStates(s, g)
+        planner = og.RRTConnect(csi)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
         t = time.perf_counter()
-        status = ss.solve(float(time_limit))
-        ok = status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION and ss.haveExactSolutionPath()
+        status = planner.solve(float(time_limit))
+        ok = status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION and pdef.hasExactSolution()
         path = None
         if ok:
-            pg = ss.getSolutionPath()
+            pg = pdef.getSolutionPath()
             pg.interpolate()
             path = np.array([[st[i] for i in range(6)] for st in pg.getStates()], np.float64)
         dt = time.perf_counter() - t
