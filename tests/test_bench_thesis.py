@@ -9,24 +9,25 @@ import numpy as np
 
 import jaxplan
 from jaxplan.bench import thesis as bench_thesis
-from jaxplan.bench.thesis.projected import tool_down_fj
+from jaxplan.bench.thesis.projected import host_chain, tool_down
 from jaxplan.workspace import gripper_down
 
 
-def test_tool_down_jacobian_matches_finite_differences(ur10):
-    import jax.numpy as jnp
-
-    fj = tool_down_fj()
-    q = np.array([0.3, -1.2, 1.5, -0.7, -1.2, 0.4])
-    f, J = (np.asarray(a, np.float64) for a in fj(ur10, jnp.asarray(q, jnp.float32)))
-    z = lambda x: np.asarray(jaxplan.tool_pose(ur10, np.asarray(x, np.float32)[None]), np.float64)[0, :2, 2]  # noqa: E731
-    np.testing.assert_allclose(f, z(q), atol=1e-6)
-    eps = 1e-3
-    Jn = np.stack([(z(q + eps * e) - z(q - eps * e)) / (2 * eps) for e in np.eye(6)], 1)
-    np.testing.assert_allclose(J, Jn, atol=2e-3)
-    # On the gripper-down chart the constraint holds.
-    f0, _ = fj(ur10, jnp.asarray(ur10.q_initial))
-    assert np.abs(np.asarray(f0)).max() < 1e-5
+def test_tool_down_jacobian_matches_finite_differences(robot):
+    """The projected peer's constraint (host NumPy FK) against the package's FK (`jaxplan.tool_pose`): its value, and
+    its Jacobian against central differences, on every robot; zero on the gripper-down initial configuration."""
+    chain = host_chain(robot)
+    rng = np.random.default_rng(0)
+    z = lambda x: np.asarray(jaxplan.tool_pose(robot, np.asarray(x, np.float32)[None]), np.float64)[0, :2, 2]  # noqa: E731
+    for q in rng.uniform(robot.restrict_lower, robot.restrict_upper, (3, robot.dof)):
+        f, J = tool_down(chain, q)
+        assert f.shape == (2,) and J.shape == (2, robot.dof)
+        np.testing.assert_allclose(f, z(q), atol=1e-5)
+        eps = 1e-3
+        Jn = np.stack([(z(q + eps * e) - z(q - eps * e)) / (2 * eps) for e in np.eye(robot.dof)], 1)
+        np.testing.assert_allclose(J, Jn, atol=2e-3)
+    f0, _ = tool_down(chain, np.asarray(robot.q_initial, np.float64))
+    assert np.abs(f0).max() < 1e-5
 
 
 def test_thesis_benchmark_smoke(ur10, small_grid, tmp_path):

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-import functools
+import math
 import time
 
 import numpy as np
@@ -11,36 +11,43 @@ import numpy as np
 from jaxplan.bench.thesis.planners import Trial
 
 
-def tool_down(robot, q):
-    """Constraint value and Jacobian for one ``q (6,)``: the x, y components of the tool z axis ``(2,)`` and
-    their derivatives ``(2, 6)``, d z_tool / d q_i = ω_i × z_tool with ω_i the joint axis in the world."""
-    import jax.numpy as jnp
-
-    from jaxplan.kinematics import jacobian_soa
-
-    tool, J = jacobian_soa(robot, q[:, None])
-    R = tool[0]
-    z = jnp.stack([R[2], R[5], R[8]])[:, 0]  # (3,)
-    w = J[3:, :, 0]  # (3, dof) joint axes
-    dz = jnp.cross(w.T, z[None, :]).T  # (3, dof)
-    return z[:2], dz[:2]
+def host_chain(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The robot's chain to the tool in float64 NumPy: ``C_R (dof, 3, 3)``, ``C_p (dof, 3)`` (each joint's fixed
+    transform, then a rotation about its z) and the tool's ``T_frame_link (4, 4)``."""
+    tool = len(robot.link_names) - 1
+    n = robot.link_frame[tool]
+    return (np.asarray(robot.C_R, np.float64)[:n], np.asarray(robot.C_p, np.float64)[:n],
+            np.asarray(robot.T_frame_link[tool], np.float64))
 
 
-@functools.cache
-def tool_down_fj():
-    """`tool_down`, jitted once per process (``fj(robot, q) -> (f, J)``)."""
-    import jax
-
-    return jax.jit(tool_down)
+def tool_down(chain: tuple[np.ndarray, np.ndarray, np.ndarray], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint value and Jacobian for one ``q (dof,)`` on the host (`host_chain`): the x, y components of the
+    tool z axis ``(2,)`` and their derivatives ``(2, dof)``, d z_tool / d q_i = ω_i × z_tool with ω_i the joint axis
+    in the world. NumPy, not JAX: OMPL asks for both at every Newton step of every projection, and a JAX call costs
+    ~0.1 ms there (5x this), which made the peer slow for our overhead, not for its method."""
+    C_R, _, T_tool = chain  # orientation only: the translations do not move the tool axis
+    R = np.eye(3)
+    axes = np.empty((len(C_R), 3))
+    for i in range(len(C_R)):
+        R = R @ C_R[i]
+        axes[i] = R[:, 2]
+        c, s = math.cos(q[i]), math.sin(q[i])
+        x, y = R[:, 0].copy(), R[:, 1]
+        R[:, 0] = c * x + s * y  # R @ Rz(q_i), column by column
+        R[:, 1] = c * y - s * x
+    z = R @ T_tool[:3, 2]
+    J = np.empty((2, len(C_R)))
+    J[0] = axes[:, 1] * z[2] - axes[:, 2] * z[1]  # (ω_i × z) x and y
+    J[1] = axes[:, 2] * z[0] - axes[:, 0] * z[2]
+    return z[:2].copy(), J
 
 
 def tool_down_constraint(robot):
-    """``ob.Constraint`` (ambient 6, co-dimension 2): tool z = world −z. f and J come from one jitted call,
+    """``ob.Constraint`` (ambient 6, co-dimension 2): tool z = world −z. f and J come from one `tool_down` call,
     cached for the last ``x`` (OMPL's Newton projection asks for both at the same point)."""
-    import jax.numpy as jnp
     from ompl import base as ob
 
-    fj = tool_down_fj()
+    chain = host_chain(robot)
 
     class ToolDown(ob.Constraint):
         def __init__(self):
@@ -52,8 +59,8 @@ def tool_down_constraint(robot):
             x = np.asarray(x, np.float64)
             if self._x is None or not np.array_equal(x, self._x):
                 self.calls += 1
-                f, J = fj(robot, jnp.asarray(x, jnp.float32))
-                self._x, self._f, self._J = x.copy(), np.asarray(f, np.float64), np.asarray(J, np.float64)
+                self._x = x.copy()
+                self._f, self._J = tool_down(chain, self._x)
 
         def function(self, x, out):  # noqa: D102 - OMPL API
             self._eval(x)
@@ -124,4 +131,4 @@ def plan_projected(robot, scene, q0, qg, check, time_limit, seed) -> Trial:
         ou.setLogLevel(previous)
 
 
-__all__ = ["plan_projected", "tool_down", "tool_down_constraint", "tool_down_fj"]
+__all__ = ["host_chain", "plan_projected", "tool_down", "tool_down_constraint"]
