@@ -11,21 +11,20 @@ import numpy as np
 from jaxplan.bench.thesis.planners import Trial
 
 
-def host_chain(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The robot's chain to the tool in float64 NumPy: ``C_R (dof, 3, 3)``, ``C_p (dof, 3)`` (each joint's fixed
-    transform, then a rotation about its z) and the tool's ``T_frame_link (4, 4)``."""
+def host_chain(robot) -> tuple[np.ndarray, np.ndarray]:
+    """The rotations of the robot's chain to the tool in float64 NumPy: ``C_R (dof, 3, 3)`` (each joint's fixed
+    rotation, before its own about z) and the tool's ``T_frame_link (4, 4)``. Translations do not turn the tool."""
     tool = len(robot.link_names) - 1
     n = robot.link_frame[tool]
-    return (np.asarray(robot.C_R, np.float64)[:n], np.asarray(robot.C_p, np.float64)[:n],
-            np.asarray(robot.T_frame_link[tool], np.float64))
+    return np.asarray(robot.C_R, np.float64)[:n], np.asarray(robot.T_frame_link[tool], np.float64)
 
 
-def tool_down(chain: tuple[np.ndarray, np.ndarray, np.ndarray], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def tool_down(chain: tuple[np.ndarray, np.ndarray], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Constraint value and Jacobian for one ``q (dof,)`` on the host (`host_chain`): the x, y components of the
     tool z axis ``(2,)`` and their derivatives ``(2, dof)``, d z_tool / d q_i = ω_i × z_tool with ω_i the joint axis
-    in the world. NumPy, not JAX: OMPL asks for both at every Newton step of every projection, and a JAX call costs
-    ~0.1 ms there (5x this), which made the peer slow for our overhead, not for its method."""
-    C_R, _, T_tool = chain  # orientation only: the translations do not move the tool axis
+    in the world. NumPy, not JAX: OMPL asks for both at every Newton step of every projection; 45 µs here against
+    ~0.1 ms for a JAX call, overhead of ours that slowed the peer, not its method."""
+    C_R, T_tool = chain
     R = np.eye(3)
     axes = np.empty((len(C_R), 3))
     for i in range(len(C_R)):
