@@ -27,9 +27,9 @@ grid: $(STAMP)
 	$(BIN)/jaxplan grid --robot ur10 --rrd grids/ur10_default.rrd
 
 # Two worker processes (this machine has 2 cores), each test file whole on one of them (its module fixtures
-# are computed once).
+# are computed once); the 15 slowest tests listed before the summary line, to see where the suite's time goes.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --durations=15
 
 mutation: $(STAMP)
 	$(BIN)/python scripts/mutation_check.py --json benchmarks/mutation.json
