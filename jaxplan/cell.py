@@ -32,7 +32,7 @@ from jaxplan.errors import CellError, JaxplanError, finite_number, finite_number
 from jaxplan.robot import Robot, replace
 from jaxplan.scene import Scene
 from jaxplan.task import TaskGeometry
-from jaxplan.workspace import Region, WorkspaceSpec, missing_region_field, unused_region_field
+from jaxplan.workspace import Region, WorkspaceSpec, region_table_problem
 
 OBJECT_TYPES = ("plane", "box", "sphere", "capsule", "cylinder", "mesh")
 _OBJECT_KEYS = {
@@ -324,12 +324,9 @@ def _region(r: Any, k: int, task: str, path: Path) -> Region:
     extra = sorted(set(r) - known)
     if extra:
         raise CellError(f"{where(path, at)}: unknown keys {extra}; known {sorted(known)}")
-    miss = missing_region_field(r)  # no fallback on Region's defaults: they would put the region elsewhere
-    if miss:
-        raise CellError(f"{where(path, f'{at}.{miss[0]}')}: missing ({miss[1]})")
-    bad = unused_region_field(r)  # a box given a radius: a cylinder or sphere whose shape was forgotten
-    if bad:
-        raise CellError(f"{where(path, f'{at}.{bad[0]}')} = {r[bad[0]]!r}: unused ({bad[1]})")
+    problem = region_table_problem(r, f"{at}.")  # no fallback on Region's defaults, no field its shape ignores
+    if problem:
+        raise CellError(where(path, problem))
     d = dict(r)
     for key in ("min", "max", "center"):
         if key in d:

@@ -81,6 +81,19 @@ _SINGLE_REGION_KEYS = ("shape", "min", "max", "center", "radius")
 """A workspace file's top-level keys that describe its single region (without ``[[region]]`` tables)."""
 
 
+def region_table_problem(table: dict, at: str = "") -> str | None:
+    """What is wrong with a region table of a file, as ``"<at><field>: missing (...)"`` or ``"<at><field> = <value>:
+    unused (...)"`` (`missing_region_field`, then `unused_region_field`); None when it gives exactly its shape's
+    fields. The one wording of workspace and cell files."""
+    miss = missing_region_field(table)
+    if miss:
+        return f"{at}{miss[0]}: missing ({miss[1]})"
+    bad = unused_region_field(table)
+    if bad:
+        return f"{at}{bad[0]} = {table[bad[0]]!r}: unused ({bad[1]})"
+    return None
+
+
 def _check_file_regions(data: dict) -> None:
     """A workspace file's regions give exactly their shapes' fields: the ``[[region]]`` tables, or else the top-level
     single region when the file gives any of its keys (a file that gives none keeps the default region)."""
@@ -90,22 +103,16 @@ def _check_file_regions(data: dict) -> None:
             if f in data:
                 raise WorkspaceError(f"{f} = {data[f]!r}: unused (the file has [[region]] tables; the top-level "
                                      "single-region fields apply only without them)")
-        if not isinstance(tables, list):
-            return  # reported by from_dict
-        for i, r in enumerate(tables):
-            if isinstance(r, dict):
-                bad = unused_region_field(r)
-                if bad:
-                    raise WorkspaceError(f"region[{i}].{bad[0]} = {r[bad[0]]!r}: unused ({bad[1]})")
-        return
-    if not any(f in data for f in _SINGLE_REGION_KEYS):
-        return
-    miss = missing_region_field(data)
-    if miss:
-        raise WorkspaceError(f"{miss[0]}: missing ({miss[1]})")
-    bad = unused_region_field(data)
-    if bad:
-        raise WorkspaceError(f"{bad[0]} = {data[bad[0]]!r}: unused ({bad[1]})")
+        known = {f.name for f in dataclasses.fields(Region)}
+        for i, r in enumerate(tables if isinstance(tables, list) else ()):
+            if isinstance(r, dict) and not set(r) - known:  # other tables: reported by from_dict
+                problem = region_table_problem(r, f"region[{i}].")
+                if problem:
+                    raise WorkspaceError(problem)
+    elif any(f in data for f in _SINGLE_REGION_KEYS):
+        problem = region_table_problem(data)
+        if problem:
+            raise WorkspaceError(problem)
 
 
 def _vec3(owner: str, f: str, v) -> None:
@@ -303,7 +310,7 @@ class WorkspaceSpec:
         for i, r in enumerate(regions):
             if not isinstance(r, dict) or set(r) - known:
                 raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(known)}")
-            miss = missing_region_field(r)
+            miss = missing_region_field(r)  # (not unused fields: a stored manifest holds every field)
             if miss:
                 raise WorkspaceError(f"region[{i}].{miss[0]}: missing ({miss[1]})")
             out.append(Region(**vec(dict(r), f"region[{i}].")))
@@ -376,4 +383,4 @@ class PoseGrid:
 
 
 __all__ = ["MAX_COORDINATE", "MAX_POSES", "R_DOWN", "SHAPE_FIELDS", "PoseGrid", "Region", "WorkspaceSpec",
-           "gripper_down", "missing_region_field", "unused_region_field"]
+           "gripper_down", "missing_region_field", "region_table_problem", "unused_region_field"]
