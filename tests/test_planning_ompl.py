@@ -235,11 +235,11 @@ class _Pockets(Boxes):
 def test_trapped_ends_stop_after_one_attempt():
     """Both ends boxed in: nearly every extension is invalid, so a failed attempt says a new one is hopeless."""
     start, goal, lo, hi = problem(2)
-    cfg = PlannerConfig(time_limit=0.2, attempts=4)  # the default trapped_ratio
+    cfg = PlannerConfig(time_limit=0.5, attempts=4)  # the default trapped_ratio (0.5 s: ≥ 200 checks on a slow machine)
     res = plan(start, goal, lo, hi, _Pockets(), cfg)
     assert not res.success and res.attempts == 1
-    assert res.message.startswith("no solution in 1 attempt of 0.2 s (trapped: ")
-    assert res.planning_time < 0.2 + 0.15
+    assert res.message.startswith("no solution in 1 attempt of 0.5 s (trapped: ")
+    assert res.planning_time < 0.5 + 0.15
     res = plan(start, goal, lo, hi, _Pockets(), dataclasses.replace(cfg, trapped_ratio=0.0))  # thesis: every attempt
     assert not res.success and res.attempts == 4 and "trapped" not in res.message
 
