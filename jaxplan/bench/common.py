@@ -104,6 +104,57 @@ def speed() -> dict:
     return out
 
 
+PAIR_WORKLOADS = {
+    "cpu": "sum(i * i for i in range(12_000_000))",
+    "memory": "import numpy as np\na = np.ones(4_000_000)\nfor _ in range(75):\n    a = np.sqrt(a * a + 1.0)",
+}
+"""`pair_slowdown`'s workloads: pure Python, which stays in a core's caches, and NumPy streaming 32 MB arrays, which
+does not (~1 s each here)."""
+
+_PAIR_RUNNER = """
+import sys, time
+code, start = sys.argv[1], float(sys.argv[2])
+while time.time() < start:
+    pass
+t = time.perf_counter()
+exec(compile(code, "<workload>", "exec"), {})
+print(time.perf_counter() - t)
+"""
+
+
+def pair_slowdown(rounds: int = 3, workloads: dict[str, str] | None = None) -> dict:
+    """How much longer a single-threaded workload takes in two processes at once than in one alone, per workload
+    (`PAIR_WORKLOADS`): ``{name: {"alone_s", "pair_s", "slowdown"}}``, medians over ``rounds`` (alone and pair in
+    alternating order; the two processes start on the same wall-clock instant). On a machine with two free cores
+    both slowdowns are ~1; the ``cpu`` one above 1 says the machine does not give two processes a core each (a
+    virtual machine's vCPUs on a busy host), the ``memory`` one above ``cpu`` that they share caches and memory
+    bandwidth. What 2 workers can reach (`jaxplan.bench.scaling`'s ``efficiency_2``) is bounded by these."""
+    import sys
+
+    def launch(code: str, n: int) -> list[float]:
+        start = time.time() + 1.0  # after the interpreters' start-up (~0.1 s each here)
+        procs = [subprocess.Popen([sys.executable, "-c", _PAIR_RUNNER, code, repr(start)], stdout=subprocess.PIPE,
+                                  text=True) for _ in range(n)]
+        out = []
+        for p in procs:
+            stdout, _ = p.communicate()
+            if p.returncode != 0:
+                raise RuntimeError(f"pair_slowdown workload exited with {p.returncode}")
+            out.append(float(stdout.strip().splitlines()[-1]))
+        return out
+
+    result = {}
+    for name, code in (workloads or PAIR_WORKLOADS).items():
+        alone, pair = [], []
+        for r in range(rounds):
+            for n in ((1, 2) if r % 2 == 0 else (2, 1)):
+                ts = launch(code, n)
+                (alone if n == 1 else pair).append(statistics.median(ts))
+        a, b = statistics.median(alone), statistics.median(pair)
+        result[name] = {"alone_s": a, "pair_s": b, "slowdown": b / a}
+    return result
+
+
 def commit() -> str:
     """Short commit of the checkout jaxplan runs from ("" for an installed package or without git)."""
     root = checkout()
@@ -128,4 +179,4 @@ def write_json(path: Path | None, figures: dict) -> None:
         print(f"-> {path}")
 
 
-__all__ = ["commit", "machine", "median_time", "speed", "write_json"]
+__all__ = ["PAIR_WORKLOADS", "commit", "machine", "median_time", "pair_slowdown", "speed", "write_json"]

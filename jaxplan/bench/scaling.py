@@ -18,7 +18,10 @@ replays the 1-worker run's task times: the driver's own time (the 1-worker wall 
 merge, save) plus Ray's schedule of the tasks, in submission order, on N worker cores, each worker paying once the
 start-up its first task paid (that task's time minus the median task's), and every task slowed by ``contention``:
 how much longer the same tiles took two at a time on one machine (the ``tiles_local`` pool of 2) than one at a
-time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. ``model_error``, the
+time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. The machine's own part
+of that is probed before and after the runs (``pair_slowdown_*``: a pure-Python and a memory-streaming workload
+in two processes at once against one alone; ``cpu_pair_slowdown``, ``memory_pair_slowdown`` their means): above 1,
+two workers cannot double the throughput of one, whatever the code. ``model_error``, the
 model's error on the measured 2-worker Ray run (which the model does not see), says whether the extrapolation may
 be quoted. Untimed runs of the same grid first fill the
 compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs), and the timed runs go in
@@ -106,6 +109,7 @@ def run(args) -> dict:
     from jaxplan.grid import GridParams
     from jaxplan.grid.executors import LocalExecutor
     from jaxplan.grid.ray_executor import RayExecutor
+    from jaxplan.bench.common import PAIR_WORKLOADS, pair_slowdown
     from jaxplan.workdir import use_compilation_cache
 
     use_compilation_cache()  # and for the Ray workers, through the environment
@@ -131,6 +135,7 @@ def run(args) -> dict:
             _grid_run(robot, spec, params, tmp / f"warm{i}", executor=ex, tiles=k)
     order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(list(RUNS))]
     fig["order"] = order
+    fig["pair_slowdown_before"] = pair_slowdown()  # what two processes at once get from this machine, now
     try:
         for name in order:
             if name in ("local", "tiles_local"):
@@ -156,6 +161,10 @@ def run(args) -> dict:
                 fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in tasks[name]))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    fig["pair_slowdown_after"] = pair_slowdown()
+    for kind in PAIR_WORKLOADS:  # the machine's own slowdown of two processes at once, over the benchmark's span
+        fig[f"{kind}_pair_slowdown"] = statistics.mean(fig[f"pair_slowdown_{w}"][kind]["slowdown"]
+                                                       for w in ("before", "after"))
 
     fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
     fig["tiled_speedup_local"] = fig["wall_s_local"] / fig["wall_s_tiles_local"]
