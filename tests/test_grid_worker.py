@@ -180,3 +180,13 @@ def test_an_executor_never_closed_leaves_no_inputs_file(tmp_path):
     assert r.stdout.splitlines() == ["collected []", "loaded []"], r.stdout + r.stderr
     assert "Traceback" not in r.stderr, r.stderr
     assert not list(tmp.glob("jaxplan-worker-inputs-*"))
+
+
+def test_a_task_reports_its_wall_and_cpu_seconds():
+    """`run_task`'s stats: a sleeping task keeps no core busy, a computing one about one (the scaling benchmark's
+    ``task_cores``)."""
+    _, idle = worker.run_task(time.sleep, (0.2,))
+    _, busy = worker.run_task(lambda n: sum(i * i for i in range(n)), (2_000_000,))
+    assert idle["pid"] == busy["pid"] == os.getpid()
+    assert idle["task_s"] >= 0.2 and idle["cpu_s"] < 0.05
+    assert busy["cpu_s"] > 0.5 * busy["task_s"] > 0

@@ -21,7 +21,9 @@ how much longer the same tiles took two at a time on one machine (the ``tiles_lo
 time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. The machine's own part
 of that is probed before and after the runs (``pair_slowdown_*``: a pure-Python and a memory-streaming workload
 in two processes at once against one alone; ``cpu_pair_slowdown``, ``memory_pair_slowdown`` their means): above 1,
-two workers cannot double the throughput of one, whatever the code. ``model_error``, the
+two workers cannot double the throughput of one, whatever the code. ``task_cores_*``: the cores a tile task
+kept busy (its process's CPU seconds over its wall seconds; above 1, XLA's and the libraries' threads work beside
+the single-threaded worker's main thread, and take from the other worker). ``model_error``, the
 model's error on the measured 2-worker Ray run (which the model does not see), says whether the extrapolation may
 be quoted. Untimed runs of the same grid first fill the
 compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs), and the timed runs go in
@@ -159,6 +161,8 @@ def run(args) -> dict:
                 fig[f"tasks_{name}"] = tasks[name]
                 fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in tasks[name]))
                 fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in tasks[name]))
+                # cores a task kept busy: its process's CPU seconds (every thread) over its wall seconds
+                fig[f"task_cores_{name}"] = float(sum(t["cpu_s"] for t in tasks[name]) / fig[f"task_s_sum_{name}"])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     fig["pair_slowdown_after"] = pair_slowdown()

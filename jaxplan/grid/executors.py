@@ -32,7 +32,8 @@ class Executor(Protocol):
 
     def map_tasks(self, fn: Callable, args: list[tuple]) -> Iterator[tuple[int, Any, dict]]:
         """``fn(*a)`` for every ``a`` of ``args`` on single-threaded workers (grid tiles); yields ``(index, result,
-        stats)`` as each finishes (any order; stats: ``task_s``, ``pid``). Closing it early cancels the rest."""
+        stats)`` as each finishes (any order; stats: ``task_s``, ``cpu_s``, ``pid``: `run_task`). Closing it early
+        cancels the rest."""
         ...
 
     # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).

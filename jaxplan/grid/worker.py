@@ -138,11 +138,13 @@ def _one_at_a_time() -> Iterator[None]:
 
 
 def run_task(fn: Callable, args: tuple) -> tuple[Any, dict]:
-    """``fn(*args)`` and its stats (seconds in this process, pid): the body of a whole-pipeline task
-    (a grid tile, `jaxplan.grid.compute.compute_tile`) on any executor."""
-    t0 = time.perf_counter()
+    """``fn(*args)`` and its stats: the body of a whole-pipeline task (a grid tile,
+    `jaxplan.grid.compute.compute_tile`) on any executor. ``task_s``: its wall seconds; ``cpu_s``: the CPU seconds
+    of every thread of this process meanwhile (a single-threaded worker's XLA and library threads included, so
+    ``cpu_s / task_s`` above 1 is work beside its main thread); ``pid``."""
+    t0, c0 = time.perf_counter(), time.process_time()
     out = fn(*args)
-    return out, {"task_s": time.perf_counter() - t0, "pid": os.getpid()}
+    return out, {"task_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "pid": os.getpid()}
 
 
 def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
