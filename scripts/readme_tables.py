@@ -320,8 +320,12 @@ def cell(_: dict) -> str:
 
 
 def scaling(d: dict) -> str:
+    if "core_efficiency_2" not in d and "task_cores_ray_1" in d:  # figures from before the key: the same formula
+        from jaxplan.bench.scaling import core_efficiency
+
+        d = {**d, "core_efficiency_2": core_efficiency(d)}
     keys = ["density", "cells_total", "tiles", "wall_s_local", "wall_s_tiles_local", "tiled_speedup_local", "wall_s_ray_1",
-            "wall_s_ray_2", "ray_overhead", "efficiency_2", "fill_in_efficiency_2", "serial_s", "startup_s", "task_s_sum_ray_1",
+            "wall_s_ray_2", "ray_overhead", "efficiency_2", "core_efficiency_2", "fill_in_efficiency_2", "serial_s", "startup_s", "task_s_sum_ray_1",
             "task_s_sum_ray_2", "task_s_max_ray_2", "task_cores_ray_1", "task_cores_ray_2",
             "ompl_jobs", "ompl_jobs_untiled", "contention", "efficiency_bound_2", "cpu_pair_slowdown", "memory_pair_slowdown",
             "model_error", "order", "commit"]

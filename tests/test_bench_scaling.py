@@ -4,7 +4,7 @@ longest task."""
 
 import pytest
 
-from jaxplan.bench.scaling import contention, extrapolate, startup_s
+from jaxplan.bench.scaling import contention, core_efficiency, extrapolate, startup_s
 
 
 def test_one_core_replays_the_one_worker_run():
@@ -42,3 +42,13 @@ def test_contention_slows_shared_machines_not_one_worker():
     assert extrapolate(0.0, tasks, 2, 1.5) > extrapolate(0.0, tasks, 2)
     # The start-up is not slowed: 4 s of it, then one 1-s task per worker at 2x.
     assert extrapolate(0.0, [5.0, 1.0, 1.0, 1.0], 4, 2.0) == pytest.approx(6.0)
+
+
+
+def test_core_efficiency_counts_the_cpu_seconds_the_one_worker_run_used():
+    """1-worker tasks of 100 s that kept 1.1 cores busy did 110 CPU seconds of work; a 2-worker wall of 55 s offers
+    110 core seconds: all used (1.0), where the wall times alone give 100 / 110."""
+    fig = {"task_s_sum_ray_1": 100.0, "task_cores_ray_1": 1.1, "wall_s_ray_2": 55.0}
+    assert core_efficiency(fig) == pytest.approx(1.0)
+    fig["task_cores_ray_1"] = 1.0
+    assert core_efficiency(fig) == pytest.approx(100.0 / 110.0)

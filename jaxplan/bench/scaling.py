@@ -13,7 +13,8 @@ empty checkpoint directory:
 - ``ray_1``, ``ray_2``: the same tiles as Ray tasks on a local instance of 1 and 2 CPUs (one single-threaded
   worker per CPU), started before the timer as a cluster would be (``ray_init_s`` apart).
 
-``efficiency_2`` = ray_1 / (2 × ray_2): how well the work divides over workers. The N-machine extrapolation
+``efficiency_2`` = ray_1 / (2 × ray_2): how well the work divides over workers; ``core_efficiency_2`` the same per
+core actually used (`core_efficiency`). The N-machine extrapolation
 replays the 1-worker run's task times: the driver's own time (the 1-worker wall minus its task times: dispatch,
 merge, save) plus Ray's schedule of the tasks, in submission order, on N worker cores, each worker paying once the
 start-up its first task paid (that task's time minus the median task's), and every task slowed by ``contention``:
@@ -57,6 +58,13 @@ def _grid_run(robot, spec, params, work: Path, **kw) -> tuple[float, dict, objec
     tm = dict(g.params["timings"])
     tm["save_s"] = t2 - t1
     return t2 - t0, tm, g
+
+
+def core_efficiency(fig: dict) -> float:
+    """The 1-worker run's work in CPU seconds (its tasks' ``cpu_s``) over the 2 cores × wall seconds of the 2-worker
+    run: `efficiency_2` per core actually used (a "single-threaded" worker alone keeps ~1.1 cores busy: XLA's and
+    the libraries' threads beside its main thread, which two workers on two cores cannot both have)."""
+    return fig["task_s_sum_ray_1"] * fig["task_cores_ray_1"] / (2 * fig["wall_s_ray_2"])
 
 
 def startup_s(task_s: list[float]) -> float:
@@ -171,6 +179,7 @@ def run(args) -> dict:
                                                        for w in ("before", "after"))
 
     fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
+    fig["core_efficiency_2"] = core_efficiency(fig)
     fig["tiled_speedup_local"] = fig["wall_s_local"] / fig["wall_s_tiles_local"]
     fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_tiles_local"] - 1.0  # same tiles, same 2 workers
     fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
@@ -211,4 +220,4 @@ def run(args) -> dict:
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "extrapolate", "run", "startup_s"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "run", "startup_s"]
