@@ -324,11 +324,11 @@ def scaling(d: dict) -> str:
         from jaxplan.bench.scaling import core_efficiency
 
         d = {**d, "core_efficiency_2": core_efficiency(d)}
-    keys = ["density", "cells_total", "tiles", "wall_s_local", "wall_s_tiles_local", "tiled_speedup_local", "wall_s_ray_1",
-            "wall_s_ray_2", "ray_overhead", "efficiency_2", "core_efficiency_2", "fill_in_efficiency_2", "serial_s", "startup_s", "task_s_sum_ray_1",
-            "task_s_sum_ray_2", "task_s_max_ray_2", "task_cores_ray_1", "task_cores_ray_2",
-            "ompl_jobs", "ompl_jobs_untiled", "contention", "efficiency_bound_2", "cpu_pair_slowdown", "memory_pair_slowdown",
-            "model_error", "order", "commit"]
+    keys = ["density", "cells_total", "tiles", "wall_s_local", "wall_s_tiles_local", "tiled_speedup_local",
+            "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "core_efficiency_2", "fill_in_efficiency_2",
+            "serial_s", "startup_s", "task_s_sum_ray_1", "task_s_sum_ray_2", "task_s_max_ray_2", "task_cores_ray_1",
+            "task_cores_ray_2", "ompl_jobs", "ompl_jobs_untiled", "contention", "efficiency_bound_2",
+            "cpu_pair_slowdown", "memory_pair_slowdown", "model_error", "order", "commit"]
     out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
                                                  f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
                                                  for k in keys if k in d]

@@ -44,7 +44,6 @@ def test_contention_slows_shared_machines_not_one_worker():
     assert extrapolate(0.0, [5.0, 1.0, 1.0, 1.0], 4, 2.0) == pytest.approx(6.0)
 
 
-
 def test_core_efficiency_counts_the_cpu_seconds_the_one_worker_run_used():
     """1-worker tasks of 100 s that kept 1.1 cores busy did 110 CPU seconds of work; a 2-worker wall of 55 s offers
     110 core seconds: all used (1.0), where the wall times alone give 100 / 110."""

@@ -115,11 +115,11 @@ def run(args) -> dict:
     import ray
 
     import jaxplan
+    from jaxplan.bench.common import PAIR_WORKLOADS, pair_slowdown
     from jaxplan.description import default_workspace as default_spec
     from jaxplan.grid import GridParams
     from jaxplan.grid.executors import LocalExecutor
     from jaxplan.grid.ray_executor import RayExecutor
-    from jaxplan.bench.common import PAIR_WORKLOADS, pair_slowdown
     from jaxplan.workdir import use_compilation_cache
 
     use_compilation_cache()  # and for the Ray workers, through the environment
