@@ -80,7 +80,8 @@ class RayExecutor:
         self.address, self.workers, self.chunk_jobs, self.max_retries = address, workers, chunk_jobs, max_retries
         self.shard_stats: list[dict] = []
         self.task_stats: list[dict] = []
-        """Per finished `map_tasks` task: its seconds on the worker (``task_s``), pid, node and index."""
+        """Per finished `map_tasks` task: its wall and CPU seconds on the worker (``task_s``, ``cpu_s``), pid, node
+        and index."""
         self.submitted = 0
         """Shards submitted so far (a retry by Ray is not counted again)."""
         self.rounds = 0
