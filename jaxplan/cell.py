@@ -32,7 +32,7 @@ from jaxplan.errors import CellError, JaxplanError, finite_number, finite_number
 from jaxplan.robot import Robot, replace
 from jaxplan.scene import Scene
 from jaxplan.task import TaskGeometry
-from jaxplan.workspace import Region, WorkspaceSpec, region_table_problem
+from jaxplan.workspace import REGION_KEYS, Region, WorkspaceSpec, region_table_problem
 
 OBJECT_TYPES = ("plane", "box", "sphere", "capsule", "cylinder", "mesh")
 _OBJECT_KEYS = {
@@ -320,10 +320,9 @@ def _region(r: Any, k: int, task: str, path: Path) -> Region:
     at = f"task {task!r}.region[{k}]"
     if not isinstance(r, dict):
         raise CellError(f"{where(path, at)} = {r!r}: expected a table")
-    known = {f.name for f in dataclasses.fields(Region)}
-    extra = sorted(set(r) - known)
+    extra = sorted(set(r) - REGION_KEYS)
     if extra:
-        raise CellError(f"{where(path, at)}: unknown keys {extra}; known {sorted(known)}")
+        raise CellError(f"{where(path, at)}: unknown keys {extra}; known {sorted(REGION_KEYS)}")
     problem = region_table_problem(r, f"{at}.")  # no fallback on Region's defaults, no field its shape ignores
     if problem:
         raise CellError(where(path, problem))

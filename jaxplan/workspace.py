@@ -81,14 +81,15 @@ _SINGLE_REGION_KEYS = ("shape", "min", "max", "center", "radius")
 """A workspace file's top-level keys that describe its single region (without ``[[region]]`` tables)."""
 
 
-def region_table_problem(table: dict, at: str = "") -> str | None:
-    """What is wrong with a region table of a file, as ``"<at><field>: missing (...)"`` or ``"<at><field> = <value>:
-    unused (...)"`` (`missing_region_field`, then `unused_region_field`); None when it gives exactly its shape's
-    fields. The one wording of workspace and cell files."""
+def region_table_problem(table: dict, at: str = "", unused: bool = True) -> str | None:
+    """What is wrong with a region table, as ``"<at><field>: missing (...)"`` or ``"<at><field> = <value>:
+    unused (...)"`` (`missing_region_field`, then with ``unused`` `unused_region_field`); None when it gives exactly
+    its shape's fields. The one wording of workspace files, cell files and stored manifests (which hold every
+    field: ``unused=False``)."""
     miss = missing_region_field(table)
     if miss:
         return f"{at}{miss[0]}: missing ({miss[1]})"
-    bad = unused_region_field(table)
+    bad = unused_region_field(table) if unused else None
     if bad:
         return f"{at}{bad[0]} = {table[bad[0]]!r}: unused ({bad[1]})"
     return None
@@ -103,9 +104,8 @@ def _check_file_regions(data: dict) -> None:
             if f in data:
                 raise WorkspaceError(f"{f} = {data[f]!r}: unused (the file has [[region]] tables; the top-level "
                                      "single-region fields apply only without them)")
-        known = {f.name for f in dataclasses.fields(Region)}
         for i, r in enumerate(tables if isinstance(tables, list) else ()):
-            if isinstance(r, dict) and not set(r) - known:  # other tables: reported by from_dict
+            if isinstance(r, dict) and not set(r) - REGION_KEYS:  # other tables: reported by from_dict
                 problem = region_table_problem(r, f"region[{i}].")
                 if problem:
                     raise WorkspaceError(problem)
@@ -191,6 +191,10 @@ class Region:
         z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
         P = np.stack([x.ravel(), y.ravel(), z.ravel()], -1)
         return P[self.contains(P)]
+
+
+REGION_KEYS = frozenset(f.name for f in dataclasses.fields(Region))
+"""The fields a region table may give (`Region`'s)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -305,14 +309,13 @@ class WorkspaceSpec:
             return d
 
         regions = data.pop("regions", None) or data.pop("region", None) or ()
-        known = {f.name for f in dataclasses.fields(Region)}
         out = []
         for i, r in enumerate(regions):
-            if not isinstance(r, dict) or set(r) - known:
-                raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(known)}")
-            miss = missing_region_field(r)  # (not unused fields: a stored manifest holds every field)
-            if miss:
-                raise WorkspaceError(f"region[{i}].{miss[0]}: missing ({miss[1]})")
+            if not isinstance(r, dict) or set(r) - REGION_KEYS:
+                raise WorkspaceError(f"region #{i} = {r!r}: keys must be among {sorted(REGION_KEYS)}")
+            problem = region_table_problem(r, f"region[{i}].", unused=False)  # a stored manifest holds every field
+            if problem:
+                raise WorkspaceError(problem)
             out.append(Region(**vec(dict(r), f"region[{i}].")))
         return WorkspaceSpec(**vec(data), regions=tuple(out))
 
@@ -382,5 +385,5 @@ class PoseGrid:
         return len(self.yaws)
 
 
-__all__ = ["MAX_COORDINATE", "MAX_POSES", "R_DOWN", "SHAPE_FIELDS", "PoseGrid", "Region", "WorkspaceSpec",
+__all__ = ["MAX_COORDINATE", "MAX_POSES", "REGION_KEYS", "R_DOWN", "SHAPE_FIELDS", "PoseGrid", "Region", "WorkspaceSpec",
            "gripper_down", "missing_region_field", "region_table_problem", "unused_region_field"]
