@@ -2,6 +2,7 @@
 retried with no job lost or duplicated, an interrupted driver resumes from its checkpoints, grid tiles as Ray
 tasks give the local tiled grid; and the core works without Ray. Ray runs as a local instance started here (2 CPUs, loopback only)."""
 
+import os
 import subprocess
 import sys
 import threading
@@ -12,6 +13,7 @@ import pytest
 
 from jaxplan.grid import GridParams, compute_grid
 from jaxplan.grid.executors import make_executor
+from jaxplan.grid.worker import SINGLE_THREAD_XLA
 from jaxplan.planning.params import PlannerConfig
 from jaxplan.workspace import WorkspaceSpec
 
@@ -118,6 +120,13 @@ def test_tiles_on_ray_give_the_local_tiled_grid(ur10, ray_local):
     _assert_same_grid(g, local)
     assert sorted(t["index"] for t in ex.task_stats) == [0, 1, 2]  # each tile once, as a task
     assert not ex.shard_stats  # the fill-in ran inside the tiles, not as shards
+
+
+def test_ray_tasks_run_single_threaded(ray_local):
+    from jaxplan.grid.ray_executor import RayExecutor
+
+    got = {i: out for i, out, _ in RayExecutor(workers=2).map_tasks(os.getenv, [("PJRT_NPROC",), ("XLA_FLAGS",)])}
+    assert got[0] == "1" and SINGLE_THREAD_XLA in got[1]  # (test_grid_worker: what PJRT_NPROC does)
 
 
 def test_ray_executor_without_ray_is_a_clear_error(monkeypatch):

@@ -11,8 +11,8 @@ import weakref
 from typing import Any, Callable, Iterator, Protocol
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
-                                 same_inputs, save_inputs, start_worker)
+from jaxplan.grid.worker import (CHUNK_JOBS, Job, JobResult, init_worker, run_chunk, run_task,
+                                 same_inputs, save_inputs, single_thread_env, start_worker)
 
 EXECUTORS = ("local", "ray")
 
@@ -77,8 +77,9 @@ class LocalExecutor:
             return self._pool
         self.close()
         ctx = mp.get_context("spawn")  # JAX is not fork-safe
-        env_flags = os.environ.get("XLA_FLAGS", "")
-        os.environ["XLA_FLAGS"] = (env_flags + " " + SINGLE_THREAD_XLA).strip()
+        env = single_thread_env(os.environ)
+        saved = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
         try:
             loaded = None  # how many workers have read the inputs file (the last one deletes it)
             if init is not None:
@@ -90,7 +91,11 @@ class LocalExecutor:
             for _ in range(self.workers):  # each submit spawns a process (on demand) while the flags are set
                 self._pool.submit(int)
         finally:
-            os.environ["XLA_FLAGS"] = env_flags
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         self._init = init
         return self._pool
 

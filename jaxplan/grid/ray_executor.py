@@ -25,8 +25,8 @@ import uuid
 from typing import Any, Callable, Iterator
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.worker import (CHUNK_JOBS, SINGLE_THREAD_XLA, Job, JobResult, init_worker, run_chunk, run_task,
-                                 same_inputs)
+from jaxplan.grid.worker import (CHUNK_JOBS, Job, JobResult, init_worker, run_chunk, run_task,
+                                 same_inputs, single_thread_env)
 
 try:
     import ray
@@ -100,8 +100,7 @@ class RayExecutor:
 
     def _options(self, remote):
         """``remote`` on one single-threaded CPU, retried if its worker dies, with this process's JAX settings."""
-        env = {"XLA_FLAGS": (os.environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(),
-               "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
+        env = {**single_thread_env(os.environ), "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
         if "JAX_COMPILATION_CACHE_DIR" in os.environ:
             env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]
         return remote.options(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False,

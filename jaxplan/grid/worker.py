@@ -36,6 +36,15 @@ CHUNK_JOBS = 8
 SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 """XLA flags of a worker process: the pool supplies the parallelism, each worker runs one thread."""
 
+
+def single_thread_env(environ: dict[str, str]) -> dict[str, str]:
+    """The environment variables a worker process starts with, from its parent's ``environ``: `SINGLE_THREAD_XLA`
+    added to ``XLA_FLAGS``, and ``PJRT_NPROC=1``, the size of the JAX CPU client's intra-op thread pool (the flags
+    alone leave it at one thread per core: a "single-threaded" worker alone kept ~1.12 cores of a 2-core machine
+    busy, and two of them competed for the cores they shared)."""
+    return {"XLA_FLAGS": (environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(), "PJRT_NPROC": "1"}
+
+
 PARENT_POLL_S = 1.0
 """How often a pool's worker checks that the process that started it is still alive [s] (`watch_parent`)."""
 
@@ -164,6 +173,6 @@ def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
     return out
 
 
-__all__ = ["CHUNK_JOBS", "PARENT_POLL_S", "SINGLE_THREAD_XLA", "Job", "JobResult", "init_worker",
+__all__ = ["CHUNK_JOBS", "PARENT_POLL_S", "SINGLE_THREAD_XLA", "single_thread_env", "Job", "JobResult", "init_worker",
            "init_worker_from_file", "run_chunk", "run_task", "same_inputs", "save_inputs", "start_worker",
            "watch_parent", "worker_inputs"]
