@@ -328,14 +328,15 @@ def scaling(d: dict) -> str:
             "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "core_efficiency_2", "fill_in_efficiency_2",
             "serial_s", "startup_s", "task_s_sum_ray_1", "task_s_sum_ray_2", "task_s_max_ray_2", "task_cores_ray_1",
             "task_cores_ray_2", "ompl_jobs", "ompl_jobs_untiled", "contention", "efficiency_bound_2",
-            "cpu_pair_slowdown", "memory_pair_slowdown", "model_error", "order", "commit"]
+            "cpu_pair_slowdown", "memory_pair_slowdown", "model_error", "rounds", "order", "commit"]
     out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
                                                  f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
                                                  for k in keys if k in d]
     if "counts_untiled" in d:
         ok, ok1 = d["counts"]["ok"], d["counts_untiled"]["ok"]
         out.append(f"| cells ok, tiled / untiled | {ok} / {ok1} |")
-        out.append(f"| grids identical (Ray runs vs the tiled pool run) | "
+        what = "every round's tiled grid vs the first" if "rounds" in d else "Ray runs vs the tiled pool run"
+        out.append(f"| grids identical ({what}) | "
                    f"{', '.join(f'{k}: {v}' for k, v in d['grids_identical'].items())} |")
     ex = d.get("extrapolation", {})
     err = d.get("model_error")

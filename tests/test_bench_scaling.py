@@ -4,7 +4,8 @@ longest task."""
 
 import pytest
 
-from jaxplan.bench.scaling import contention, core_efficiency, extrapolate, startup_s
+from jaxplan.bench.scaling import (contention, core_efficiency, extrapolate, grid_digest, median_tasks, mirrored_order,
+                                   startup_s)
 
 
 def test_one_core_replays_the_one_worker_run():
@@ -51,3 +52,35 @@ def test_core_efficiency_counts_the_cpu_seconds_the_one_worker_run_used():
     assert core_efficiency(fig) == pytest.approx(1.0)
     fig["task_cores_ray_1"] = 1.0
     assert core_efficiency(fig) == pytest.approx(100.0 / 110.0)
+
+
+def test_rounds_mirror_each_other_so_a_drift_favours_no_run():
+    runs = ("a", "b", "c", "d")
+    order = mirrored_order(runs, 2, seed=3)
+    assert sorted(order[:4]) == sorted(runs) and order[4:] == order[:4][::-1]
+    mean_pos = {k: sum(i for i, x in enumerate(order) if x == k) / 2 for k in runs}
+    assert len(set(mean_pos.values())) == 1  # a speed that drifts linearly over the span moves every run alike
+    assert mirrored_order(runs, 3, seed=3)[8:] == order[:4]
+    assert mirrored_order(runs, 2, seed=3) == order  # seeded
+
+
+def test_median_tasks_are_per_tile_over_rounds():
+    r1 = [{"tile": 2, "task_s": 5.0, "cpu_s": 5.0}, {"tile": 0, "task_s": 1.0, "cpu_s": 1.0}]
+    r2 = [{"tile": 0, "task_s": 3.0, "cpu_s": 2.0}, {"tile": 2, "task_s": 7.0, "cpu_s": 6.0}]
+    r3 = [{"tile": 2, "task_s": 6.0, "cpu_s": 6.5}, {"tile": 0, "task_s": 2.0, "cpu_s": 1.5}]
+    med = median_tasks([r1, r2, r3])
+    assert [t["tile"] for t in med] == [2, 0]  # the first round's order (a 1-worker run's submission order)
+    assert [(t["task_s"], t["cpu_s"]) for t in med] == [(6.0, 6.0), (2.0, 1.5)]
+
+
+def test_grid_digest_tells_grids_apart():
+    import numpy as np
+    from types import SimpleNamespace
+
+    a = SimpleNamespace(status=np.array([1, 0, 1], np.int8), q=np.zeros((3, 6), np.float32))
+    b = SimpleNamespace(status=a.status.copy(), q=a.q.copy())
+    assert grid_digest(a, ("status", "q")) == grid_digest(b, ("status", "q"))
+    b.q[1, 2] = 1e-7
+    assert grid_digest(a, ("status", "q")) != grid_digest(b, ("status", "q"))
+    c = SimpleNamespace(status=a.status.astype(np.int16), q=a.q)  # same values, another array
+    assert grid_digest(a, ("status", "q")) != grid_digest(c, ("status", "q"))

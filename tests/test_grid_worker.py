@@ -161,8 +161,12 @@ def test_workers_end_when_their_parent_is_killed(tmp_path, pool):
 NEVER_CLOSED = LOADED_POOL + """
     init = inputs()
     ex.prepare(init)
+    t = time.monotonic()
     del ex  # dropped at once, its workers still starting: the pool ends and its inputs file goes with it
+    dropped_s = time.monotonic() - t
     print("collected", left(), flush=True)
+    print("dropped in", round(dropped_s, 1), "s", file=sys.stderr, flush=True)
+    assert dropped_s < 5, dropped_s  # (its workers are ended, not waited for: they were still loading, ~20 s)
     ex = LocalExecutor(2)
     out = [r for ch in ex.map_chunks(init, [[(0, "approach")], [(1, "approach")]]) for r in ch]
     assert len(out) == 2

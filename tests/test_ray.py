@@ -109,6 +109,11 @@ def test_interrupted_driver_resumes_from_checkpoints(tmp_path, ur10, ray_local, 
     assert ex.submitted == local_grid.params["timings"]["ompl_jobs"] - len(saved)  # finished shards skipped
     assert {f.name for f in ck.rglob("chunk-*.npz")} >= saved
     _assert_same_grid(g, local_grid)
+    key = ex._key
+    with ex:  # (the grid commands close their executor at the end)
+        assert ex._boxed
+    assert not ex._boxed and ex._init is None  # the inputs' reference released: Ray may free them
+    assert ex._key != key
 
 
 def test_tiles_on_ray_give_the_local_tiled_grid(ur10, ray_local):

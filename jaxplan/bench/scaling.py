@@ -27,12 +27,15 @@ kept busy (its process's CPU seconds over its wall seconds; above 1, XLA's and t
 the single-threaded worker's main thread, and take from the other worker). ``model_error``, the
 model's error on the measured 2-worker Ray run (which the model does not see), says whether the extrapolation may
 be quoted. Untimed runs of the same grid first fill the
-compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs), and the timed runs go in
-a random order (reported).
+compilation cache (untiled and tiled: the tile workers run single-threaded XLA programs). The timed runs go in
+rounds (``--runs``, default 2): the first in a random order, each next one in the reverse order of the one before
+(`mirrored_order`, reported), so that a machine that gets faster or slower over the benchmark's span favours no
+run; each figure is from the medians over the rounds (per tile, for the task times).
 """
 
 from __future__ import annotations
 
+import hashlib
 import heapq
 import os
 import shutil
@@ -65,6 +68,38 @@ def core_efficiency(fig: dict) -> float:
     run: `efficiency_2` per core actually used (a "single-threaded" worker alone keeps ~1.1 cores busy: XLA's and
     the libraries' threads beside its main thread, which two workers on two cores cannot both have)."""
     return fig["task_s_sum_ray_1"] * fig["task_cores_ray_1"] / (2 * fig["wall_s_ray_2"])
+
+
+def mirrored_order(runs: tuple[str, ...], rounds: int, seed: int) -> list[str]:
+    """``rounds`` rounds of ``runs``: a seeded random order, then each round the reverse of the one before (every
+    run's mean position the same: a linear drift of the machine's speed favours none)."""
+    import numpy as np
+
+    first = [str(k) for k in np.random.default_rng(seed).permutation(list(runs))]
+    return [k for r in range(rounds) for k in (first if r % 2 == 0 else first[::-1])]
+
+
+def median_tasks(rounds: list[list[dict]]) -> list[dict]:
+    """Per tile, the median over rounds of its ``task_s`` and ``cpu_s`` (`compute_tile` stats of the same tiles in
+    each round), in the first round's order."""
+    by_tile: dict[int, list[dict]] = {}
+    for tasks in rounds:
+        for t in tasks:
+            by_tile.setdefault(t["tile"], []).append(t)
+    return [{"tile": t["tile"], "task_s": statistics.median(x["task_s"] for x in by_tile[t["tile"]]),
+             "cpu_s": statistics.median(x["cpu_s"] for x in by_tile[t["tile"]])} for t in rounds[0]]
+
+
+def grid_digest(g, fields: tuple[str, ...]) -> str:
+    """A digest of a grid's arrays ``fields``: equal digests, identical grids (without keeping every run's grid)."""
+    import numpy as np
+
+    h = hashlib.sha256()
+    for f in fields:
+        a = np.ascontiguousarray(getattr(g, f))
+        h.update(f"{f}{a.dtype}{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def startup_s(task_s: list[float]) -> float:
@@ -111,7 +146,6 @@ def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: floa
 def run(args) -> dict:
     import dataclasses
 
-    import numpy as np
     import ray
 
     import jaxplan
@@ -136,59 +170,73 @@ def run(args) -> dict:
     tiles = int(getattr(args, "tiles", 0) or TILES[density])
     params = GridParams(seed=1)
     fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density, "tiles": tiles}
-    grids, tasks = {}, {}
+    tasks: dict[str, list] = {}
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
     # Untimed first: the grid once untiled and once tiled, which fills the compilation cache (every program the
     # timed runs use, multi- and single-threaded), so that no timed run is the cold one.
     for i, k in enumerate((1, tiles)):
         with LocalExecutor(workers) as ex:
             _grid_run(robot, spec, params, tmp / f"warm{i}", executor=ex, tiles=k)
-    order = [str(k) for k in np.random.default_rng(int(getattr(args, "seed", 0))).permutation(list(RUNS))]
-    fig["order"] = order
+    rounds = int(getattr(args, "runs", 0) or 2)
+    order = mirrored_order(RUNS, rounds, int(getattr(args, "seed", 0)))
+    fig["order"], fig["rounds"] = order, rounds
+    fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
+    walls: dict[str, list[float]] = {k: [] for k in RUNS}
+    digests: dict[str, list[str]] = {k: [] for k in RUNS}
     fig["pair_slowdown_before"] = pair_slowdown()  # what two processes at once get from this machine, now
     try:
-        for name in order:
+        for r, name in enumerate(order):
+            work = tmp / f"{name}-{r}"
             if name in ("local", "tiles_local"):
                 with LocalExecutor(workers) as ex:
-                    wall, tm, g = _grid_run(robot, spec, params, tmp / name, executor=ex,
+                    wall, tm, g = _grid_run(robot, spec, params, work, executor=ex,
                                             tiles=1 if name == "local" else tiles)
             else:
                 n = int(name[-1])
                 t = time.perf_counter()
                 ray.init(num_cpus=n, include_dashboard=False, logging_level="warning")
-                fig[f"ray_init_s_{n}"] = time.perf_counter() - t
+                fig.setdefault(f"ray_init_s_{n}", time.perf_counter() - t)
                 try:
-                    wall, tm, g = _grid_run(robot, spec, params, tmp / name, executor=RayExecutor(workers=n),
-                                            tiles=tiles)
+                    with RayExecutor(workers=n) as ex:
+                        wall, tm, g = _grid_run(robot, spec, params, work, executor=ex, tiles=tiles)
                 finally:
                     ray.shutdown()
-            grids[name] = g
-            fig[f"wall_s_{name}"], fig[f"phases_s_{name}"] = wall, tm
+            shutil.rmtree(work, ignore_errors=True)
+            walls[name].append(wall)
+            digests[name].append(grid_digest(g, fields))
+            fig.setdefault(f"phases_s_{name}", tm)  # (the first round's)
+            if name == "tiles_local" and "counts" not in fig:
+                fig["cells_total"], fig["counts"] = len(g), g.counts()
+            if name == "local" and "counts_untiled" not in fig:
+                fig["counts_untiled"] = g.counts()
             if name != "local":
-                tasks[name] = g.params["tiles"]["tasks"]  # in finishing order
-                fig[f"tasks_{name}"] = tasks[name]
-                fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in tasks[name]))
-                fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in tasks[name]))
-                # cores a task kept busy: its process's CPU seconds (every thread) over its wall seconds
-                fig[f"task_cores_{name}"] = float(sum(t["cpu_s"] for t in tasks[name]) / fig[f"task_s_sum_{name}"])
+                tasks.setdefault(name, []).append(g.params["tiles"]["tasks"])  # in finishing order
+            del g
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     fig["pair_slowdown_after"] = pair_slowdown()
     for kind in PAIR_WORKLOADS:  # the machine's own slowdown of two processes at once, over the benchmark's span
         fig[f"{kind}_pair_slowdown"] = statistics.mean(fig[f"pair_slowdown_{w}"][kind]["slowdown"]
                                                        for w in ("before", "after"))
+    for name in RUNS:
+        fig[f"walls_s_{name}"] = walls[name]
+        fig[f"wall_s_{name}"] = statistics.median(walls[name])
+        if name == "local":
+            continue
+        fig[f"tasks_{name}"] = tasks[name]  # per round
+        med = median_tasks(tasks[name])
+        tasks[name] = med
+        fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in med))
+        fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in med))
+        # cores a task kept busy: its process's CPU seconds (every thread) over its wall seconds
+        fig[f"task_cores_{name}"] = float(sum(t["cpu_s"] for t in med) / fig[f"task_s_sum_{name}"])
 
     fig["efficiency_2"] = fig["wall_s_ray_1"] / (2 * fig["wall_s_ray_2"])
     fig["core_efficiency_2"] = core_efficiency(fig)
     fig["tiled_speedup_local"] = fig["wall_s_local"] / fig["wall_s_tiles_local"]
     fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_tiles_local"] - 1.0  # same tiles, same 2 workers
-    fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
-    ref = grids["tiles_local"]
-    fig["grids_identical"] = {k: all(np.array_equal(getattr(grids[k], f), getattr(ref, f)) for f in fields)
-                              for k in ("ray_1", "ray_2")}
-    fig["cells_total"] = len(ref)
-    fig["counts"] = ref.counts()
-    fig["counts_untiled"] = grids["local"].counts()
+    ref = digests["tiles_local"][0]  # every round of every tiled run gives the same grid
+    fig["grids_identical"] = {k: all(d == ref for d in digests[k]) for k in ("tiles_local", "ray_1", "ray_2")}
     fig["ompl_jobs"] = fig["phases_s_tiles_local"]["ompl_jobs"]
     fig["ompl_jobs_untiled"] = fig["phases_s_local"]["ompl_jobs"]
     # The model from the 1-worker run: its tasks ran one after another, in submission (= finishing) order.
@@ -220,4 +268,5 @@ def run(args) -> dict:
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "run", "startup_s"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "grid_digest",
+           "median_tasks", "mirrored_order", "run", "startup_s"]

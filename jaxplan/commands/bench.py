@@ -35,8 +35,9 @@ class Args:
     workers: Annotated[int, integer("--workers", 1)] = 2
     """Processes (grid, cell, gripper, density)."""
     runs: Annotated[int, integer("--runs", 0)] = 0
-    """Cold and warm-cache runs of the grid, alternating (grid; 0 = 3), or processes timed (coldstart; 0 = 5);
-    their medians are reported."""
+    """Cold and warm-cache runs of the grid, alternating (grid; 0 = 3), processes timed (coldstart; 0 = 5), or
+    rounds of the four timed runs, each round in the reverse order of the one before (scaling; 0 = 2); their
+    medians are reported."""
     trials: Annotated[int, integer("--trials", 1)] = 50
     """Trials per configuration (thesis)."""
     seed: Annotated[int, integer("--seed", 0)] = 0

@@ -6,7 +6,6 @@ import concurrent.futures as cf
 import contextlib
 import multiprocessing as mp
 import os
-import threading
 import weakref
 from typing import Any, Callable, Iterator, Protocol
 
@@ -36,7 +35,8 @@ class Executor(Protocol):
         cancels the rest."""
         ...
 
-    # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor).
+    # Optional: ``prepare(init)`` starts loading the workers before the first `map_chunks` (see LocalExecutor);
+    # ``close()`` releases what the executor holds (its processes, its inputs), as the grid commands do at the end.
 
 
 MAIN_GUARD = ("a script that computes a grid with workers > 1 must run it under `if __name__ == \"__main__\":` "
@@ -178,9 +178,11 @@ class LocalExecutor:
 
 def _shut_down(pool: cf.ProcessPoolExecutor, inputs_file: str | None) -> None:
     """`LocalExecutor.close` for an executor that was garbage-collected or is still open at exit: its callers
-    need not close it for its pool to end and its inputs file to go."""
-    manager = getattr(pool, "_executor_manager_thread", None)  # (a collection can run in any thread, even that one)
-    pool.shutdown(wait=threading.current_thread() is not manager, cancel_futures=True)
+    need not close it for its pool to end and its inputs file to go. Nobody can receive its results any more, so
+    its processes are ended at once (a graceful shutdown waited for workers still loading and compiling, ~20 s)."""
+    for p in list((getattr(pool, "_processes", None) or {}).values()):
+        p.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
     _delete(inputs_file)
 
 

@@ -89,6 +89,17 @@ class RayExecutor:
         self._key, self._boxed = "", []
         """`map_chunks` calls so far; each shard's stats carry its ``round``."""
 
+    def close(self) -> None:
+        """Release this grid's inputs in the object store (the driver's reference to them; workers that loaded them
+        keep their copy until they load other inputs). Ray stays connected, and the executor can run another grid."""
+        self._init, self._key, self._boxed = None, "", []
+
+    def __enter__(self) -> "RayExecutor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
     def _connect(self) -> None:
         if not ray.is_initialized():
             if self.address is None and "RAY_ADDRESS" not in os.environ:
