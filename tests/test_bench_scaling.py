@@ -5,7 +5,7 @@ longest task."""
 import pytest
 
 from jaxplan.bench.scaling import (contention, core_efficiency, extrapolate, grid_digest, median_tasks, mirrored_order,
-                                   startup_s)
+                                   pool_startup_s, startup_s)
 
 
 def test_one_core_replays_the_one_worker_run():
@@ -84,3 +84,18 @@ def test_grid_digest_tells_grids_apart():
     assert grid_digest(a, ("status", "q")) != grid_digest(b, ("status", "q"))
     c = SimpleNamespace(status=a.status.astype(np.int16), q=a.q)  # same values, another array
     assert grid_digest(a, ("status", "q")) != grid_digest(c, ("status", "q"))
+
+
+def test_start_up_from_the_second_workers_first_tile():
+    """Tiles go heaviest first, so the 1-worker run's first task minus the median is mostly that tile's weight; the
+    pool run's second worker starts on another tile, whose 1-worker time has no start-up in it."""
+    alone = [{"tile": 9, "task_s": 20.0}, {"tile": 4, "task_s": 6.0}, {"tile": 1, "task_s": 2.0}, {"tile": 2, "task_s": 2.0}]
+    beside = [{"tile": 4, "task_s": 11.0, "pid": 8}, {"tile": 9, "task_s": 24.0, "pid": 7},
+              {"tile": 1, "task_s": 2.0, "pid": 8}, {"tile": 2, "task_s": 2.0, "pid": 7}]  # finishing order
+    assert startup_s([t["task_s"] for t in alone]) == pytest.approx(18.0)  # the old estimate: mostly tile 9
+    assert pool_startup_s(alone, beside) == pytest.approx(5.0)  # worker 8: tile 4 took 11 s against 6 s alone
+    assert pool_startup_s(alone, beside, slowdown=1.5) == pytest.approx(2.0)
+    assert pool_startup_s(alone, beside[1:2]) is None  # only the 1-worker run's first tile started a worker
+    # The model charges each worker that start-up once (the 1-worker run's first task is taken to include it).
+    assert extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2, startup=5.0) == pytest.approx(25.0)
+    assert extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2) > extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2, startup=5.0)

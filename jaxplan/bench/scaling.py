@@ -17,7 +17,8 @@ empty checkpoint directory:
 core actually used (`core_efficiency`). The N-machine extrapolation
 replays the 1-worker run's task times: the driver's own time (the 1-worker wall minus its task times: dispatch,
 merge, save) plus Ray's schedule of the tasks, in submission order, on N worker cores, each worker paying once the
-start-up its first task paid (that task's time minus the median task's), and every task slowed by ``contention``:
+start-up (`pool_startup_s`: how much longer the pool run's second worker took for its first tile than the
+1-worker run took for it), and every task slowed by ``contention``:
 how much longer the same tiles took two at a time on one machine (the ``tiles_local`` pool of 2) than one at a
 time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. The machine's own part
 of that is probed before and after the runs (``pair_slowdown_*``: a pure-Python and a memory-streaming workload
@@ -110,6 +111,21 @@ def startup_s(task_s: list[float]) -> float:
     return max(0.0, task_s[0] - statistics.median(task_s[1:]))
 
 
+def pool_startup_s(alone: list[dict], beside: list[dict], slowdown: float = 1.0) -> float | None:
+    """A worker's start-up from a run of several workers (``beside``: `compute_tile` stats with ``pid``, in finishing
+    order) against a 1-worker run of the same tiles (``alone``): how much longer a worker's first tile took than that
+    tile alone (× ``slowdown``, `contention`), median over the workers whose first tile was not the 1-worker run's
+    first (whose time there includes the start-up too); None if there is no such worker. (`startup_s` of the 1-worker
+    run alone counts the first tile's own weight as start-up, and the tiles go heaviest first.)"""
+    a = {t["tile"]: t["task_s"] for t in alone}
+    firsts: dict[int, dict] = {}
+    for t in beside:
+        firsts.setdefault(t["pid"], t)
+    gaps = [max(0.0, f["task_s"] - slowdown * a[f["tile"]]) for f in firsts.values()
+            if alone and f["tile"] != alone[0]["tile"] and f["tile"] in a]
+    return statistics.median(gaps) if gaps else None
+
+
 def contention(alone: list[dict], beside: list[dict]) -> float:
     """How much longer the same tiles take two at a time on one machine than one at a time: the ratio of their
     summed task times (`compute_tile` stats ``{"tile", "task_s"}`` of a 1-worker and a 2-worker run, matched by
@@ -121,14 +137,16 @@ def contention(alone: list[dict], beside: list[dict]) -> float:
     return sum(b[k] for k in common) / den if den > 0 else 1.0
 
 
-def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: float = 1.0) -> float:
+def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: float = 1.0,
+                startup: float | None = None) -> float:
     """Wall time on ``cores`` single-threaded workers from one worker's task times ``task_s`` (submission
     order): ``serial_s`` + the makespan of list scheduling (each task to the first free worker), each
-    worker's first task costing `startup_s` more, every task (not the start-ups) taking ``slowdown`` times as
-    long when it shares its machine (``cores`` > 1 on machines of `CORES_PER_MACHINE`: `contention`)."""
+    worker's first task costing ``startup`` more (default `startup_s`; the 1-worker run's first task is taken to
+    include it), every task (not the start-ups) taking ``slowdown`` times as long when it shares its machine
+    (``cores`` > 1 on machines of `CORES_PER_MACHINE`: `contention`)."""
     if not task_s:
         return serial_s
-    w = startup_s(task_s)
+    w = startup_s(task_s) if startup is None else min(startup, task_s[0])
     slow = slowdown if cores > 1 else 1.0
     base = [slow * (task_s[0] - w)] + [slow * t for t in task_s[1:]]
     free = [(0.0, k) for k in range(cores)]
@@ -243,21 +261,30 @@ def run(args) -> dict:
     t1 = [t["task_s"] for t in tasks["ray_1"]]
     serial = fig["wall_s_ray_1"] - sum(t1)
     fig["serial_s"] = serial
-    fig["startup_s"] = startup_s(t1)
     # Two tasks at a time on this machine, from the pool run (not from the Ray run the model is checked on).
     c = contention(tasks["ray_1"], tasks["tiles_local"])
     fig["contention"] = c
     fig["efficiency_bound_2"] = 1.0 / c  # the 2-worker efficiency perfectly balanced tiles would reach here
+    # A worker's start-up, from the pool run's second worker (per round, median); the 1-worker run's first task
+    # minus the median of the others (the estimate before) also counts the heaviest tile's own weight.
+    fig["startup_s_first_minus_median"] = startup_s(t1)
+    pooled = [pool_startup_s(tasks["ray_1"], r, c) for r in fig["tasks_tiles_local"]]
+    pooled = [w for w in pooled if w is not None]
+    w = statistics.median(pooled) if pooled else startup_s(t1)
+    fig["startup_s"] = w
     fig["extrapolation"] = {
         "method": "driver time (1-worker wall minus its task times) + list schedule of the 1-worker run's tile tasks "
-                  f"on the cores, one start-up per worker, each task {c:.2f}× as long beside another (contention, from "
-                  f"the pool-of-2 run); {CORES_PER_MACHINE} cores per machine",
+                  f"on the cores, one start-up of {w:.1f} s per worker (from the pool-of-2 run's second worker), each "
+                  f"task {c:.2f}× as long beside another (contention, from the pool-of-2 run); {CORES_PER_MACHINE} "
+                  "cores per machine",
         "cores_per_machine": CORES_PER_MACHINE,
         "contention": c,
-        "check_2_cores_s": extrapolate(serial, t1, 2, c),
-        "check_2_cores_no_contention_s": extrapolate(serial, t1, 2),
+        "startup_s": w,
+        "check_2_cores_s": extrapolate(serial, t1, 2, c, w),
+        "check_2_cores_no_contention_s": extrapolate(serial, t1, 2, startup=w),
+        "check_2_cores_first_minus_median_startup_s": extrapolate(serial, t1, 2, c),
         "measured_2_workers_s": fig["wall_s_ray_2"],
-        "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE, c) for m in MACHINES},
+        "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE, c, w) for m in MACHINES},
     }
     fig["model_error"] = abs(fig["extrapolation"]["check_2_cores_s"] - fig["wall_s_ray_2"]) / fig["wall_s_ray_2"]
     print(f"{'run':12s} {'wall s':>8s}")
@@ -269,4 +296,4 @@ def run(args) -> dict:
 
 
 __all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "grid_digest",
-           "median_tasks", "mirrored_order", "run", "startup_s"]
+           "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]
