@@ -196,36 +196,14 @@ def test_a_task_reports_its_wall_and_cpu_seconds():
     assert busy["cpu_s"] > 0.5 * busy["task_s"] > 0
 
 
-XLA_POOL = """
-import os, jax.numpy as jnp
-jnp.ones(3).sum().block_until_ready()
-print(sum(open(f"/proc/self/task/{t}/comm").read().strip() == "tf_XLAEigen" for t in os.listdir("/proc/self/task")))
-"""
-
-
-@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts threads in /proc")
-def test_a_worker_environment_gives_xla_one_pool_thread():
-    """`single_thread_env`: XLA's flags alone leave the CPU client's intra-op pool at one thread per core (a
-    "single-threaded" worker kept ~1.12 cores busy); ``PJRT_NPROC=1`` makes it one."""
-    def pool_threads(env):
-        r = subprocess.run([sys.executable, "-c", XLA_POOL], env=env, capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0, r.stderr
-        return int(r.stdout.split()[-1])
-
-    plain = {k: v for k, v in os.environ.items() if k not in ("PJRT_NPROC", "NPROC")}
-    assert pool_threads({**plain, **worker.single_thread_env(plain)}) == 1
-    if len(os.sched_getaffinity(0)) > 1:  # (the mechanism the variable changes, where there is something to change)
-        assert pool_threads(plain) == len(os.sched_getaffinity(0))
-
-
 def test_pool_workers_start_single_threaded_and_the_parent_keeps_its_environment():
     from jaxplan.grid.executors import LocalExecutor
 
     before = dict(os.environ)
     ex = LocalExecutor(2)
     try:
-        got = {i: out for i, out, _ in ex.map_tasks(os.getenv, [("PJRT_NPROC",), ("XLA_FLAGS",)])}
+        got = {i: out for i, out, _ in ex.map_tasks(os.getenv, [("XLA_FLAGS",), ("XLA_FLAGS",)])}
     finally:
         ex.close()
-    assert got[0] == "1" and worker.SINGLE_THREAD_XLA in got[1]
+    assert worker.SINGLE_THREAD_XLA in got[0] and got[0] == got[1]
     assert dict(os.environ) == before

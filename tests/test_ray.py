@@ -130,8 +130,8 @@ def test_tiles_on_ray_give_the_local_tiled_grid(ur10, ray_local):
 def test_ray_tasks_run_single_threaded(ray_local):
     from jaxplan.grid.ray_executor import RayExecutor
 
-    got = {i: out for i, out, _ in RayExecutor(workers=2).map_tasks(os.getenv, [("PJRT_NPROC",), ("XLA_FLAGS",)])}
-    assert got[0] == "1" and SINGLE_THREAD_XLA in got[1]  # (test_grid_worker: what PJRT_NPROC does)
+    got = {i: out for i, out, _ in RayExecutor(workers=2).map_tasks(os.getenv, [("XLA_FLAGS",), ("JAX_PLATFORMS",)])}
+    assert SINGLE_THREAD_XLA in got[0] and got[1] == os.environ.get("JAX_PLATFORMS", "cpu")
 
 
 def test_ray_executor_without_ray_is_a_clear_error(monkeypatch):

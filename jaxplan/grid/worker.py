@@ -39,10 +39,10 @@ SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_thr
 
 def single_thread_env(environ: dict[str, str]) -> dict[str, str]:
     """The environment variables a worker process starts with, from its parent's ``environ``: `SINGLE_THREAD_XLA`
-    added to ``XLA_FLAGS``, and ``PJRT_NPROC=1``, the size of the JAX CPU client's intra-op thread pool (the flags
-    alone leave it at one thread per core: a "single-threaded" worker alone kept ~1.12 cores of a 2-core machine
-    busy, and two of them competed for the cores they shared)."""
-    return {"XLA_FLAGS": (environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(), "PJRT_NPROC": "1"}
+    added to ``XLA_FLAGS``. (The JAX CPU client's intra-op pool keeps one thread per core regardless: a worker alone
+    keeps ~1.12 cores of a 2-core machine busy. ``PJRT_NPROC=1`` would make it one thread, but a lone worker then
+    took 1.25–1.6× as long per tile on this VM as each of two workers at once, measured at 416104c: not used.)"""
+    return {"XLA_FLAGS": (environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip()}
 
 
 PARENT_POLL_S = 1.0
