@@ -188,7 +188,8 @@ def run(args) -> dict:
     tiles = int(getattr(args, "tiles", 0) or TILES[density])
     params = GridParams(seed=1)
     fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density, "tiles": tiles}
-    tasks: dict[str, list] = {}
+    per_round: dict[str, list[list[dict]]] = {}  # per tiled run, each round's task stats
+    tasks: dict[str, list[dict]] = {}  # per tiled run, its median task per tile (`median_tasks`)
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
     # Untimed first: the grid once untiled and once tiled, which fills the compilation cache (every program the
     # timed runs use, multi- and single-threaded), so that no timed run is the cold one.
@@ -228,7 +229,7 @@ def run(args) -> dict:
             if name == "local" and "counts_untiled" not in fig:
                 fig["counts_untiled"] = g.counts()
             if name != "local":
-                tasks.setdefault(name, []).append(g.params["tiles"]["tasks"])  # in finishing order
+                per_round.setdefault(name, []).append(g.params["tiles"]["tasks"])  # in finishing order
             del g
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -241,9 +242,8 @@ def run(args) -> dict:
         fig[f"wall_s_{name}"] = statistics.median(walls[name])
         if name == "local":
             continue
-        fig[f"tasks_{name}"] = tasks[name]  # per round
-        med = median_tasks(tasks[name])
-        tasks[name] = med
+        fig[f"tasks_{name}"] = per_round[name]
+        med = tasks[name] = median_tasks(per_round[name])
         fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in med))
         fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in med))
         # cores a task kept busy: its process's CPU seconds (every thread) over its wall seconds
@@ -268,7 +268,7 @@ def run(args) -> dict:
     # A worker's start-up, from the pool run's second worker (per round, median); the 1-worker run's first task
     # minus the median of the others (the estimate before) also counts the heaviest tile's own weight.
     fig["startup_s_first_minus_median"] = startup_s(t1)
-    pooled = [pool_startup_s(tasks["ray_1"], r, c) for r in fig["tasks_tiles_local"]]
+    pooled = [pool_startup_s(tasks["ray_1"], r, c) for r in per_round["tiles_local"]]
     pooled = [w for w in pooled if w is not None]
     w = statistics.median(pooled) if pooled else startup_s(t1)
     fig["startup_s"] = w
