@@ -187,13 +187,21 @@ def test_an_executor_never_closed_leaves_no_inputs_file(tmp_path):
 
 
 def test_a_task_reports_its_wall_and_cpu_seconds():
-    """`run_task`'s stats: a sleeping task keeps no core busy, a computing one about one (the scaling benchmark's
-    ``task_cores``)."""
+    """`run_task`'s stats: a sleeping task keeps no core busy, a computing one counts the CPU seconds it used (the
+    scaling benchmark's ``task_cores``). Judged against the task's own clocks, not against its wall time: on a
+    contended host (CI runs tests two at a time on two cores) a computing task gets well under one core."""
+
+    def compute(n):
+        t0, c0 = time.perf_counter(), time.process_time()
+        sum(i * i for i in range(n))
+        return time.perf_counter() - t0, time.process_time() - c0
+
     _, idle = worker.run_task(time.sleep, (0.2,))
-    _, busy = worker.run_task(lambda n: sum(i * i for i in range(n)), (2_000_000,))
+    (wall, cpu), busy = worker.run_task(compute, (2_000_000,))
     assert idle["pid"] == busy["pid"] == os.getpid()
     assert idle["task_s"] >= 0.2 and idle["cpu_s"] < 0.05
-    assert busy["cpu_s"] > 0.5 * busy["task_s"] > 0
+    assert busy["task_s"] >= wall > 0 and cpu > 0.02
+    assert cpu <= busy["cpu_s"] <= cpu + 0.05 + 0.1 * cpu
 
 
 def test_pool_workers_start_single_threaded_and_the_parent_keeps_its_environment():
