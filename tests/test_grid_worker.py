@@ -214,4 +214,4 @@ def test_pool_workers_start_single_threaded_and_the_parent_keeps_its_environment
     finally:
         ex.close()
     assert worker.SINGLE_THREAD_XLA in got[0] and got[0] == got[1]
-    assert dict(os.environ) == before  # (the parent is never bound to a core: `jaxplan.grid.affinity`)
+    assert dict(os.environ) == before

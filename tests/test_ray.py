@@ -130,12 +130,8 @@ def test_tiles_on_ray_give_the_local_tiled_grid(ur10, ray_local):
 def test_ray_tasks_run_single_threaded(ray_local):
     from jaxplan.grid.ray_executor import RayExecutor
 
-    from jaxplan.grid.affinity import GROUP, PIN_ENV
-
-    args = [("XLA_FLAGS",), ("JAX_PLATFORMS",), (PIN_ENV,)]
-    got = {i: out for i, out, _ in RayExecutor(workers=2).map_tasks(os.getenv, args)}
+    got = {i: out for i, out, _ in RayExecutor(workers=2).map_tasks(os.getenv, [("XLA_FLAGS",), ("JAX_PLATFORMS",)])}
     assert SINGLE_THREAD_XLA in got[0] and got[1] == os.environ.get("JAX_PLATFORMS", "cpu")
-    assert got[2] == os.environ.get(PIN_ENV, GROUP)  # each task's worker binds itself to a core (test_grid_affinity.py)
 
 
 def test_ray_executor_without_ray_is_a_clear_error(monkeypatch):

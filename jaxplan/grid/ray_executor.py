@@ -25,7 +25,6 @@ import uuid
 from typing import Any, Callable, Iterator
 
 from jaxplan.errors import InvalidInput
-from jaxplan.grid.affinity import claimed_core
 from jaxplan.grid.worker import (CHUNK_JOBS, Job, JobResult, init_worker, run_chunk, run_task,
                                  same_inputs, single_thread_env)
 
@@ -47,7 +46,7 @@ def _fill_shard(key: str, boxed_init: list, chunk: list[Job]) -> tuple[dict[Job,
         _LOADED["key"] = key
     out = run_chunk(chunk)
     stats = {"jobs": len(chunk), "shard_s": time.perf_counter() - t0, "first_on_worker": first, "pid": os.getpid(),
-             "core": claimed_core(), "node": ray.get_runtime_context().get_node_id(), "first_job": list(chunk[0])}
+             "node": ray.get_runtime_context().get_node_id(), "first_job": list(chunk[0])}
     return out, stats
 
 

@@ -19,14 +19,11 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from jaxplan.grid.affinity import GROUP, PIN_ENV, claim_core_if_asked, claimed_core
 from jaxplan.grid.params import GridParams
 from jaxplan.planning.chart import VerticalChart
 from jaxplan.planning.motion import plan_motion, warm_up_motion_checks
 from jaxplan.robot import Robot
 from jaxplan.scene import Scene
-
-claim_core_if_asked()  # in a worker process: bound to a core of its own before JAX starts (`jaxplan.grid.affinity`)
 
 Job = tuple[int, str]
 """One fill-in job: ``(cell index, "approach" | "retract")``."""
@@ -42,12 +39,10 @@ SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_thr
 
 def single_thread_env(environ: dict[str, str]) -> dict[str, str]:
     """The environment variables a worker process starts with, from its parent's ``environ``: `SINGLE_THREAD_XLA`
-    added to ``XLA_FLAGS``, and `jaxplan.grid.affinity.PIN_ENV`: each worker binds itself to a core of its own
-    when this module is imported, before JAX starts, so that the JAX CPU client's own thread pool is sized for one
-    core and nothing moves between cores (unbound, a worker alone kept ~1.13 cores of this 2-core machine busy and
-    was ~20 % slower; ``PJRT_NPROC=1`` without the binding was slower still alone, 416104c)."""
-    return {"XLA_FLAGS": (environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip(),
-            PIN_ENV: environ.get(PIN_ENV, GROUP)}
+    added to ``XLA_FLAGS``. (The JAX CPU client's intra-op pool keeps one thread per core regardless: a worker alone
+    keeps ~1.12 cores of a 2-core machine busy. ``PJRT_NPROC=1`` would make it one thread, but a lone worker then
+    took 1.25–1.6× as long per tile on this VM as each of two workers at once, measured at 416104c: not used.)"""
+    return {"XLA_FLAGS": (environ.get("XLA_FLAGS", "") + " " + SINGLE_THREAD_XLA).strip()}
 
 
 PARENT_POLL_S = 1.0
@@ -155,12 +150,10 @@ def run_task(fn: Callable, args: tuple) -> tuple[Any, dict]:
     """``fn(*args)`` and its stats: the body of a whole-pipeline task (a grid tile,
     `jaxplan.grid.compute.compute_tile`) on any executor. ``task_s``: its wall seconds; ``cpu_s``: the CPU seconds
     of every thread of this process meanwhile (a single-threaded worker's XLA and library threads included, so
-    ``cpu_s / task_s`` above 1 is work beside its main thread); ``pid``; ``core``: the core the worker is bound to
-    (`jaxplan.grid.affinity`; None: unbound)."""
+    ``cpu_s / task_s`` above 1 is work beside its main thread); ``pid``."""
     t0, c0 = time.perf_counter(), time.process_time()
     out = fn(*args)
-    return out, {"task_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "pid": os.getpid(),
-                 "core": claimed_core()}
+    return out, {"task_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "pid": os.getpid()}
 
 
 def run_chunk(jobs: list[Job]) -> dict[Job, JobResult]:
