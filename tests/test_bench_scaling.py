@@ -99,3 +99,54 @@ def test_start_up_from_the_second_workers_first_tile():
     # The model charges each worker that start-up once (the 1-worker run's first task is taken to include it).
     assert extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2, startup=5.0) == pytest.approx(25.0)
     assert extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2) > extrapolate(0.0, [25.0, 6.0, 2.0, 2.0], 2, startup=5.0)
+
+
+def _record():
+    """A `measure` record of two rounds: ray_1 runs its tiles one by one, the pools two at a time."""
+    def tasks(times, cores=1.0, pids=(1, 2)):
+        return [{"tile": i, "task_s": t, "cpu_s": cores * t, "pid": pids[k % len(pids)]} for k, (i, t) in enumerate(times)]
+
+    slow = {"cpu": {"slowdown": 1.2}, "memory": {"slowdown": 1.0}}
+    return {
+        "walls_s_local": [30.0, 34.0], "walls_s_tiles_local": [12.0, 14.0], "walls_s_ray_1": [21.0, 23.0],
+        "walls_s_ray_2": [12.0, 13.0],
+        "tasks_tiles_local": [tasks([(0, 6.0), (1, 6.0), (2, 6.0), (3, 6.0)])] * 2,
+        "tasks_ray_1": [tasks([(0, 5.0), (1, 5.0), (2, 5.0), (3, 5.0)], 1.1, (9,)),
+                        tasks([(0, 5.0), (1, 5.0), (2, 5.0), (3, 7.0)], 1.1, (9,))],
+        "tasks_ray_2": [tasks([(0, 6.0), (1, 6.0), (2, 6.0), (3, 6.0)])] * 2,
+        "phases_s_local": {"ompl_jobs": 10}, "phases_s_tiles_local": {"ompl_jobs": 12},
+        "pair_slowdown_before": slow, "pair_slowdown_after": slow,
+        "efficiency_2": 99.0,  # a stale figure: recomputed
+    }
+
+
+def test_figures_come_from_the_medians_of_the_rounds():
+    from jaxplan.bench.scaling import figures
+
+    rec = _record()
+    fig = figures(rec)
+    assert rec["efficiency_2"] == 99.0 and "model_error" not in rec  # the record is not changed
+    assert fig["wall_s_ray_1"] == 22.0 and fig["wall_s_ray_2"] == 12.5
+    assert fig["efficiency_2"] == pytest.approx(22.0 / 25.0)
+    assert fig["task_s_sum_ray_1"] == pytest.approx(21.0)  # per tile, the median over the rounds (tile 3: 6 s)
+    assert fig["task_cores_ray_1"] == pytest.approx(1.1)
+    assert fig["contention"] == pytest.approx(24.0 / 21.0)
+    assert fig["serial_s"] == pytest.approx(1.0)
+    assert fig["cpu_pair_slowdown"] == pytest.approx(1.2)
+    assert fig["startup_s"] == pytest.approx(6.0 - fig["contention"] * 5.0)  # the second pool worker's first tile
+    check = fig["extrapolation"]["check_2_cores_s"]
+    assert fig["model_error"] == pytest.approx(abs(check - 12.5) / 12.5)
+
+
+@pytest.mark.parametrize("name", ["scaling.json", "scaling_dense.json"])
+def test_the_stored_figures_are_what_the_code_derives_from_the_stored_measurements(name):
+    """The README's scaling tables come from these JSONs: every derived figure in them must be the one `figures`
+    computes from their own measurements (a changed formula needs the benchmark re-run, or a mend here)."""
+    import json
+    from pathlib import Path
+
+    from jaxplan.bench.scaling import figures
+
+    stored = json.loads((Path(__file__).parents[1] / "benchmarks" / name).read_text())
+    again = json.loads(json.dumps(figures(stored)))
+    assert again == stored

@@ -162,12 +162,26 @@ def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: floa
 
 
 def run(args) -> dict:
+    """The benchmark: `measure`, then `figures`, printed."""
+    fig = figures(measure(args))
+    print(f"{'run':12s} {'wall s':>8s}")
+    for k in RUNS:
+        print(f"{k:12s} {fig['wall_s_' + k]:8.1f}")
+    print(f"efficiency at 2 workers {fig['efficiency_2']:.2f}, tiled / untiled speed-up {fig['tiled_speedup_local']:.2f}, "
+          f"model error {fig['model_error']:.1%}, identical grids {fig['grids_identical']}")
+    return fig
+
+
+def measure(args) -> dict:
+    """The timed runs, as a record of what was measured and nothing derived: per run its walls (``walls_s_*``, one
+    per round), first round's phases (``phases_s_*``), per round its tile tasks (``tasks_*``, finishing order), the
+    grids' agreement (``grids_identical``), the run order and the machine's pair slowdowns before and after."""
     import dataclasses
 
     import ray
 
     import jaxplan
-    from jaxplan.bench.common import PAIR_WORKLOADS, pair_slowdown
+    from jaxplan.bench.common import pair_slowdown
     from jaxplan.description import default_workspace as default_spec
     from jaxplan.grid import GridParams
     from jaxplan.grid.executors import LocalExecutor
@@ -188,8 +202,6 @@ def run(args) -> dict:
     tiles = int(getattr(args, "tiles", 0) or TILES[density])
     params = GridParams(seed=1)
     fig: dict = {"workers_local": workers, "ray": ray.__version__, "density": density, "tiles": tiles}
-    per_round: dict[str, list[list[dict]]] = {}  # per tiled run, each round's task stats
-    tasks: dict[str, list[dict]] = {}  # per tiled run, its median task per tile (`median_tasks`)
     tmp = Path(tempfile.mkdtemp(prefix="jaxplan-scaling-"))
     # Untimed first: the grid once untiled and once tiled, which fills the compilation cache (every program the
     # timed runs use, multi- and single-threaded), so that no timed run is the cold one.
@@ -200,8 +212,11 @@ def run(args) -> dict:
     order = mirrored_order(RUNS, rounds, int(getattr(args, "seed", 0)))
     fig["order"], fig["rounds"] = order, rounds
     fields = ("status", "q", "approach", "approach_len", "retract", "retract_len")
-    walls: dict[str, list[float]] = {k: [] for k in RUNS}
     digests: dict[str, list[str]] = {k: [] for k in RUNS}
+    for name in RUNS:
+        fig[f"walls_s_{name}"] = []
+        if name != "local":
+            fig[f"tasks_{name}"] = []  # per round, in finishing order
     fig["pair_slowdown_before"] = pair_slowdown()  # what two processes at once get from this machine, now
     try:
         for r, name in enumerate(order):
@@ -221,7 +236,7 @@ def run(args) -> dict:
                 finally:
                     ray.shutdown()
             shutil.rmtree(work, ignore_errors=True)
-            walls[name].append(wall)
+            fig[f"walls_s_{name}"].append(wall)
             digests[name].append(grid_digest(g, fields))
             fig.setdefault(f"phases_s_{name}", tm)  # (the first round's)
             if name == "tiles_local" and "counts" not in fig:
@@ -229,20 +244,31 @@ def run(args) -> dict:
             if name == "local" and "counts_untiled" not in fig:
                 fig["counts_untiled"] = g.counts()
             if name != "local":
-                per_round.setdefault(name, []).append(g.params["tiles"]["tasks"])  # in finishing order
+                fig[f"tasks_{name}"].append(g.params["tiles"]["tasks"])
             del g
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     fig["pair_slowdown_after"] = pair_slowdown()
+    ref = digests["tiles_local"][0]  # every round of every tiled run gives the same grid
+    fig["grids_identical"] = {k: all(d == ref for d in digests[k]) for k in ("tiles_local", "ray_1", "ray_2")}
+    return fig
+
+
+def figures(record: dict) -> dict:
+    """Every figure of the benchmark from a `measure` record (or a stored JSON of the benchmark, whose derived
+    figures are recomputed): a copy of ``record`` with them added."""
+    from jaxplan.bench.common import PAIR_WORKLOADS
+
+    fig = dict(record)
     for kind in PAIR_WORKLOADS:  # the machine's own slowdown of two processes at once, over the benchmark's span
         fig[f"{kind}_pair_slowdown"] = statistics.mean(fig[f"pair_slowdown_{w}"][kind]["slowdown"]
                                                        for w in ("before", "after"))
+    per_round = {name: fig[f"tasks_{name}"] for name in RUNS if name != "local"}
+    tasks: dict[str, list[dict]] = {}  # per tiled run, its median task per tile (`median_tasks`)
     for name in RUNS:
-        fig[f"walls_s_{name}"] = walls[name]
-        fig[f"wall_s_{name}"] = statistics.median(walls[name])
+        fig[f"wall_s_{name}"] = statistics.median(fig[f"walls_s_{name}"])
         if name == "local":
             continue
-        fig[f"tasks_{name}"] = per_round[name]
         med = tasks[name] = median_tasks(per_round[name])
         fig[f"task_s_sum_{name}"] = float(sum(t["task_s"] for t in med))
         fig[f"task_s_max_{name}"] = float(max(t["task_s"] for t in med))
@@ -253,8 +279,6 @@ def run(args) -> dict:
     fig["core_efficiency_2"] = core_efficiency(fig)
     fig["tiled_speedup_local"] = fig["wall_s_local"] / fig["wall_s_tiles_local"]
     fig["ray_overhead"] = fig["wall_s_ray_2"] / fig["wall_s_tiles_local"] - 1.0  # same tiles, same 2 workers
-    ref = digests["tiles_local"][0]  # every round of every tiled run gives the same grid
-    fig["grids_identical"] = {k: all(d == ref for d in digests[k]) for k in ("tiles_local", "ray_1", "ray_2")}
     fig["ompl_jobs"] = fig["phases_s_tiles_local"]["ompl_jobs"]
     fig["ompl_jobs_untiled"] = fig["phases_s_local"]["ompl_jobs"]
     # The model from the 1-worker run: its tasks ran one after another, in submission (= finishing) order.
@@ -287,13 +311,8 @@ def run(args) -> dict:
         "wall_s_by_machines": {str(m): extrapolate(serial, t1, m * CORES_PER_MACHINE, c, w) for m in MACHINES},
     }
     fig["model_error"] = abs(fig["extrapolation"]["check_2_cores_s"] - fig["wall_s_ray_2"]) / fig["wall_s_ray_2"]
-    print(f"{'run':12s} {'wall s':>8s}")
-    for k in RUNS:
-        print(f"{k:12s} {fig['wall_s_' + k]:8.1f}")
-    print(f"efficiency at 2 workers {fig['efficiency_2']:.2f}, tiled / untiled speed-up {fig['tiled_speedup_local']:.2f}, "
-          f"model error {fig['model_error']:.1%}, identical grids {fig['grids_identical']}")
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "grid_digest",
-           "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "figures",
+           "grid_digest", "measure", "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]
