@@ -130,7 +130,9 @@ def test_figures_come_from_the_medians_of_the_rounds():
     assert fig["efficiency_2"] == pytest.approx(22.0 / 25.0)
     assert fig["task_s_sum_ray_1"] == pytest.approx(21.0)  # per tile, the median over the rounds (tile 3: 6 s)
     assert fig["task_cores_ray_1"] == pytest.approx(1.1)
-    assert fig["contention"] == pytest.approx(24.0 / 21.0)
+    assert fig["contention_excluded_tiles"] == [0, 1]  # each worker's first tile (ray_1: 0; the pool: 0 and 1)
+    assert fig["contention"] == pytest.approx(12.0 / 11.0)  # tiles 2 and 3
+    assert fig["contention_with_first_tiles"] == pytest.approx(24.0 / 21.0)
     assert fig["serial_s"] == pytest.approx(1.0)
     assert fig["cpu_pair_slowdown"] == pytest.approx(1.2)
     assert fig["startup_s"] == pytest.approx(6.0 - fig["contention"] * 5.0)  # the second pool worker's first tile
@@ -150,3 +152,62 @@ def test_the_stored_figures_are_what_the_code_derives_from_the_stored_measuremen
     stored = json.loads((Path(__file__).parents[1] / "benchmarks" / name).read_text())
     again = json.loads(json.dumps(figures(stored)))
     assert again == stored
+
+
+def test_contention_leaves_out_the_tiles_that_carry_a_start_up():
+    from jaxplan.bench.scaling import first_tiles
+
+    alone = [{"tile": 0, "task_s": 9.0, "pid": 7}, {"tile": 1, "task_s": 2.0, "pid": 7}, {"tile": 2, "task_s": 3.0, "pid": 7}]
+    beside = [{"tile": 2, "task_s": 8.0, "pid": 2}, {"tile": 0, "task_s": 7.0, "pid": 1}, {"tile": 1, "task_s": 2.5, "pid": 1}]
+    assert first_tiles([alone]) == {0} and first_tiles([alone[::-1]]) == {2}
+    firsts = first_tiles([alone]) | first_tiles([beside])  # tile 0 (7's, 1's first) and tile 2 (2's first)
+    assert firsts == {0, 2}
+    assert contention(alone, beside, firsts) == pytest.approx(2.5 / 2.0)
+    assert contention(alone, beside) == pytest.approx(17.5 / 14.0)
+
+
+def _cli(capsys, *argv):
+    from jaxplan.cli import main
+
+    try:
+        code = main(list(argv))
+    except SystemExit as e:
+        code = e.code
+    return code, capsys.readouterr()
+
+
+def test_figures_from_a_stored_json_keep_its_run_and_name_this_code(tmp_path, capsys):
+    import json
+
+    from jaxplan.bench.scaling import figures
+
+    stored = {"benchmark": "scaling", "commit": "abc1234", "machine": {"cores": 2}, **_record()}
+    src = tmp_path / "scaling.json"
+    src.write_text(json.dumps(stored))
+    out = tmp_path / "again.json"
+    code, _ = _cli(capsys, "bench", "scaling", "--figures-from", str(src), "--json", str(out))
+    assert code in (0, None)
+    got = json.loads(out.read_text())
+    assert got["commit"] == "abc1234" and got["machine"] == {"cores": 2} and got["figures_commit"]
+    assert got["efficiency_2"] == pytest.approx(22.0 / 25.0)  # recomputed, not the stale 99
+    assert {k: v for k, v in got.items() if k != "figures_commit"} == json.loads(json.dumps(figures(stored)))
+
+
+@pytest.mark.parametrize("content, message", [
+    ("not json", "cannot read"),
+    ('{"benchmark": "online"}', "is not a scaling benchmark's JSON (benchmark = 'online')"),
+    ('{"benchmark": "scaling", "walls_s_local": [1.0]}', "lacks the measurement 'walls_s_tiles_local'"),
+])
+def test_figures_from_a_bad_file_is_one_clear_error(tmp_path, capsys, content, message):
+    src = tmp_path / "bad.json"
+    src.write_text(content)
+    code, cap = _cli(capsys, "bench", "scaling", "--figures-from", str(src))
+    assert code not in (0, None)
+    assert message in cap.err and str(src) in cap.err and "Traceback" not in cap.err
+
+
+def test_figures_from_a_benchmark_without_measurements_is_refused(tmp_path, capsys):
+    src = tmp_path / "online.json"
+    src.write_text('{"benchmark": "online"}')
+    code, cap = _cli(capsys, "bench", "online", "--figures-from", str(src))
+    assert code not in (0, None) and "the online benchmark keeps no measurements" in cap.err

@@ -20,7 +20,8 @@ merge, save) plus Ray's schedule of the tasks, in submission order, on N worker 
 start-up (`pool_startup_s`: how much longer the pool run's second worker took for its first tile than the
 1-worker run took for it), and every task slowed by ``contention``:
 how much longer the same tiles took two at a time on one machine (the ``tiles_local`` pool of 2) than one at a
-time (``ray_1``), because the two cores of a machine share its caches and memory bandwidth. The machine's own part
+time (``ray_1``), over the tiles no worker ran first in either run (`first_tiles`: a first tile carries its
+worker's start-up), because the two cores of a machine share its caches and memory bandwidth. The machine's own part
 of that is probed before and after the runs (``pair_slowdown_*``: a pure-Python and a memory-streaming workload
 in two processes at once against one alone; ``cpu_pair_slowdown``, ``memory_pair_slowdown`` their means): above 1,
 two workers cannot double the throughput of one, whatever the code. ``task_cores_*``: the cores a tile task
@@ -126,13 +127,28 @@ def pool_startup_s(alone: list[dict], beside: list[dict], slowdown: float = 1.0)
     return statistics.median(gaps) if gaps else None
 
 
-def contention(alone: list[dict], beside: list[dict]) -> float:
+def first_tiles(rounds: list[list[dict]]) -> set[int]:
+    """The tiles some worker ran first, in any round (`compute_tile` stats with ``pid``, in finishing order): their
+    times include the worker's start-up."""
+    out: set[int] = set()
+    for tasks in rounds:
+        firsts: dict[int, int] = {}
+        for t in tasks:
+            firsts.setdefault(t["pid"], t["tile"])
+        out |= set(firsts.values())
+    return out
+
+
+def contention(alone: list[dict], beside: list[dict], exclude: set[int] | frozenset[int] = frozenset()) -> float:
     """How much longer the same tiles take two at a time on one machine than one at a time: the ratio of their
     summed task times (`compute_tile` stats ``{"tile", "task_s"}`` of a 1-worker and a 2-worker run, matched by
-    tile; 1 when they share none)."""
+    tile, the tiles ``exclude`` left out; 1 when they share none). Leave out the tiles a worker ran first
+    (`first_tiles`): a worker's start-up lands in its first tile, which the two runs need not share (the default
+    grid: the pool's second worker started with its heaviest tile, 10.5–11.9 s against 5.2–6.1 s for that tile as
+    the 1-worker run's second)."""
     a = {t["tile"]: t["task_s"] for t in alone}
     b = {t["tile"]: t["task_s"] for t in beside}
-    common = sorted(set(a) & set(b))
+    common = sorted((set(a) & set(b)) - set(exclude))
     den = sum(a[k] for k in common)
     return sum(b[k] for k in common) / den if den > 0 else 1.0
 
@@ -159,6 +175,11 @@ def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: floa
         end = max(end, t_end)
         heapq.heappush(free, (t_end, k))
     return serial_s + end
+
+
+RECORD_KEYS = tuple(f"walls_s_{k}" for k in RUNS) + tuple(f"tasks_{k}" for k in RUNS[1:]) + (
+    "phases_s_local", "phases_s_tiles_local", "pair_slowdown_before", "pair_slowdown_after")
+"""The measurements of a `measure` record that `figures` derives its figures from."""
 
 
 def run(args) -> dict:
@@ -256,7 +277,7 @@ def measure(args) -> dict:
 
 def figures(record: dict) -> dict:
     """Every figure of the benchmark from a `measure` record (or a stored JSON of the benchmark, whose derived
-    figures are recomputed): a copy of ``record`` with them added."""
+    figures are recomputed: ``jaxplan bench scaling --figures-from FILE``): a copy of ``record`` with them added."""
     from jaxplan.bench.common import PAIR_WORKLOADS
 
     fig = dict(record)
@@ -285,9 +306,13 @@ def figures(record: dict) -> dict:
     t1 = [t["task_s"] for t in tasks["ray_1"]]
     serial = fig["wall_s_ray_1"] - sum(t1)
     fig["serial_s"] = serial
-    # Two tasks at a time on this machine, from the pool run (not from the Ray run the model is checked on).
-    c = contention(tasks["ray_1"], tasks["tiles_local"])
+    # Two tasks at a time on this machine, from the pool run (not from the Ray run the model is checked on), over
+    # the tiles that were no worker's first in either run (those carry a start-up).
+    firsts = first_tiles(per_round["ray_1"]) | first_tiles(per_round["tiles_local"])
+    c = contention(tasks["ray_1"], tasks["tiles_local"], firsts)
     fig["contention"] = c
+    fig["contention_excluded_tiles"] = sorted(firsts)
+    fig["contention_with_first_tiles"] = contention(tasks["ray_1"], tasks["tiles_local"])  # (the estimate before)
     fig["efficiency_bound_2"] = 1.0 / c  # the 2-worker efficiency perfectly balanced tiles would reach here
     # A worker's start-up, from the pool run's second worker (per round, median); the 1-worker run's first task
     # minus the median of the others (the estimate before) also counts the heaviest tile's own weight.
@@ -314,5 +339,5 @@ def figures(record: dict) -> dict:
     return fig
 
 
-__all__ = ["CORES_PER_MACHINE", "MACHINES", "RUNS", "contention", "core_efficiency", "extrapolate", "figures",
-           "grid_digest", "measure", "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]
+__all__ = ["CORES_PER_MACHINE", "MACHINES", "RECORD_KEYS", "RUNS", "contention", "core_efficiency", "extrapolate", "figures",
+           "first_tiles", "grid_digest", "measure", "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]

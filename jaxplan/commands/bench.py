@@ -58,6 +58,9 @@ class Args:
     density benchmark (3.5 cm, 7 cm, 4 yaws)."""
     tiles: Annotated[int, integer("--tiles", 0)] = 0
     """Workspace tiles of the scaling benchmark's tiled runs (0 = 4 on the default grid, 32 on the dense one)."""
+    figures_from: Path | None = None
+    """Recompute the figures of this stored JSON of the benchmark from its own measurements, with this code, instead
+    of running it (scaling): its ``commit`` and ``machine`` stay those of the run, ``figures_commit`` is this code's."""
 
 
 @plain_warnings()
@@ -69,12 +72,40 @@ def main(args: Args) -> int:
     if args.json is not None:
         check_output(args.json, "--json")  # before the benchmark runs, not when its figures are written
     code = commit()  # the code this run imported (a commit made while it runs is not what it measured)
+    if args.figures_from is not None:
+        write_json(args.json, _refigured(args.which, args.figures_from, code))
+        return 0
     before = speed()
     fig = importlib.import_module(f"jaxplan.bench.{args.which}").run(args)
     fig = {"benchmark": args.which, "commit": code, "machine": {**machine(), "speed_before": before,
                                                                  "speed_after": speed()}, **fig}
     write_json(args.json, fig)  # after run: the thesis benchmark may re-point args.json
     return 0
+
+
+def _refigured(which: str, path: Path, code: str) -> dict:
+    """The stored figures of benchmark ``which`` at ``path``, recomputed from their measurements by this code."""
+    import importlib
+    import json
+
+    from jaxplan.errors import InvalidInput
+
+    module = importlib.import_module(f"jaxplan.bench.{which}")
+    if not hasattr(module, "figures"):
+        raise InvalidInput(f"--figures-from: the {which} benchmark keeps no measurements to recompute its figures "
+                           "from (scaling does)")
+    try:
+        stored = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise InvalidInput(f"--figures-from: cannot read {str(path)!r}: {e}") from None
+    if not isinstance(stored, dict) or stored.get("benchmark") != which:
+        got = stored.get("benchmark") if isinstance(stored, dict) else type(stored).__name__
+        raise InvalidInput(f"--figures-from: {str(path)!r} is not a {which} benchmark's JSON (benchmark = {got!r})")
+    missing = [k for k in module.RECORD_KEYS if k not in stored]
+    if missing:
+        raise InvalidInput(f"--figures-from: {str(path)!r} lacks the measurement {missing[0]!r} (written by an older "
+                           "version of the benchmark: run it again)")
+    return {**module.figures(stored), "figures_commit": code}
 
 
 __all__ = ["Args", "main"]
