@@ -327,11 +327,14 @@ def scaling(d: dict) -> str:
     keys = ["density", "cells_total", "tiles", "wall_s_local", "wall_s_tiles_local", "tiled_speedup_local",
             "wall_s_ray_1", "wall_s_ray_2", "ray_overhead", "efficiency_2", "core_efficiency_2", "fill_in_efficiency_2",
             "serial_s", "startup_s", "task_s_sum_ray_1", "task_s_sum_ray_2", "task_s_max_ray_2", "task_cores_ray_1",
-            "task_cores_ray_2", "ompl_jobs", "ompl_jobs_untiled", "contention", "efficiency_bound_2",
-            "cpu_pair_slowdown", "memory_pair_slowdown", "model_error", "rounds", "order", "commit"]
-    out = ["| figure | value |", "|---|---|"] + [f"| {k} | {d[k]:.3g} |" if isinstance(d[k], float) else
-                                                 f"| {k} | {', '.join(d[k]) if isinstance(d[k], list) else d[k]} |"
-                                                 for k in keys if k in d]
+            "task_cores_ray_2", "ompl_jobs", "ompl_jobs_untiled", "contention", "contention_with_first_tiles",
+            "contention_excluded_tiles", "efficiency_bound_2", "cpu_pair_slowdown", "memory_pair_slowdown",
+            "model_error", "rounds", "order", "commit", "figures_commit"]
+    label = {"commit": "commit (measured)", "figures_commit": "figures derived by (`--figures-from`)"}
+    out = ["| figure | value |", "|---|---|"] + [
+        f"| {label.get(k, k)} | {d[k]:.3g} |" if isinstance(d[k], float) else
+        f"| {label.get(k, k)} | {', '.join(map(str, d[k])) if isinstance(d[k], list) else d[k]} |"
+        for k in keys if k in d]
     if "counts_untiled" in d:
         ok, ok1 = d["counts"]["ok"], d["counts_untiled"]["ok"]
         out.append(f"| cells ok, tiled / untiled | {ok} / {ok1} |")
