@@ -193,10 +193,24 @@ def test_figures_from_a_stored_json_keep_its_run_and_name_this_code(tmp_path, ca
     assert {k: v for k, v in got.items() if k != "figures_commit"} == json.loads(json.dumps(figures(stored)))
 
 
+def _spoilt(**change) -> str:
+    import json
+
+    rec = {"benchmark": "scaling", **_record()}
+    for k, v in change.items():
+        rec[k] = v
+    return json.dumps(rec)
+
+
 @pytest.mark.parametrize("content, message", [
     ("not json", "cannot read"),
     ('{"benchmark": "online"}', "is not a scaling benchmark's JSON (benchmark = 'online')"),
     ('{"benchmark": "scaling", "walls_s_local": [1.0]}', "lacks the measurement 'walls_s_tiles_local'"),
+    (_spoilt(walls_s_ray_2=["12 s"]), "walls_s_ray_2 must be a non-empty list of positive seconds, got ['12 s']"),
+    (_spoilt(tasks_ray_1=[[{"tile": 0, "task_s": 5.0, "cpu_s": 5.0}]]), "tasks_ray_1[0] holds {'tile': 0"),
+    (_spoilt(tasks_tiles_local=[]), "tasks_tiles_local must be a non-empty list of rounds"),
+    (_spoilt(phases_s_local={"ompl_jobs": None}), "phases_s_local.ompl_jobs must be a number, got None"),
+    (_spoilt(pair_slowdown_after={"cpu": {}}), "pair_slowdown_after.cpu.slowdown must be a number, got {}"),
 ])
 def test_figures_from_a_bad_file_is_one_clear_error(tmp_path, capsys, content, message):
     src = tmp_path / "bad.json"

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import hashlib
 import heapq
+import math
 import os
 import shutil
 import statistics
@@ -180,6 +181,42 @@ def extrapolate(serial_s: float, task_s: list[float], cores: int, slowdown: floa
 RECORD_KEYS = tuple(f"walls_s_{k}" for k in RUNS) + tuple(f"tasks_{k}" for k in RUNS[1:]) + (
     "phases_s_local", "phases_s_tiles_local", "pair_slowdown_before", "pair_slowdown_after")
 """The measurements of a `measure` record that `figures` derives its figures from."""
+
+
+def malformed(record: dict) -> str | None:
+    """What is wrong with the measurements of a stored record (`RECORD_KEYS`), None if nothing: walls are lists of
+    positive seconds, one per round; tasks per round lists of ``{"tile", "task_s", "cpu_s", "pid"}``; phases and pair
+    slowdowns objects."""
+    from jaxplan.bench.common import PAIR_WORKLOADS
+
+    num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)  # noqa: E731
+    for name in RUNS:
+        w = record[f"walls_s_{name}"]
+        if not isinstance(w, list) or not w or not all(num(x) and x > 0 for x in w):
+            return f"walls_s_{name} must be a non-empty list of positive seconds, got {w!r}"
+        if name == "local":
+            continue
+        rounds = record[f"tasks_{name}"]
+        if not isinstance(rounds, list) or not rounds or not all(isinstance(r, list) and r for r in rounds):
+            return f"tasks_{name} must be a non-empty list of rounds, each a non-empty list of tasks"
+        for r, tasks in enumerate(rounds):
+            for t in tasks:
+                if not (isinstance(t, dict) and all(k in t for k in ("tile", "task_s", "cpu_s", "pid"))
+                        and all(num(t[k]) for k in ("task_s", "cpu_s")) and t["task_s"] > 0):
+                    return (f"tasks_{name}[{r}] holds {t!r}: each task needs tile, pid and positive task_s, "
+                            "finite cpu_s")
+    for key in ("phases_s_local", "phases_s_tiles_local", "pair_slowdown_before", "pair_slowdown_after"):
+        if not isinstance(record[key], dict):
+            return f"{key} must be an object, got {type(record[key]).__name__}"
+    for key in ("phases_s_local", "phases_s_tiles_local"):
+        if not num(record[key].get("ompl_jobs")):
+            return f"{key}.ompl_jobs must be a number, got {record[key].get('ompl_jobs')!r}"
+    for key in ("pair_slowdown_before", "pair_slowdown_after"):
+        for kind in PAIR_WORKLOADS:
+            v = record[key].get(kind)
+            if not (isinstance(v, dict) and num(v.get("slowdown"))):
+                return f"{key}.{kind}.slowdown must be a number, got {v!r}"
+    return None
 
 
 def run(args) -> dict:
@@ -340,4 +377,4 @@ def figures(record: dict) -> dict:
 
 
 __all__ = ["CORES_PER_MACHINE", "MACHINES", "RECORD_KEYS", "RUNS", "contention", "core_efficiency", "extrapolate", "figures",
-           "first_tiles", "grid_digest", "measure", "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]
+           "first_tiles", "grid_digest", "malformed", "measure", "median_tasks", "mirrored_order", "pool_startup_s", "run", "startup_s"]

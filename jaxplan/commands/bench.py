@@ -105,6 +105,9 @@ def _refigured(which: str, path: Path, code: str) -> dict:
     if missing:
         raise InvalidInput(f"--figures-from: {str(path)!r} lacks the measurement {missing[0]!r} (written by an older "
                            "version of the benchmark: run it again)")
+    bad = module.malformed(stored) if hasattr(module, "malformed") else None
+    if bad is not None:
+        raise InvalidInput(f"--figures-from: {str(path)!r}: {bad}")
     return {**module.figures(stored), "figures_commit": code}
 
 
