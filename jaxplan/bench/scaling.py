@@ -184,11 +184,14 @@ RECORD_KEYS = tuple(f"walls_s_{k}" for k in RUNS) + tuple(f"tasks_{k}" for k in 
 
 
 def malformed(record: dict) -> str | None:
-    """What is wrong with the measurements of a stored record (`RECORD_KEYS`), None if nothing: walls are lists of
-    positive seconds, one per round; tasks per round lists of ``{"tile", "task_s", "cpu_s", "pid"}``; phases and pair
-    slowdowns objects."""
+    """What is wrong with the measurements of a stored record (`RECORD_KEYS`), None if nothing: every key there;
+    walls lists of positive seconds, one per round; tasks per round lists of ``{"tile", "task_s", "cpu_s", "pid"}``;
+    phases and pair slowdowns objects."""
     from jaxplan.bench.common import PAIR_WORKLOADS
 
+    missing = [k for k in RECORD_KEYS if k not in record]
+    if missing:
+        return f"lacks the measurement {missing[0]!r} (written by an older version of the benchmark: run it again)"
     num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)  # noqa: E731
     for name in RUNS:
         w = record[f"walls_s_{name}"]

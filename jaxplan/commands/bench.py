@@ -101,11 +101,7 @@ def _refigured(which: str, path: Path, code: str) -> dict:
     if not isinstance(stored, dict) or stored.get("benchmark") != which:
         got = stored.get("benchmark") if isinstance(stored, dict) else type(stored).__name__
         raise InvalidInput(f"--figures-from: {str(path)!r} is not a {which} benchmark's JSON (benchmark = {got!r})")
-    missing = [k for k in module.RECORD_KEYS if k not in stored]
-    if missing:
-        raise InvalidInput(f"--figures-from: {str(path)!r} lacks the measurement {missing[0]!r} (written by an older "
-                           "version of the benchmark: run it again)")
-    bad = module.malformed(stored) if hasattr(module, "malformed") else None
+    bad = module.malformed(stored)  # (a benchmark with `figures` checks its records)
     if bad is not None:
         raise InvalidInput(f"--figures-from: {str(path)!r}: {bad}")
     return {**module.figures(stored), "figures_commit": code}
